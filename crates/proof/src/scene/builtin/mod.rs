@@ -1,0 +1,1 @@
+//! Built-in meshes (placeholder: being written).

@@ -1,0 +1,1 @@
+//! Mesh file loaders (placeholder: being written).
