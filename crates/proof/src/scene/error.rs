@@ -23,7 +23,11 @@ impl SceneError {
         }
     }
 
-    pub fn at(path: impl AsRef<Path>, place: impl Into<String>, message: impl Into<String>) -> Self {
+    pub fn at(
+        path: impl AsRef<Path>,
+        place: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
         SceneError {
             path: path.as_ref().to_path_buf(),
             place: Some(place.into()),
@@ -35,7 +39,11 @@ impl SceneError {
 impl fmt::Display for SceneError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         // One line, always: multi-line messages from parsers are folded.
-        let message = self.message.split_whitespace().collect::<Vec<_>>().join(" ");
+        let message = self
+            .message
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ");
         match &self.place {
             Some(place) => write!(f, "{}:{}: {}", self.path.display(), place, message),
             None => write!(f, "{}: {}", self.path.display(), message),

@@ -37,7 +37,9 @@ impl Mesh {
         }
         for (t, tri) in self.triangles.iter().enumerate() {
             if let Some(&i) = tri.iter().find(|&&i| i as usize >= n) {
-                return Err(format!("triangle {t}: vertex index {i} out of range (0..{n})"));
+                return Err(format!(
+                    "triangle {t}: vertex index {i} out of range (0..{n})"
+                ));
             }
         }
         for (l, seg) in self.lines.iter().enumerate() {
@@ -65,7 +67,8 @@ impl Mesh {
         self.positions.extend_from_slice(&other.positions);
         self.triangles
             .extend(other.triangles.iter().map(|t| t.map(|i| i + base)));
-        self.lines.extend(other.lines.iter().map(|l| l.map(|i| i + base)));
+        self.lines
+            .extend(other.lines.iter().map(|l| l.map(|i| i + base)));
     }
 
     /// Smooth per-vertex normals: the area-weighted sum of the adjacent faces' normals,

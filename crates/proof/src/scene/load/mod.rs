@@ -1,1 +1,219 @@
-//! Mesh file loaders (placeholder: being written).
+//! Mesh file loaders.
+//!
+//! In: a path to a Wavefront OBJ, PLY (ascii or binary) or glTF 2.0 (`.gltf` + buffers, or
+//! `.glb`) file. Out: the file's geometry as [`MeshPart`]s — indexed triangles (polygons
+//! fan-triangulated), OBJ line elements as segments, optional per-vertex normals, and for glTF
+//! the material's base colour — each part checked by [`Mesh::validate`](crate::scene::Mesh).
+//!
+//! Every failure is a [`SceneError`] naming the file and, where the format allows, the place
+//! (`line 12`, `face 7`, `mesh 0 primitive 1`). No input makes a loader panic: the files are
+//! validated before they reach a parser crate that could.
+
+mod gltf;
+mod obj;
+mod ply;
+
+use std::path::Path;
+
+use crate::scene::{MeshPart, SceneError};
+
+/// Loads a mesh file by its extension (.obj, .ply, .gltf, .glb; case-insensitive).
+/// Unknown extension, missing file, a directory, an empty file, garbage, a truncated file,
+/// an out-of-range index, a malformed line: Err(SceneError) naming the file and the place.
+///
+/// Parts: OBJ gives one part per object/group/material run (as `tobj` splits the file) plus,
+/// when the file has `l` elements, one more part holding all line segments; PLY gives one
+/// part; glTF one part per triangle primitive instance. Parts with neither triangles nor
+/// segments are dropped; a file that leaves no part at all is an error.
+pub fn load_mesh_file(path: &Path) -> Result<Vec<MeshPart>, SceneError> {
+    let format = Format::of(path)?;
+    let bytes = read_file(path)?;
+    let parts = match format {
+        Format::Obj => obj::load(path, &bytes)?,
+        Format::Ply => ply::load(path, &bytes)?,
+        Format::Gltf => gltf::load(path, &bytes)?,
+    };
+    let parts: Vec<MeshPart> = parts
+        .into_iter()
+        .filter(|p| !p.mesh.triangles.is_empty() || !p.mesh.lines.is_empty())
+        .collect();
+    if parts.is_empty() {
+        return Err(SceneError::new(
+            path,
+            "no triangles or line segments in the file",
+        ));
+    }
+    Ok(parts)
+}
+
+/// The loader chosen by a file's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Format {
+    Obj,
+    Ply,
+    /// `.gltf` and `.glb`: the `gltf` crate tells them apart by the GLB magic.
+    Gltf,
+}
+
+impl Format {
+    fn of(path: &Path) -> Result<Format, SceneError> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("obj") => Ok(Format::Obj),
+            Some("ply") => Ok(Format::Ply),
+            Some("gltf") | Some("glb") => Ok(Format::Gltf),
+            Some(other) => Err(SceneError::new(
+                path,
+                format!(
+                    "unknown mesh file extension `.{other}` (expected .obj, .ply, .gltf or .glb)"
+                ),
+            )),
+            None => Err(SceneError::new(
+                path,
+                "mesh file has no extension (expected .obj, .ply, .gltf or .glb)",
+            )),
+        }
+    }
+}
+
+/// Reads the whole file; a directory, a missing file and an empty file are errors here so
+/// that the parsers only ever see real content.
+fn read_file(path: &Path) -> Result<Vec<u8>, SceneError> {
+    if path.is_dir() {
+        return Err(SceneError::new(path, "is a directory, not a mesh file"));
+    }
+    let bytes = std::fs::read(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => SceneError::new(path, "file not found"),
+        _ => SceneError::new(path, format!("cannot read file: {e}")),
+    })?;
+    if bytes.is_empty() {
+        return Err(SceneError::new(path, "empty file"));
+    }
+    Ok(bytes)
+}
+
+/// Checks a part's invariants before it leaves a loader; `place` names the part in the file.
+fn checked(path: &Path, place: &str, part: MeshPart) -> Result<MeshPart, SceneError> {
+    part.mesh
+        .validate()
+        .map_err(|message| SceneError::at(path, place, message))?;
+    Ok(part)
+}
+
+/// Helpers for the loaders' tests: the corpus in `tests/data/meshes/`, scratch directories,
+/// and the checks every bad file must pass.
+#[cfg(test)]
+pub(super) mod testing {
+    use std::path::{Path, PathBuf};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    use super::load_mesh_file;
+    use crate::scene::MeshPart;
+
+    /// A file of the corpus.
+    pub fn data(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/meshes")
+            .join(name)
+    }
+
+    /// A fresh directory under the system's temporary one, removed when dropped.
+    pub struct TempDir(pub PathBuf);
+
+    impl TempDir {
+        pub fn new() -> TempDir {
+            static NEXT: AtomicUsize = AtomicUsize::new(0);
+            let n = NEXT.fetch_add(1, Ordering::Relaxed);
+            let dir = std::env::temp_dir().join(format!("proof-load-{}-{n}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&dir);
+            std::fs::create_dir_all(&dir).expect("create a temporary directory");
+            TempDir(dir)
+        }
+
+        pub fn write(&self, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
+            let path = self.0.join(name);
+            std::fs::write(&path, bytes).expect("write a temporary file");
+            path
+        }
+    }
+
+    impl Drop for TempDir {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    pub fn load_ok(path: &Path) -> Vec<MeshPart> {
+        load_mesh_file(path).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Loads a file that must be refused: the error is one line that names the file, the
+    /// place (when given, as `FILE:PLACE: `) and contains `message`. Returns the line.
+    pub fn load_err(path: &Path, place: Option<&str>, message: &str) -> String {
+        let error = match load_mesh_file(path) {
+            Ok(parts) => panic!("{} loaded ({} parts)", path.display(), parts.len()),
+            Err(e) => e,
+        };
+        let line = error.to_string();
+        assert!(!line.contains('\n'), "not one line: {line:?}");
+        assert!(
+            line.starts_with(&path.display().to_string()),
+            "does not name the file: {line}"
+        );
+        if let Some(place) = place {
+            assert_eq!(error.place.as_deref(), Some(place), "wrong place: {line}");
+            assert!(line.contains(&format!(":{place}: ")), "{line}");
+        }
+        assert!(line.contains(message), "`{line}` does not say `{message}`");
+        line
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::testing::{data, load_err, load_ok, TempDir};
+
+    #[test]
+    fn unknown_or_missing_extension_is_refused() {
+        load_err(
+            &data("unknown.stl"),
+            None,
+            "unknown mesh file extension `.stl`",
+        );
+        load_err(&data("no_extension"), None, "no extension");
+    }
+
+    #[test]
+    fn extension_is_case_insensitive() {
+        let dir = TempDir::new();
+        let text = std::fs::read(data("triangle.obj")).unwrap();
+        assert_eq!(load_ok(&dir.write("TRIANGLE.OBJ", text)).len(), 1);
+    }
+
+    #[test]
+    fn missing_file_is_refused() {
+        for name in ["missing.obj", "missing.ply", "missing.gltf", "missing.glb"] {
+            load_err(&data(name), None, "file not found");
+        }
+    }
+
+    #[test]
+    fn directory_is_refused() {
+        let dir = TempDir::new();
+        let sub = dir.0.join("meshes.obj");
+        std::fs::create_dir(&sub).unwrap();
+        load_err(&sub, None, "is a directory");
+    }
+
+    #[test]
+    fn empty_file_is_refused_in_every_format() {
+        load_err(&data("empty.obj"), None, "empty file");
+        let dir = TempDir::new();
+        for name in ["empty.ply", "empty.gltf", "empty.glb"] {
+            load_err(&dir.write(name, b""), None, "empty file");
+        }
+    }
+}

@@ -1,0 +1,68 @@
+//! `proof render`: a scene file in, a PNG out.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use proof::render::Renderer;
+
+use super::common::{self, ClassifierArg, FilterArg};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (.toml) or mesh file (.obj, .ply, .gltf, .glb); default: the built-in teapot.
+    pub scene: Option<PathBuf>,
+    /// Output PNG.
+    #[arg(short, long, default_value = "teapot.png")]
+    pub output: PathBuf,
+    /// Image size, WIDTHxHEIGHT (overrides the scene's).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Filter of the filter stage (overrides the scene's).
+    #[arg(long, value_enum)]
+    pub filter: Option<FilterArg>,
+    /// Coverage classifier of the object processors (overrides the scene's).
+    #[arg(long, value_enum)]
+    pub classifier: Option<ClassifierArg>,
+    /// Worker threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Write per-frame statistics as JSON.
+    #[arg(long)]
+    pub stats: Option<PathBuf>,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let output = common::output_path(args.output)?;
+    let stats_path = args.stats.map(common::output_path).transpose()?;
+    let mut scene = common::load_scene(args.scene.as_deref())?;
+    common::apply_overrides(
+        &mut scene,
+        args.size.as_deref(),
+        args.filter,
+        args.classifier,
+    )?;
+
+    let renderer = Renderer::new(args.threads);
+    let rendered = renderer.render(&scene);
+    common::warn_skipped(&rendered.stats.geometry);
+    rendered
+        .frame
+        .write_png(&output, scene.image.encoding)
+        .with_context(|| format!("{}: cannot write PNG", output.display()))?;
+    if let Some(path) = stats_path {
+        let json = serde_json::to_string_pretty(&rendered.stats)?;
+        proof::frame::write_atomically(&path, json.as_bytes())
+            .with_context(|| format!("{}: cannot write statistics", path.display()))?;
+    }
+    let s = &rendered.stats;
+    eprintln!(
+        "proof: {}x{} from {} objects in {:.1} ms (mean list length {:.2}) -> {}",
+        s.width,
+        s.height,
+        s.geometry.objects,
+        s.time_ms.total,
+        s.mean_list_length,
+        output.display()
+    );
+    Ok(())
+}

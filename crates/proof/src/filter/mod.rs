@@ -1,0 +1,205 @@
+//! The filter stage (§6): from a pixel's shaded list to the pixel's colour.
+//!
+//! In: a pixel's list entries front to back, with their subpixel masks ([`mask`]), shaded
+//! colours and opacities. Out: the pixel colour.
+//!
+//! Visibility is resolved per subpixel: each subpixel goes to the first opaque object that
+//! covers it; transparent objects in front of it are composited front to back
+//! (`C += T·α·c`, `T *= 1 − α`) and the background shows through what remains. The result
+//! is a partition of the 64 subpixels into [`Fragment`]s of one colour each, which the filter
+//! then weights: `box` (equal weights over the pixel), `tent` (bilinear weights over a 2×2
+//! pixel footprint centred on the pixel, so each pixel's subpixels also reach its eight
+//! neighbours) or `center` (the pixel centre alone). Tent weights are small integers, so a
+//! pixel's weights sum exactly; at the image border the filter is renormalised over the
+//! subpixels that exist.
+
+pub mod mask;
+
+use glam::Vec3;
+
+use crate::opp::SubpixelMask;
+use crate::scene::FilterKind;
+
+/// Subpixels of one pixel that all show the same colour.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Fragment {
+    pub mask: SubpixelMask,
+    pub colour: Vec3,
+}
+
+/// A still-open region of subpixels: what has been composited so far, and how much of what
+/// lies behind still shows (`transmittance`).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+struct Open {
+    mask: SubpixelMask,
+    colour: Vec3,
+    transmittance: f32,
+}
+
+/// Front-to-back subpixel visibility for one pixel. Feed it the list in order with
+/// [`Resolver::add`]; it tells which entries are still visible, so the shading stage can
+/// skip the rest.
+#[derive(Clone, Debug, Default)]
+pub struct Resolver {
+    open: Vec<Open>,
+    done: Vec<Fragment>,
+}
+
+impl Resolver {
+    pub fn new() -> Resolver {
+        Resolver::default()
+    }
+
+    /// Starts a pixel: all 64 subpixels open, nothing in front.
+    pub fn reset(&mut self) {
+        self.open.clear();
+        self.done.clear();
+        self.open.push(Open {
+            mask: SubpixelMask::FULL,
+            colour: Vec3::ZERO,
+            transmittance: 1.0,
+        });
+    }
+
+    /// Subpixels through which something behind can still be seen.
+    pub fn open_mask(&self) -> SubpixelMask {
+        self.open
+            .iter()
+            .fold(SubpixelMask::EMPTY, |m, o| m | o.mask)
+    }
+
+    /// Composites the next entry (front to back) covering `mask` with `colour` and `opacity`.
+    pub fn add(&mut self, mask: SubpixelMask, colour: Vec3, opacity: f32) {
+        let count = self.open.len();
+        for k in 0..count {
+            let o = self.open[k];
+            let hit = o.mask & mask;
+            if hit.is_empty() {
+                continue;
+            }
+            self.open[k].mask = o.mask & !mask;
+            if opacity >= 1.0 {
+                self.done.push(Fragment {
+                    mask: hit,
+                    colour: o.colour + colour * o.transmittance,
+                });
+            } else {
+                self.open.push(Open {
+                    mask: hit,
+                    colour: o.colour + colour * (opacity * o.transmittance),
+                    transmittance: o.transmittance * (1.0 - opacity),
+                });
+            }
+        }
+        self.open.retain(|o| !o.mask.is_empty());
+    }
+
+    /// Closes the pixel: what is still open shows the background.
+    pub fn finish(&mut self, background: Vec3) -> &[Fragment] {
+        for o in self.open.drain(..) {
+            self.done.push(Fragment {
+                mask: o.mask,
+                colour: o.colour + background * o.transmittance,
+            });
+        }
+        &self.done
+    }
+}
+
+/// `box`: the mean over the pixel's 64 subpixels (also `center`, whose masks are all or
+/// nothing).
+pub fn box_filter(fragments: &[Fragment]) -> Vec3 {
+    let sum = fragments
+        .iter()
+        .fold(Vec3::ZERO, |s, f| s + f.colour * f.mask.count() as f32);
+    sum * (1.0 / 64.0)
+}
+
+/// Tent weights per subpixel column (and row), in 1/16: towards the left neighbour, the
+/// pixel itself, the right neighbour. The weight is `1 − |distance to that pixel's centre|`.
+const TENT_WEIGHTS: [[u32; 8]; 3] = [
+    [7, 5, 3, 1, 0, 0, 0, 0],
+    [9, 11, 13, 15, 15, 13, 11, 9],
+    [0, 0, 0, 0, 1, 3, 5, 7],
+];
+
+/// Per neighbour offset, the sum of the tent weights of the bits of a byte (one subscanline).
+const fn row_weight_table() -> [[u32; 256]; 3] {
+    let mut t = [[0u32; 256]; 3];
+    let mut side = 0;
+    while side < 3 {
+        let mut byte = 0;
+        while byte < 256 {
+            let mut a = 0;
+            let mut s = 0;
+            while a < 8 {
+                if byte >> a & 1 == 1 {
+                    s += TENT_WEIGHTS[side][a];
+                }
+                a += 1;
+            }
+            t[side][byte] = s;
+            byte += 1;
+        }
+        side += 1;
+    }
+    t
+}
+
+static ROW_WEIGHTS: [[u32; 256]; 3] = row_weight_table();
+
+/// The tent weight (in 1/256) that the subpixels in `mask` carry towards the neighbour at
+/// offset `(dx, dy)`, both in `-1..=1`.
+#[inline]
+pub fn tent_weight(mask: SubpixelMask, dx: i32, dy: i32) -> u32 {
+    let column = &ROW_WEIGHTS[(dx + 1) as usize];
+    let rows = &TENT_WEIGHTS[(dy + 1) as usize];
+    (0..8)
+        .map(|b| rows[b] * column[(mask.0 >> (8 * b) & 0xff) as usize])
+        .sum()
+}
+
+/// What one pixel's fragments contribute to itself and its eight neighbours under the
+/// tent filter, indexed `(dy + 1)·3 + (dx + 1)`, as colour × weight (weights in 1/256).
+pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3; 9] {
+    let mut out = [Vec3::ZERO; 9];
+    for f in fragments {
+        for (k, slot) in out.iter_mut().enumerate() {
+            let w = tent_weight(f.mask, k as i32 % 3 - 1, k as i32 / 3 - 1);
+            if w != 0 {
+                *slot += f.colour * w as f32;
+            }
+        }
+    }
+    out
+}
+
+/// The tent filter's total weight from a whole pixel towards offset `k` (as in
+/// [`tent_contributions`]).
+pub fn tent_full_weight(k: usize) -> u32 {
+    tent_weight(SubpixelMask::FULL, k as i32 % 3 - 1, k as i32 / 3 - 1)
+}
+
+/// Gathers the tent filter at a pixel: `neighbour(dx, dy)` gives the contributions of the
+/// neighbour at that offset, or `None` outside the image. Neighbours are visited in a fixed
+/// order, so the sum is the same however the frame is tiled.
+pub fn tent_gather<'a>(neighbour: impl Fn(i32, i32) -> Option<&'a [Vec3; 9]>) -> Vec3 {
+    let mut sum = Vec3::ZERO;
+    let mut weight = 0u32;
+    for dy in -1..=1 {
+        for dx in -1..=1 {
+            if let Some(c) = neighbour(dx, dy) {
+                // The neighbour at (dx, dy) sees this pixel at (−dx, −dy).
+                let k = ((1 - dy) * 3 + (1 - dx)) as usize;
+                sum += c[k];
+                weight += tent_full_weight(k);
+            }
+        }
+    }
+    sum / weight as f32
+}
+
+/// Whether a filter needs the neighbours' fragments.
+pub fn needs_neighbours(kind: FilterKind) -> bool {
+    kind == FilterKind::Tent
+}

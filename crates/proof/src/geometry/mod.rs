@@ -1,0 +1,431 @@
+//! The geometry processor (§3.1; outside the paper's scope, but every frame needs one).
+//!
+//! In: a [`Scene`]. Out: a [`FrameSetup`] — the registers of one object processor per
+//! object (primitive), the LUTs, and the shading context. Steps, per primitive: model and
+//! view-projection transform, clipping against the near and far planes and a guard band,
+//! the divide by `w` and the viewport, snapping to the fixed-point grid, vertex shading
+//! for the Gouraud and flat algorithms, and the primitive processor's setup. Primitives
+//! with non-finite coordinates, or with no area on the grid, are skipped and counted.
+//!
+//! Object ids follow the order of the scene's models and their primitives, and a clipped
+//! primitive's pieces get consecutive ids, so the frame is the same whatever the thread
+//! count (primitives are processed in parallel chunks and collected in order).
+
+pub mod camera;
+pub mod clip;
+pub mod lut;
+
+use glam::{DMat3, DMat4, DVec3, DVec4, Vec3};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::opp::fixed::{FixedPoint, MAX_COORD, PIXEL};
+use crate::opp::primitive::{
+    ObjectSetup, PixelRect, PrimitiveProcessor, ScreenVertex, TrianglePrimitive, VectorPrimitive,
+};
+use crate::scene::{ClassifierKind, FilterKind, Model, PowerMode, Scene, ShadingModel};
+use crate::shade::power::Power;
+use crate::shade::{illuminate, ShadingContext};
+use clip::ClipVertex;
+use lut::{AttrKind, Luts, ObjectLut};
+
+/// Everything the pixel stages need for one frame.
+#[derive(Clone, Debug)]
+pub struct FrameSetup {
+    pub width: u32,
+    pub height: u32,
+    pub background: Vec3,
+    pub filter: FilterKind,
+    pub classifier: ClassifierKind,
+    /// One per object, indexed by `ObjectId`.
+    pub objects: Vec<ObjectSetup>,
+    pub luts: Luts,
+    pub shading: ShadingContext,
+    pub stats: GeometryStats,
+}
+
+impl FrameSetup {
+    /// The screen as a pixel rectangle.
+    pub fn screen(&self) -> PixelRect {
+        PixelRect {
+            x0: 0,
+            y0: 0,
+            x1: self.width as i32,
+            y1: self.height as i32,
+        }
+    }
+}
+
+/// What the geometry processor did with the scene's primitives.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct GeometryStats {
+    /// Triangles and line segments in the scene.
+    pub primitives: u64,
+    /// Skipped: a vertex or normal is NaN or infinite.
+    pub non_finite: u64,
+    /// Skipped: no area on the fixed-point grid (collinear or coincident after snapping).
+    pub degenerate: u64,
+    /// Skipped: wholly outside the near/far planes, the guard band or the screen.
+    pub culled: u64,
+    /// Primitives that crossed a clipping plane and were cut.
+    pub clipped: u64,
+    /// Objects handed to the object processor pipeline.
+    pub objects: u64,
+}
+
+impl GeometryStats {
+    fn add(&mut self, o: &GeometryStats) {
+        self.primitives += o.primitives;
+        self.non_finite += o.non_finite;
+        self.degenerate += o.degenerate;
+        self.culled += o.culled;
+        self.clipped += o.clipped;
+        self.objects += o.objects;
+    }
+}
+
+/// Per-model constants of the transform.
+struct ModelTransform {
+    world_to_clip: DMat4,
+    clip_to_screen: DMat4,
+    model: DMat4,
+    normal: DMat3,
+    guard: f64,
+    screen: PixelRect,
+}
+
+/// Primitives per parallel work item: big enough to amortise scheduling.
+const CHUNK: usize = 2048;
+
+/// Runs the geometry processor over the whole scene.
+pub fn geometry_processor(scene: &Scene) -> FrameSetup {
+    let (w, h) = (scene.image.width, scene.image.height);
+    let world_to_clip = camera::world_to_clip(&scene.camera, w, h);
+    let clip_to_screen = camera::viewport(w, h);
+    let shading = ShadingContext::new(scene, clip_to_screen * world_to_clip);
+    // Keep snapped coordinates within ±MAX_COORD: |x_screen| ≤ (guard + 1)·W/2.
+    let max_px = (MAX_COORD / PIXEL) as f64;
+    let guard = (2.0 * max_px / w.max(h) as f64 - 2.0).clamp(1.0, 64.0);
+    let screen = PixelRect {
+        x0: 0,
+        y0: 0,
+        x1: w as i32,
+        y1: h as i32,
+    };
+
+    let mut luts = Luts::default();
+    let mut objects = Vec::new();
+    let mut stats = GeometryStats::default();
+    for (index, model) in scene.models.iter().enumerate() {
+        let material = model.material.clone();
+        luts.powers.push(match scene.shading.power {
+            PowerMode::Exact => Power::Exact,
+            PowerMode::Table(n) => Power::table(material.m, n),
+        });
+        luts.materials.push(material);
+        let transform = ModelTransform {
+            world_to_clip,
+            clip_to_screen,
+            model: model.transform.as_dmat4(),
+            normal: DMat3::from_mat4(model.transform.as_dmat4())
+                .inverse()
+                .transpose(),
+            guard,
+            screen,
+        };
+        let ids = ModelIds {
+            material: index as u32,
+            model: index as u32,
+            opaque: model.material.opacity >= 1.0,
+        };
+        let chunks = model_objects(scene, model, &shading, &luts.powers[index], &transform);
+        for (chunk_objects, chunk_stats) in chunks {
+            stats.add(&chunk_stats);
+            for (setup, attr) in chunk_objects {
+                objects.push(setup);
+                luts.objects.push(ObjectLut {
+                    material: ids.material,
+                    model: ids.model,
+                    attr,
+                    opaque: ids.opaque,
+                });
+            }
+        }
+    }
+    stats.objects = objects.len() as u64;
+    FrameSetup {
+        width: w,
+        height: h,
+        background: scene.image.background,
+        filter: scene.filter,
+        classifier: scene.classifier,
+        objects,
+        luts,
+        shading,
+        stats,
+    }
+}
+
+struct ModelIds {
+    material: u32,
+    model: u32,
+    opaque: bool,
+}
+
+type ChunkOutput = (Vec<(ObjectSetup, AttrKind)>, GeometryStats);
+
+/// All objects of one model, in primitive order, as parallel chunks.
+fn model_objects(
+    scene: &Scene,
+    model: &Model,
+    ctx: &ShadingContext,
+    power: &Power,
+    t: &ModelTransform,
+) -> Vec<ChunkOutput> {
+    let mesh = &model.mesh;
+    let world: Vec<DVec3> = mesh
+        .positions
+        .iter()
+        .map(|p| t.model.transform_point3(p.as_dvec3()))
+        .collect();
+    let model_normals = mesh
+        .normals
+        .clone()
+        .unwrap_or_else(|| mesh.smooth_normals());
+    let normals: Vec<DVec3> = model_normals
+        .iter()
+        .map(|n| (t.normal * n.as_dvec3()).normalize_or_zero())
+        .collect();
+    let vertex = VertexData {
+        world: &world,
+        normals: &normals,
+    };
+
+    let mut out: Vec<ChunkOutput> = mesh
+        .triangles
+        .par_chunks(CHUNK)
+        .map(|chunk| {
+            let mut objects = Vec::new();
+            let mut stats = GeometryStats::default();
+            let mut scratch = ClipScratch::default();
+            for tri in chunk {
+                stats.primitives += 1;
+                let Some(attrs) = triangle_attrs(scene, model, ctx, power, &vertex, tri) else {
+                    stats.non_finite += 1;
+                    continue;
+                };
+                let corners = tri.map(|i| world[i as usize]);
+                let kind = if scene.shading.model == ShadingModel::Phong {
+                    AttrKind::Normal
+                } else {
+                    AttrKind::Colour
+                };
+                emit_triangle(t, corners, attrs, &mut scratch, &mut stats, |setup| {
+                    objects.push((setup, kind))
+                });
+            }
+            (objects, stats)
+        })
+        .collect();
+
+    // Vectors are drawn in the model's colour, unshaded: they have no surface normal.
+    let mut objects = Vec::new();
+    let mut stats = GeometryStats::default();
+    let kd = model.material.kd.as_dvec3().to_array();
+    for seg in &mesh.lines {
+        stats.primitives += 1;
+        let ends = seg.map(|i| world[i as usize]);
+        if !ends.iter().all(|p| p.is_finite()) {
+            stats.non_finite += 1;
+            continue;
+        }
+        emit_vector(t, ends, kd, model.width_px, &mut stats, |setup| {
+            objects.push((setup, AttrKind::Colour))
+        });
+    }
+    out.push((objects, stats));
+    out
+}
+
+struct VertexData<'a> {
+    world: &'a [DVec3],
+    normals: &'a [DVec3],
+}
+
+/// The attribute each corner carries into the OPP, by shading algorithm; `None` if the
+/// triangle has a non-finite position or normal.
+fn triangle_attrs(
+    scene: &Scene,
+    model: &Model,
+    ctx: &ShadingContext,
+    power: &Power,
+    v: &VertexData,
+    tri: &[u32; 3],
+) -> Option<[[f64; 3]; 3]> {
+    let p = tri.map(|i| v.world[i as usize]);
+    let n = tri.map(|i| v.normals[i as usize]);
+    if !p.iter().chain(&n).all(|x| x.is_finite()) {
+        return None;
+    }
+    let material = &model.material;
+    let lit = |p: DVec3, n: DVec3| {
+        illuminate(ctx, material, power, p.as_vec3(), n.as_vec3())
+            .as_dvec3()
+            .to_array()
+    };
+    Some(match scene.shading.model {
+        ShadingModel::Phong => n.map(|n| n.to_array()),
+        ShadingModel::Gouraud => [0, 1, 2].map(|k| lit(p[k], n[k])),
+        ShadingModel::Flat => {
+            let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+            // Point the face normal the way the vertex normals point.
+            let face = if face.dot(n[0] + n[1] + n[2]) < 0.0 {
+                -face
+            } else {
+                face
+            };
+            let c = lit((p[0] + p[1] + p[2]) / 3.0, face);
+            [c; 3]
+        }
+        ShadingModel::Unlit => [material.kd.as_dvec3().to_array(); 3],
+    })
+}
+
+#[derive(Default)]
+struct ClipScratch {
+    polygon: Vec<ClipVertex>,
+}
+
+fn to_clip(t: &ModelTransform, p: DVec3, attr: [f64; 3]) -> ClipVertex {
+    ClipVertex {
+        clip: t.world_to_clip * DVec4::new(p.x, p.y, p.z, 1.0),
+        attr,
+    }
+}
+
+/// Clip-space vertex to a snapped screen vertex.
+fn to_screen(t: &ModelTransform, v: &ClipVertex) -> Option<ScreenVertex> {
+    let ndc = v.clip.truncate() / v.clip.w;
+    let s = t.clip_to_screen.transform_point3(ndc);
+    let pos = FixedPoint::snap(s.x, s.y)?;
+    Some(ScreenVertex {
+        pos,
+        depth: s.z.clamp(0.0, 1.0) as f32,
+        attr: v.attr.map(|a| a as f32),
+    })
+}
+
+/// Clips, projects and sets up one triangle, handing each resulting object to `emit`.
+fn emit_triangle(
+    t: &ModelTransform,
+    corners: [DVec3; 3],
+    attrs: [[f64; 3]; 3],
+    scratch: &mut ClipScratch,
+    stats: &mut GeometryStats,
+    mut emit: impl FnMut(ObjectSetup),
+) {
+    let input = [0, 1, 2].map(|k| to_clip(t, corners[k], attrs[k]));
+    let polygon: &[ClipVertex] = if clip::all_inside(&input, t.guard) {
+        &input
+    } else {
+        stats.clipped += 1;
+        clip::clip_polygon(&input, t.guard, &mut scratch.polygon);
+        &scratch.polygon
+    };
+    if polygon.len() < 3 {
+        stats.culled += 1;
+        return;
+    }
+    let screen: Option<Vec<ScreenVertex>> = polygon.iter().map(|v| to_screen(t, v)).collect();
+    let Some(screen) = screen else {
+        stats.culled += 1;
+        return;
+    };
+    // Fan from the first vertex: a convex polygon's fan covers it exactly once.
+    let mut any = false;
+    for k in 1..screen.len() - 1 {
+        let primitive = TrianglePrimitive {
+            vertices: [screen[0], screen[k], screen[k + 1]],
+        };
+        match primitive.setup() {
+            Some(setup) if !setup.pixels.intersect(&t.screen).is_empty() => {
+                emit(setup);
+                any = true;
+            }
+            Some(_) => {}
+            None => {}
+        }
+    }
+    if !any {
+        // Distinguish "no area" from "not on screen" for the statistics.
+        let area_free = (1..screen.len() - 1).all(|k| {
+            crate::opp::fixed::doubled_area([screen[0].pos, screen[k].pos, screen[k + 1].pos]) == 0
+        });
+        if area_free {
+            stats.degenerate += 1;
+        } else {
+            stats.culled += 1;
+        }
+    }
+}
+
+/// Clips, projects and sets up one vector.
+fn emit_vector(
+    t: &ModelTransform,
+    ends: [DVec3; 2],
+    colour: [f64; 3],
+    width_px: f32,
+    stats: &mut GeometryStats,
+    mut emit: impl FnMut(ObjectSetup),
+) {
+    let mut a = to_clip(t, ends[0], colour);
+    let mut b = to_clip(t, ends[1], colour);
+    // Clip the segment against the same planes, parametrically.
+    let distances = |c: DVec4| {
+        [
+            c.z + c.w,
+            c.w - c.z,
+            t.guard * c.w - c.x,
+            t.guard * c.w + c.x,
+            t.guard * c.w - c.y,
+            t.guard * c.w + c.y,
+        ]
+    };
+    let (da, db) = (distances(a.clip), distances(b.clip));
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    for k in 0..6 {
+        if da[k] < 0.0 && db[k] < 0.0 {
+            stats.culled += 1;
+            return;
+        }
+        if da[k] < 0.0 {
+            t0 = t0.max(da[k] / (da[k] - db[k]));
+        } else if db[k] < 0.0 {
+            t1 = t1.min(da[k] / (da[k] - db[k]));
+        }
+    }
+    if t0 > t1 {
+        stats.culled += 1;
+        return;
+    }
+    if t0 > 0.0 || t1 < 1.0 {
+        stats.clipped += 1;
+        let (ca, cb) = (a.clip, b.clip);
+        a.clip = ca + (cb - ca) * t0;
+        b.clip = ca + (cb - ca) * t1;
+    }
+    let (Some(sa), Some(sb)) = (to_screen(t, &a), to_screen(t, &b)) else {
+        stats.culled += 1;
+        return;
+    };
+    match (VectorPrimitive {
+        ends: [sa, sb],
+        width_px,
+    })
+    .setup()
+    {
+        Some(setup) if !setup.pixels.intersect(&t.screen).is_empty() => emit(setup),
+        Some(_) => stats.culled += 1,
+        None => stats.degenerate += 1,
+    }
+}

@@ -1,0 +1,104 @@
+//! Coverage calculation (§4.5): is a pixel covered by an object not at all, partially or
+//! completely?
+//!
+//! In: an object's registers and its edge distances at the pixel centre. Out: a
+//! [`Coverage`] class. Every classifier here is *good-natured*: it never says `None` when a
+//! subpixel of the object is covered, and never `Full` unless all 64 are. They differ in how
+//! many *false partials* they produce — pixels called partial that are really empty or
+//! full — which only lengthen the lists.
+
+use super::fixed::{SubpixelMask, PIXEL, SUBPIXEL};
+use super::primitive::{ObjectSetup, MAX_EDGES};
+use crate::filter::mask::object_mask;
+use crate::scene::ClassifierKind;
+
+/// The degree to which an object covers a pixel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Coverage {
+    None,
+    Partial,
+    Full,
+}
+
+impl Coverage {
+    /// The class the exact subpixel mask implies.
+    pub fn of_mask(mask: SubpixelMask) -> Coverage {
+        if mask.is_empty() {
+            Coverage::None
+        } else if mask.is_full() {
+            Coverage::Full
+        } else {
+            Coverage::Partial
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Coverage::None => "none",
+            Coverage::Partial => "partial",
+            Coverage::Full => "full",
+        }
+    }
+}
+
+/// Classifies pixel `(i, j)` whose edge distances at the centre are `d`.
+#[inline]
+pub fn classify(
+    kind: ClassifierKind,
+    setup: &ObjectSetup,
+    i: i32,
+    j: i32,
+    d: &[i64; MAX_EDGES],
+) -> Coverage {
+    match kind {
+        ClassifierKind::Grown => grown(setup, d),
+        ClassifierKind::Refined => refined(setup, i, j, d),
+        ClassifierKind::Exact => Coverage::of_mask(object_mask(setup, d)),
+    }
+}
+
+/// The paper's grown triangle: every line pushed out by half the pixel diagonal, and the
+/// pixel centre tested against it; `Full` when the centre is inside the triangle shrunk by
+/// the same amount.
+#[inline]
+pub fn grown(setup: &ObjectSetup, d: &[i64; MAX_EDGES]) -> Coverage {
+    let mut full = true;
+    for (k, &dk) in d.iter().enumerate() {
+        let g = setup.grow[k];
+        if dk + g < 0 {
+            return Coverage::None;
+        }
+        full &= dk - g >= 0;
+    }
+    if full {
+        Coverage::Full
+    } else {
+        Coverage::Partial
+    }
+}
+
+/// Refined: each line tested against the box of the pixel's subpixel centres (its extreme
+/// value over that box, `d ± (|a| + |b|)·112`), and the box tested against the object's
+/// bounding box, which removes the grown triangle's false partials beyond acute corners.
+#[inline]
+pub fn refined(setup: &ObjectSetup, i: i32, j: i32, d: &[i64; MAX_EDGES]) -> Coverage {
+    let (lo, hi) = setup.bounds;
+    let first = |p: i32| p as i64 * PIXEL + SUBPIXEL / 2;
+    let last = |p: i32| p as i64 * PIXEL + PIXEL - SUBPIXEL / 2;
+    if last(i) < lo.x || first(i) > hi.x || last(j) < lo.y || first(j) > hi.y {
+        return Coverage::None;
+    }
+    let mut full = true;
+    for (k, &dk) in d.iter().enumerate() {
+        let reach = setup.edges[k].subpixel_reach();
+        if dk + reach < 0 {
+            return Coverage::None;
+        }
+        full &= dk - reach >= 0;
+    }
+    if full {
+        Coverage::Full
+    } else {
+        Coverage::Partial
+    }
+}

@@ -1,0 +1,59 @@
+//! The object processor pipeline (§4): scan conversion, depth and normal interpolation,
+//! coverage classification and the comparator that builds each pixel's depth-sorted list.
+//!
+//! In: the [`ObjectSetup`]s (OP registers) the geometry processor loaded. Out: per pixel, a
+//! list of [`Entry`]s obeying the list rule of [`comparator`]. The functions here are what
+//! one object processor does for one pixel; the renderer and the cycle-level simulator
+//! schedule them differently and get the same lists.
+
+pub mod comparator;
+pub mod coverage;
+pub mod fixed;
+pub mod primitive;
+
+pub use comparator::{Entry, ObjectId};
+pub use coverage::Coverage;
+pub use fixed::SubpixelMask;
+pub use primitive::{ObjectSetup, PixelRect, PrimitiveKind, MAX_EDGES};
+
+use crate::scene::ClassifierKind;
+use fixed::PIXEL;
+
+/// The edge distances of pixel `(i, j)`'s centre.
+#[inline]
+pub fn distances_at(setup: &ObjectSetup, i: i32, j: i32) -> [i64; MAX_EDGES] {
+    setup.edges.map(|e| e.at_pixel_centre(i, j))
+}
+
+/// One step right along a scanline: the incremental update of the distances (§4.4).
+#[inline]
+pub fn step_right(setup: &ObjectSetup, d: &mut [i64; MAX_EDGES]) {
+    for (dk, e) in d.iter_mut().zip(&setup.edges) {
+        *dk += e.a * PIXEL;
+    }
+}
+
+/// What the object processor holding `setup` emits for pixel `(i, j)`, whose centre
+/// distances are `d`: `None` if the object does not cover the pixel.
+#[inline]
+pub fn object_processor(
+    object: ObjectId,
+    setup: &ObjectSetup,
+    classifier: ClassifierKind,
+    i: i32,
+    j: i32,
+    d: &[i64; MAX_EDGES],
+) -> Option<Entry> {
+    let coverage = coverage::classify(classifier, setup, i, j, d);
+    if coverage == Coverage::None {
+        return None;
+    }
+    let (x, y) = (i as f32 + 0.5, j as f32 + 0.5);
+    Some(Entry {
+        object,
+        coverage,
+        depth: setup.depth.eval(x, y),
+        attr: setup.attr.map(|p| p.eval(x, y)),
+        distances: *d,
+    })
+}

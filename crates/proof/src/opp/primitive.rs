@@ -1,0 +1,301 @@
+//! Primitive processors: the part of an object processor that depends on the primitive type
+//! (§4.3). Each loads the OP's registers — bounding lines in normal form, the depth plane,
+//! the attribute planes and the bounding box — from one snapped screen-space primitive.
+//!
+//! In: a [`TrianglePrimitive`] or [`VectorPrimitive`] from the geometry processor. Out: an
+//! [`ObjectSetup`]. Everything after setup — scan conversion by incremental edge distances,
+//! classification, interpolation, the comparator — is the same for every primitive type,
+//! because every primitive is described by up to [`MAX_EDGES`] bounding lines (§4.4: "vectors
+//! are described like triangles"). A new primitive type is a new processor here and nothing
+//! else.
+
+use super::fixed::{doubled_area, Edge, FixedPoint, HALF_PIXEL, PIXEL};
+
+/// Bounding lines per object. Triangles use three; the fourth is `E ≡ 0` (always inside).
+pub const MAX_EDGES: usize = 4;
+
+/// The kinds of primitive an object processor can hold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum PrimitiveKind {
+    Triangle,
+    Vector,
+}
+
+/// A linear function of the screen position in pixels, kept relative to a reference point
+/// so that large coordinates do not cost precision: `v(x, y) = v0 + dx (x − x0) + dy (y − y0)`.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Plane {
+    pub x0: f32,
+    pub y0: f32,
+    pub v0: f32,
+    pub dx: f32,
+    pub dy: f32,
+}
+
+impl Plane {
+    pub fn constant(v: f32) -> Plane {
+        Plane {
+            v0: v,
+            ..Plane::default()
+        }
+    }
+
+    /// The value at screen position `(x, y)` (pixels).
+    #[inline]
+    pub fn eval(&self, x: f32, y: f32) -> f32 {
+        self.v0 + self.dx * (x - self.x0) + self.dy * (y - self.y0)
+    }
+
+    /// The plane through three points `(x, y, v)`; `None` if they are collinear in `(x, y)`.
+    pub fn through(p: [(f64, f64, f64); 3]) -> Option<Plane> {
+        let (x0, y0, v0) = p[0];
+        let (ux, uy, uv) = (p[1].0 - x0, p[1].1 - y0, p[1].2 - v0);
+        let (wx, wy, wv) = (p[2].0 - x0, p[2].1 - y0, p[2].2 - v0);
+        let det = ux * wy - uy * wx;
+        if det == 0.0 {
+            return None;
+        }
+        let dx = (uv * wy - uy * wv) / det;
+        let dy = (ux * wv - uv * wx) / det;
+        Some(Plane {
+            x0: x0 as f32,
+            y0: y0 as f32,
+            v0: v0 as f32,
+            dx: dx as f32,
+            dy: dy as f32,
+        })
+    }
+
+    /// The plane that is `v0` at `(x0, y0)` and changes only along `(ux, uy)`, reaching
+    /// `v1` at the other end of that vector.
+    pub fn along(x0: f64, y0: f64, v0: f64, ux: f64, uy: f64, v1: f64) -> Plane {
+        let len2 = ux * ux + uy * uy;
+        let k = if len2 > 0.0 { (v1 - v0) / len2 } else { 0.0 };
+        Plane {
+            x0: x0 as f32,
+            y0: y0 as f32,
+            v0: v0 as f32,
+            dx: (k * ux) as f32,
+            dy: (k * uy) as f32,
+        }
+    }
+}
+
+/// A rectangle of pixels, `x0..x1 × y0..y1` (exclusive ends).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub struct PixelRect {
+    pub x0: i32,
+    pub y0: i32,
+    pub x1: i32,
+    pub y1: i32,
+}
+
+impl PixelRect {
+    pub fn is_empty(&self) -> bool {
+        self.x0 >= self.x1 || self.y0 >= self.y1
+    }
+
+    pub fn intersect(&self, o: &PixelRect) -> PixelRect {
+        PixelRect {
+            x0: self.x0.max(o.x0),
+            y0: self.y0.max(o.y0),
+            x1: self.x1.min(o.x1),
+            y1: self.y1.min(o.y1),
+        }
+    }
+
+    pub fn area(&self) -> u64 {
+        if self.is_empty() {
+            0
+        } else {
+            (self.x1 - self.x0) as u64 * (self.y1 - self.y0) as u64
+        }
+    }
+}
+
+/// The registers of an object processor holding one object.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectSetup {
+    pub kind: PrimitiveKind,
+    /// Bounding lines; `E ≥ 0` on all of them is inside.
+    pub edges: [Edge; MAX_EDGES],
+    /// Per edge, how far the paper's grown-triangle classifier pushes the line out (half the
+    /// pixel diagonal, in the edge's scaled units, rounded up).
+    pub grow: [i64; MAX_EDGES],
+    /// Fixed-point bounding box of the primitive (min and max corner).
+    pub bounds: (FixedPoint, FixedPoint),
+    /// Pixels whose area meets the bounding box (not clipped to the screen).
+    pub pixels: PixelRect,
+    /// `z/w` in `[0, 1]` over the screen.
+    pub depth: Plane,
+    /// The interpolated attribute: the normal (Phong) or the colour (Gouraud and the rest).
+    pub attr: [Plane; 3],
+}
+
+/// A screen-space vertex as the geometry processor hands it on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScreenVertex {
+    pub pos: FixedPoint,
+    /// `z/w` mapped to `[0, 1]`.
+    pub depth: f32,
+    pub attr: [f32; 3],
+}
+
+/// What every primitive processor does: load the OP's registers, or refuse a primitive that
+/// covers no area on the grid.
+pub trait PrimitiveProcessor {
+    fn setup(&self) -> Option<ObjectSetup>;
+}
+
+/// A triangle (§4.4).
+pub struct TrianglePrimitive {
+    pub vertices: [ScreenVertex; 3],
+}
+
+/// A vector (line segment) of a given width in pixels: a thin rectangle with butt ends, so
+/// it covers `width × length`.
+pub struct VectorPrimitive {
+    pub ends: [ScreenVertex; 2],
+    pub width_px: f32,
+}
+
+/// Half the pixel diagonal in the scaled units of edge `(a, b)`: `|(a, b)| · 128 · √2`,
+/// rounded up with a unit to spare, so the grown classifier is never malicious.
+fn half_diagonal(e: &Edge) -> i64 {
+    let norm = ((e.a as f64).powi(2) + (e.b as f64).powi(2)).sqrt();
+    (norm * HALF_PIXEL as f64 * std::f64::consts::SQRT_2).ceil() as i64 + 1
+}
+
+fn pixel_rect(lo: FixedPoint, hi: FixedPoint) -> PixelRect {
+    PixelRect {
+        x0: lo.x.div_euclid(PIXEL) as i32,
+        y0: lo.y.div_euclid(PIXEL) as i32,
+        x1: hi.x.div_euclid(PIXEL) as i32 + 1,
+        y1: hi.y.div_euclid(PIXEL) as i32 + 1,
+    }
+}
+
+fn bounds_of(points: &[FixedPoint]) -> (FixedPoint, FixedPoint) {
+    let lo = FixedPoint {
+        x: points.iter().map(|p| p.x).min().unwrap_or(0),
+        y: points.iter().map(|p| p.y).min().unwrap_or(0),
+    };
+    let hi = FixedPoint {
+        x: points.iter().map(|p| p.x).max().unwrap_or(0),
+        y: points.iter().map(|p| p.y).max().unwrap_or(0),
+    };
+    (lo, hi)
+}
+
+fn grow_all(edges: &[Edge; MAX_EDGES]) -> [i64; MAX_EDGES] {
+    edges.map(|e| {
+        if e.a == 0 && e.b == 0 {
+            0
+        } else {
+            half_diagonal(&e)
+        }
+    })
+}
+
+fn px(v: &ScreenVertex) -> (f64, f64) {
+    v.pos.to_pixels()
+}
+
+impl PrimitiveProcessor for TrianglePrimitive {
+    fn setup(&self) -> Option<ObjectSetup> {
+        let mut v = self.vertices;
+        let area = doubled_area(v.map(|v| v.pos));
+        if area == 0 {
+            return None;
+        }
+        // Orient so that every edge function is positive inside.
+        if area < 0 {
+            v.swap(1, 2);
+        }
+        let p = v.map(|v| v.pos);
+        let edges = [
+            Edge::from_to(p[0], p[1]),
+            Edge::from_to(p[1], p[2]),
+            Edge::from_to(p[2], p[0]),
+            Edge::default(),
+        ];
+        let plane = |f: &dyn Fn(&ScreenVertex) -> f32| {
+            Plane::through(v.map(|v| (px(&v).0, px(&v).1, f(&v) as f64)))
+        };
+        let depth = plane(&|v| v.depth)?;
+        let attr = [
+            plane(&|v| v.attr[0])?,
+            plane(&|v| v.attr[1])?,
+            plane(&|v| v.attr[2])?,
+        ];
+        let bounds = bounds_of(&p);
+        Some(ObjectSetup {
+            kind: PrimitiveKind::Triangle,
+            edges,
+            grow: grow_all(&edges),
+            bounds,
+            pixels: pixel_rect(bounds.0, bounds.1),
+            depth,
+            attr,
+        })
+    }
+}
+
+impl PrimitiveProcessor for VectorPrimitive {
+    fn setup(&self) -> Option<ObjectSetup> {
+        let [s, e] = self.ends;
+        let (p, q) = (s.pos, e.pos);
+        let (dx, dy) = (q.x - p.x, q.y - p.y);
+        if dx == 0 && dy == 0 {
+            return None;
+        }
+        let length = ((dx as f64).powi(2) + (dy as f64).powi(2)).sqrt();
+        // Side lines at ±width/2: E_side = ±cross(D, X − P) + (width/2)·|D|, in units.
+        let half = (self.width_px as f64 * 0.5 * PIXEL as f64 * length).round() as i64;
+        if half <= 0 {
+            return None;
+        }
+        let edges = [
+            Edge::through(p, -dy, dx, half),
+            Edge::through(p, dy, -dx, half),
+            Edge::through(p, dx, dy, 0),
+            Edge::through(q, -dx, -dy, 0),
+        ];
+        // The rectangle's corners bound it; half-width offset perpendicular to D.
+        let (nx, ny) = (-(dy as f64) / length, dx as f64 / length);
+        let w = self.width_px as f64 * 0.5 * PIXEL as f64;
+        let corners: Vec<FixedPoint> = [p, q]
+            .iter()
+            .flat_map(|c| {
+                [-1.0, 1.0].map(|sgn| FixedPoint {
+                    x: (c.x as f64 + sgn * w * nx).round() as i64,
+                    y: (c.y as f64 + sgn * w * ny).round() as i64,
+                })
+            })
+            .collect();
+        let (lo, hi) = bounds_of(&corners);
+        // Rounding the corners may lose a unit: widen the box by one.
+        let bounds = (
+            FixedPoint {
+                x: lo.x - 1,
+                y: lo.y - 1,
+            },
+            FixedPoint {
+                x: hi.x + 1,
+                y: hi.y + 1,
+            },
+        );
+        let (x0, y0) = px(&s);
+        let (x1, y1) = px(&e);
+        let along = |a: f32, b: f32| Plane::along(x0, y0, a as f64, x1 - x0, y1 - y0, b as f64);
+        Some(ObjectSetup {
+            kind: PrimitiveKind::Vector,
+            edges,
+            grow: grow_all(&edges),
+            bounds,
+            pixels: pixel_rect(bounds.0, bounds.1),
+            depth: along(s.depth, e.depth),
+            attr: [0, 1, 2].map(|k| along(s.attr[k], e.attr[k])),
+        })
+    }
+}

@@ -1,0 +1,390 @@
+//! The renderer: schedules the stages over the frame in tiles, on all cores.
+//!
+//! In: a [`Scene`] (or a [`FrameSetup`] from the geometry processor). Out: the
+//! [`FrameBuffer`] and [`FrameStats`]. This module only schedules; every piece of math is a
+//! stage function ([`crate::opp`], [`crate::shade`], [`crate::filter`]).
+//!
+//! Objects are binned to 32×32-pixel tiles by their bounding boxes; each tile builds its
+//! pixels' lists object by object (stepping the edge distances incrementally along each
+//! scanline), then runs the filter stage's visibility pass, the shading stage on the entries
+//! that are still visible, and the filter. The tent filter reaches one pixel into the
+//! neighbours, so a tile also resolves a one-pixel apron around itself. Every pixel's list,
+//! colour and statistics are functions of that pixel alone (lists are built by an
+//! order-independent rule, sums run in a fixed order), so the frame is bit-identical for any
+//! thread count and tile size.
+//!
+//! Beyond the paper's list rule, the renderer stops walking a list once opaque entries in
+//! front cover all 64 subpixels: what lies behind cannot change the pixel, and is neither
+//! shaded nor filtered (counted as `entries_hidden`).
+
+use std::time::Instant;
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::filter::mask::{centre_inside, object_mask};
+use crate::filter::{box_filter, needs_neighbours, tent_contributions, tent_gather, Resolver};
+use crate::frame::FrameBuffer;
+use crate::geometry::{geometry_processor, FrameSetup};
+use crate::opp::comparator::{build_list, cuts_list};
+use crate::opp::coverage::classify;
+use crate::opp::{
+    distances_at, object_processor, step_right, Coverage, Entry, ObjectId, PixelRect, SubpixelMask,
+};
+use crate::scene::{FilterKind, Scene};
+use crate::shade::shade_entry;
+use crate::stats::FrameStats;
+
+/// Tile side in pixels.
+pub const TILE: i32 = 32;
+
+/// A renderer with its own thread pool.
+pub struct Renderer {
+    pool: rayon::ThreadPool,
+    threads: usize,
+}
+
+/// A rendered frame.
+pub struct Rendered {
+    pub frame: FrameBuffer,
+    pub stats: FrameStats,
+}
+
+impl Renderer {
+    /// `threads = 0` uses every core.
+    pub fn new(threads: usize) -> Renderer {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a thread pool can be built");
+        let threads = pool.current_num_threads();
+        Renderer { pool, threads }
+    }
+
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Geometry processor, then the pixel stages.
+    pub fn render(&self, scene: &Scene) -> Rendered {
+        let start = Instant::now();
+        let setup = self.pool.install(|| geometry_processor(scene));
+        let geometry_ms = ms(start);
+        let mut out = self.render_setup(&setup);
+        out.stats.time_ms.geometry = geometry_ms;
+        out.stats.time_ms.total = ms(start);
+        out
+    }
+
+    /// The pixel stages for a frame the geometry processor has set up.
+    pub fn render_setup(&self, setup: &FrameSetup) -> Rendered {
+        let start = Instant::now();
+        let tiles = tiles(setup);
+        let bins = bin_objects(setup, &tiles);
+        let results: Vec<(Vec<Vec3>, FrameStats)> = self.pool.install(|| {
+            tiles
+                .par_iter()
+                .zip(bins.par_iter())
+                .map_init(TileScratch::default, |scratch, (tile, bin)| {
+                    render_tile(setup, *tile, bin, scratch)
+                })
+                .collect()
+        });
+        let mut frame = FrameBuffer::new(setup.width, setup.height, setup.background);
+        let mut stats = FrameStats {
+            width: setup.width,
+            height: setup.height,
+            threads: self.threads,
+            geometry: setup.stats.clone(),
+            ..FrameStats::default()
+        };
+        for (tile, (pixels, tile_stats)) in tiles.iter().zip(&results) {
+            let w = (tile.x1 - tile.x0) as usize;
+            for (row, y) in (tile.y0..tile.y1).enumerate() {
+                let dst = y as usize * setup.width as usize + tile.x0 as usize;
+                frame.pixels[dst..dst + w].copy_from_slice(&pixels[row * w..(row + 1) * w]);
+            }
+            stats.add_counts(tile_stats);
+        }
+        stats.finish();
+        stats.time_ms.total = ms(start);
+        Rendered { frame, stats }
+    }
+}
+
+fn ms(start: Instant) -> f64 {
+    start.elapsed().as_secs_f64() * 1e3
+}
+
+/// Renders with every core: the library's one-call entry point.
+pub fn render(scene: &Scene) -> Rendered {
+    Renderer::new(0).render(scene)
+}
+
+fn tiles(setup: &FrameSetup) -> Vec<PixelRect> {
+    let (w, h) = (setup.width as i32, setup.height as i32);
+    let mut out = Vec::new();
+    for y0 in (0..h).step_by(TILE as usize) {
+        for x0 in (0..w).step_by(TILE as usize) {
+            out.push(PixelRect {
+                x0,
+                y0,
+                x1: (x0 + TILE).min(w),
+                y1: (y0 + TILE).min(h),
+            });
+        }
+    }
+    out
+}
+
+fn apron(setup: &FrameSetup) -> i32 {
+    i32::from(needs_neighbours(setup.filter))
+}
+
+/// Object ids per tile, in id order, for every object whose bounding box meets the tile or
+/// its apron.
+fn bin_objects(setup: &FrameSetup, tiles: &[PixelRect]) -> Vec<Vec<u32>> {
+    let columns = (setup.width as i32 + TILE - 1) / TILE;
+    let rows = (setup.height as i32 + TILE - 1) / TILE;
+    let a = apron(setup);
+    let mut bins = vec![Vec::new(); tiles.len()];
+    for (id, object) in setup.objects.iter().enumerate() {
+        let r = object.pixels;
+        let tx0 = ((r.x0 - a).max(0) / TILE).min(columns);
+        let ty0 = ((r.y0 - a).max(0) / TILE).min(rows);
+        let tx1 = ((r.x1 + a - 1).max(0) / TILE + 1).min(columns);
+        let ty1 = ((r.y1 + a - 1).max(0) / TILE + 1).min(rows);
+        for ty in ty0..ty1 {
+            for tx in tx0..tx1 {
+                bins[(ty * columns + tx) as usize].push(id as u32);
+            }
+        }
+    }
+    bins
+}
+
+/// Per-thread buffers, reused from tile to tile so pixels allocate nothing.
+#[derive(Default)]
+struct TileScratch {
+    lists: Vec<Vec<Entry>>,
+    /// Per pixel, the (depth, id) of the closest opaque `Full` entry so far: anything behind
+    /// it is off the list already.
+    cut: Vec<(f32, u32)>,
+    /// The entries the filter can see, flat, with their masks; `visible_start[p]` is where
+    /// pixel `p`'s begin.
+    visible: Vec<(Entry, SubpixelMask)>,
+    visible_start: Vec<usize>,
+    colours: Vec<Vec3>,
+    contributions: Vec<[Vec3; 9]>,
+    resolver: Resolver,
+}
+
+fn render_tile(
+    setup: &FrameSetup,
+    tile: PixelRect,
+    bin: &[u32],
+    s: &mut TileScratch,
+) -> (Vec<Vec3>, FrameStats) {
+    let mut stats = FrameStats::default();
+    let a = apron(setup);
+    let ext = PixelRect {
+        x0: tile.x0 - a,
+        y0: tile.y0 - a,
+        x1: tile.x1 + a,
+        y1: tile.y1 + a,
+    }
+    .intersect(&setup.screen());
+    let ew = (ext.x1 - ext.x0) as usize;
+    let n = ext.area() as usize;
+    let index = |i: i32, j: i32| (j - ext.y0) as usize * ew + (i - ext.x0) as usize;
+    let in_tile = |i: i32, j: i32| i >= tile.x0 && i < tile.x1 && j >= tile.y0 && j < tile.y1;
+
+    // Object processor pipeline: each object's pixels, then the list rule per pixel.
+    let t = Instant::now();
+    if s.lists.len() < n {
+        s.lists.resize_with(n, Vec::new);
+    }
+    s.lists[..n].iter_mut().for_each(Vec::clear);
+    s.cut.clear();
+    s.cut.resize(n, (f32::INFINITY, u32::MAX));
+    for &id in bin {
+        let object = &setup.objects[id as usize];
+        let r = object.pixels.intersect(&ext);
+        if r.is_empty() {
+            continue;
+        }
+        let opaque = setup.luts.objects[id as usize].opaque;
+        for j in r.y0..r.y1 {
+            let mut d = distances_at(object, r.x0, j);
+            for i in r.x0..r.x1 {
+                let counted = in_tile(i, j);
+                if let Some(entry) =
+                    object_processor(ObjectId(id), object, setup.classifier, i, j, &d)
+                {
+                    if counted {
+                        match entry.coverage {
+                            Coverage::Full => stats.coverage.full += 1,
+                            _ => stats.coverage.partial += 1,
+                        }
+                    }
+                    let p = index(i, j);
+                    let key = (entry.depth, id);
+                    if !behind(key, s.cut[p]) {
+                        if cuts_list(&entry, opaque) {
+                            s.cut[p] = key;
+                        }
+                        s.lists[p].push(entry);
+                    }
+                } else if counted {
+                    stats.coverage.none += 1;
+                }
+                step_right(object, &mut d);
+            }
+        }
+    }
+    for j in ext.y0..ext.y1 {
+        for i in ext.x0..ext.x1 {
+            let list = &mut s.lists[index(i, j)];
+            build_list(list, |o| setup.luts.is_opaque(o));
+            if in_tile(i, j) {
+                stats.count_list(list.len());
+            }
+        }
+    }
+    stats.time_ms.opp = ms(t);
+
+    // Filter stage, visibility pass: which entries can still be seen, with their masks.
+    let t = Instant::now();
+    s.visible.clear();
+    s.visible_start.clear();
+    for j in ext.y0..ext.y1 {
+        for i in ext.x0..ext.x1 {
+            s.visible_start.push(s.visible.len());
+            let list = &s.lists[index(i, j)];
+            let mut open = SubpixelMask::FULL;
+            let mut walked = 0;
+            for entry in list {
+                walked += 1;
+                let mask = entry_mask(setup, entry);
+                if !(mask & open).is_empty() {
+                    s.visible.push((*entry, mask));
+                    if setup.luts.is_opaque(entry.object) {
+                        open = open & !mask;
+                    }
+                }
+                if open.is_empty() {
+                    break;
+                }
+            }
+            if in_tile(i, j) {
+                stats.entries_hidden += (list.len() - walked) as u64;
+            }
+        }
+    }
+    s.visible_start.push(s.visible.len());
+    stats.time_ms.filter = ms(t);
+
+    // Shading stage: the visible entries.
+    let t = Instant::now();
+    s.colours.clear();
+    let mut p = 0;
+    for j in ext.y0..ext.y1 {
+        for i in ext.x0..ext.x1 {
+            let range = s.visible_start[p]..s.visible_start[p + 1];
+            for (entry, _) in &s.visible[range.clone()] {
+                s.colours
+                    .push(shade_entry(&setup.shading, &setup.luts, entry, i, j));
+            }
+            if in_tile(i, j) {
+                stats.entries_shaded += range.len() as u64;
+            }
+            p += 1;
+        }
+    }
+    stats.time_ms.shading = ms(t);
+
+    // Filter stage: subpixel visibility and the filter.
+    let t = Instant::now();
+    let tw = (tile.x1 - tile.x0) as usize;
+    let mut out = vec![Vec3::ZERO; tile.area() as usize];
+    let tent = needs_neighbours(setup.filter);
+    if tent {
+        s.contributions.clear();
+    }
+    for p in 0..n {
+        s.resolver.reset();
+        for k in s.visible_start[p]..s.visible_start[p + 1] {
+            let (entry, mask) = &s.visible[k];
+            s.resolver
+                .add(*mask, s.colours[k], setup.luts.opacity(entry.object));
+        }
+        let fragments = s.resolver.finish(setup.background);
+        if tent {
+            s.contributions.push(tent_contributions(fragments));
+        } else {
+            let (i, j) = (ext.x0 + (p % ew) as i32, ext.y0 + (p / ew) as i32);
+            out[(j - tile.y0) as usize * tw + (i - tile.x0) as usize] = box_filter(fragments);
+        }
+    }
+    if tent {
+        for j in tile.y0..tile.y1 {
+            for i in tile.x0..tile.x1 {
+                let contributions = &s.contributions;
+                out[(j - tile.y0) as usize * tw + (i - tile.x0) as usize] =
+                    tent_gather(|dx, dy| {
+                        let (x, y) = (i + dx, j + dy);
+                        (x >= ext.x0 && x < ext.x1 && y >= ext.y0 && y < ext.y1)
+                            .then(|| &contributions[index(x, y)])
+                    });
+            }
+        }
+    }
+    stats.time_ms.filter += ms(t);
+    (out, stats)
+}
+
+#[inline]
+fn behind(key: (f32, u32), cut: (f32, u32)) -> bool {
+    key.0.total_cmp(&cut.0).then(key.1.cmp(&cut.1)).is_gt()
+}
+
+/// The subpixels an entry covers, as the filter stage sees them.
+#[inline]
+pub fn entry_mask(setup: &FrameSetup, entry: &Entry) -> SubpixelMask {
+    if setup.filter == FilterKind::Center {
+        return if centre_inside(&entry.distances) {
+            SubpixelMask::FULL
+        } else {
+            SubpixelMask::EMPTY
+        };
+    }
+    if entry.coverage == Coverage::Full {
+        return SubpixelMask::FULL;
+    }
+    object_mask(&setup.objects[entry.object.0 as usize], &entry.distances)
+}
+
+/// The paper's list for one pixel, built by asking every object directly (no tiles, no
+/// incremental stepping): the reference the tiled renderer and the simulator are tested
+/// against, and what `--pixel` prints.
+pub fn pixel_list(setup: &FrameSetup, i: i32, j: i32) -> Vec<Entry> {
+    let mut list: Vec<Entry> = setup
+        .objects
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| i >= o.pixels.x0 && i < o.pixels.x1 && j >= o.pixels.y0 && j < o.pixels.y1)
+        .filter_map(|(id, o)| {
+            object_processor(
+                ObjectId(id as u32),
+                o,
+                setup.classifier,
+                i,
+                j,
+                &distances_at(o, i, j),
+            )
+        })
+        .collect();
+    build_list(&mut list, |o| setup.luts.is_opaque(o));
+    let _ = classify;
+    list
+}

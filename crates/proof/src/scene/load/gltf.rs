@@ -1,0 +1,498 @@
+//! glTF 2.0: `.gltf` (JSON, buffers in `.bin` files beside it or in base64 `data:` URIs)
+//! and `.glb` (binary, buffer 0 in the file's BIN chunk).
+//!
+//! In: the bytes of the file (plus the external buffers it names). Out: one [`MeshPart`] per
+//! triangle primitive per node that shows it, in world coordinates: the default scene is
+//! walked (else every scene's root nodes, else — no scenes — every mesh untransformed), each
+//! node's world matrix being parent × local. Normals go through the inverse transpose; a
+//! mirroring transform (negative determinant) has its triangles' winding flipped so that
+//! they keep facing the same way. `kd`/`opacity` are the material's `baseColorFactor` (when
+//! the primitive names a material). Textures, skins, morph targets and cameras are ignored.
+//!
+//! Primitives of other modes (points, lines, strips, fans) are skipped; the count only shows
+//! in the error when nothing is left. Accessors are decoded here, not by the `gltf` crate's
+//! reader, which panics (debug assertions, overflow, `unreachable!`) on accessors of the
+//! wrong type, zero counts or bad strides: every offset, stride and index is checked.
+
+use std::borrow::Cow;
+use std::path::Path;
+
+use ::gltf::accessor::{DataType, Dimensions};
+use ::gltf::buffer::Source;
+use ::gltf::mesh::Mode;
+use ::gltf::{Accessor, Document, Gltf, Node, Primitive, Semantic};
+use glam::{Mat3, Mat4, Vec3};
+
+use super::checked;
+use crate::scene::{Mesh, MeshPart, SceneError};
+
+pub(super) fn load(path: &Path, bytes: &[u8]) -> Result<Vec<MeshPart>, SceneError> {
+    check_glb_header(path, bytes)?;
+    let gltf = Gltf::from_slice(bytes).map_err(|e| parse_error(path, bytes, e))?;
+    let buffers = Buffers::load(path, &gltf);
+    let instances = instances(&gltf.document)
+        .map_err(|(place, message)| SceneError::at(path, place, message))?;
+    let mut parts = Vec::new();
+    let mut skipped = 0;
+    for (mesh, world) in instances {
+        for primitive in mesh.primitives() {
+            if primitive.mode() != Mode::Triangles {
+                skipped += 1;
+                continue;
+            }
+            let place = format!("mesh {} primitive {}", mesh.index(), primitive.index());
+            let part = primitive_part(&primitive, world, &buffers)
+                .map_err(|message| SceneError::at(path, &place, message))?;
+            parts.push(checked(path, &place, part)?);
+        }
+    }
+    if parts.is_empty() && skipped > 0 {
+        return Err(SceneError::new(
+            path,
+            format!("no triangle primitives ({skipped} of other modes skipped)"),
+        ));
+    }
+    Ok(parts)
+}
+
+/// The `gltf` crate's GLB reader underflows on a header length below 12; check it first.
+fn check_glb_header(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
+    let is_glb_name = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    if !bytes.starts_with(b"glTF") {
+        return match is_glb_name {
+            true => Err(SceneError::at(
+                path,
+                "GLB header",
+                "no `glTF` magic: not a GLB file",
+            )),
+            // JSON, or garbage that the JSON parser will place.
+            false => Ok(()),
+        };
+    }
+    let Some(length) = bytes.get(8..12) else {
+        return Err(SceneError::at(
+            path,
+            "GLB header",
+            format!("truncated: {} bytes, a GLB header has 12", bytes.len()),
+        ));
+    };
+    let length = u32::from_le_bytes([length[0], length[1], length[2], length[3]]) as usize;
+    if length < 20 {
+        return Err(SceneError::at(
+            path,
+            "GLB header",
+            format!("length {length} is too small for a header and a JSON chunk"),
+        ));
+    }
+    if length > bytes.len() {
+        return Err(SceneError::at(
+            path,
+            "GLB header",
+            format!(
+                "truncated: the header says {length} bytes, the file has {}",
+                bytes.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn parse_error(path: &Path, bytes: &[u8], e: ::gltf::Error) -> SceneError {
+    match e {
+        ::gltf::Error::Binary(e) => SceneError::at(path, "GLB", format!("invalid GLB: {e}")),
+        ::gltf::Error::Deserialize(e) => {
+            let chunk = if bytes.starts_with(b"glTF") {
+                "JSON chunk "
+            } else {
+                ""
+            };
+            let place = format!("{chunk}line {}, column {}", e.line(), e.column());
+            let message = e.to_string();
+            let suffix = format!(" at line {} column {}", e.line(), e.column());
+            let message = message.strip_suffix(&suffix).unwrap_or(&message);
+            SceneError::at(path, place, format!("invalid glTF JSON: {message}"))
+        }
+        ::gltf::Error::Validation(errors) => match errors.first() {
+            Some((json_path, error)) => {
+                let more = match errors.len() {
+                    1 => String::new(),
+                    n => format!(" (and {} more problems)", n - 1),
+                };
+                SceneError::at(path, json_path.to_string(), format!("{error}{more}"))
+            }
+            None => SceneError::new(path, "invalid glTF"),
+        },
+        ::gltf::Error::Io(e) => SceneError::new(path, format!("cannot read: {e}")),
+        // The variants of the crate's `import` feature, should another crate turn it on.
+        #[allow(unreachable_patterns)]
+        e => SceneError::new(path, format!("invalid glTF: {e}")),
+    }
+}
+
+/// Nodes visited in one walk before the scene graph is deemed to explode (shared subtrees).
+const MAX_NODE_VISITS: usize = 1 << 20;
+
+/// Every mesh the document shows, with the world matrix of the node showing it.
+fn instances(doc: &Document) -> Result<Vec<(::gltf::Mesh<'_>, Mat4)>, (String, String)> {
+    let roots: Vec<Node> = match doc.default_scene() {
+        Some(scene) => scene.nodes().collect(),
+        None if doc.scenes().len() > 0 => doc.scenes().flat_map(|s| s.nodes()).collect(),
+        None => return Ok(doc.meshes().map(|m| (m, Mat4::IDENTITY)).collect()),
+    };
+    enum Visit<'a> {
+        Enter(Node<'a>, Mat4),
+        Leave(usize),
+    }
+    // Iterative, with the current path marked, so that a cycle is an error and not a stack
+    // overflow.
+    let mut on_path = vec![false; doc.nodes().len()];
+    let mut stack: Vec<Visit> = roots
+        .into_iter()
+        .rev()
+        .map(|n| Visit::Enter(n, Mat4::IDENTITY))
+        .collect();
+    let mut out = Vec::new();
+    let mut visits = 0;
+    while let Some(visit) = stack.pop() {
+        let (node, parent) = match visit {
+            Visit::Leave(i) => {
+                on_path[i] = false;
+                continue;
+            }
+            Visit::Enter(node, parent) => (node, parent),
+        };
+        let place = || format!("node {}", node.index());
+        if on_path[node.index()] {
+            return Err((place(), "the node is its own ancestor (cycle)".into()));
+        }
+        visits += 1;
+        if visits > MAX_NODE_VISITS {
+            return Err((place(), "scene graph too large (shared subtrees?)".into()));
+        }
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if let Some(mesh) = node.mesh() {
+            out.push((mesh, world));
+        }
+        on_path[node.index()] = true;
+        stack.push(Visit::Leave(node.index()));
+        let children: Vec<Node> = node.children().collect();
+        stack.extend(children.into_iter().rev().map(|c| Visit::Enter(c, world)));
+    }
+    Ok(out)
+}
+
+fn primitive_part(
+    primitive: &Primitive,
+    world: Mat4,
+    buffers: &Buffers,
+) -> Result<MeshPart, String> {
+    let positions = primitive
+        .get(&Semantic::Positions)
+        .ok_or("no POSITION attribute")?;
+    let positions = read_vec3(&positions, buffers, "POSITION")?;
+    let normals = match primitive.get(&Semantic::Normals) {
+        Some(a) => Some(read_vec3(&a, buffers, "NORMAL")?),
+        None => None,
+    };
+    if let Some(n) = &normals {
+        if n.len() != positions.len() {
+            return Err(format!(
+                "{} normals for {} positions",
+                n.len(),
+                positions.len()
+            ));
+        }
+    }
+    let indices = match primitive.indices() {
+        Some(a) => read_indices(&a, buffers)?,
+        None => (0..positions.len() as u32).collect(),
+    };
+    if indices.len() % 3 != 0 {
+        return Err(format!(
+            "{} vertex indices is not a whole number of triangles",
+            indices.len()
+        ));
+    }
+    let mirrored = world.determinant() < 0.0;
+    let triangles = indices
+        .chunks_exact(3)
+        .map(|t| match mirrored {
+            true => [t[0], t[2], t[1]],
+            false => [t[0], t[1], t[2]],
+        })
+        .collect();
+    let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
+    // A singular transform has no normal matrix: leave the normals to the geometry processor.
+    let normals = normals
+        .filter(|_| normal_matrix.is_finite())
+        .map(|ns| ns.into_iter().map(|n| normal_matrix * n).collect());
+    let material = primitive.material();
+    let factor = material
+        .index()
+        .map(|_| material.pbr_metallic_roughness().base_color_factor());
+    Ok(MeshPart {
+        mesh: Mesh {
+            positions: positions
+                .into_iter()
+                .map(|p| world.transform_point3(p))
+                .collect(),
+            normals,
+            triangles,
+            lines: Vec::new(),
+        },
+        kd: factor.map(|f| [f[0], f[1], f[2]]),
+        opacity: factor.map(|f| f[3]),
+    })
+}
+
+fn read_vec3(accessor: &Accessor, buffers: &Buffers, what: &str) -> Result<Vec<Vec3>, String> {
+    if (accessor.data_type(), accessor.dimensions()) != (DataType::F32, Dimensions::Vec3) {
+        return Err(format!(
+            "{what} accessor {} is {:?} {:?} (need F32 Vec3; quantized meshes are not supported)",
+            accessor.index(),
+            accessor.data_type(),
+            accessor.dimensions()
+        ));
+    }
+    let f = |b: &[u8], i: usize| {
+        f32::from_le_bytes([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]])
+    };
+    read_accessor(accessor, buffers, 12, |b| {
+        Vec3::new(f(b, 0), f(b, 1), f(b, 2))
+    })
+}
+
+fn read_indices(accessor: &Accessor, buffers: &Buffers) -> Result<Vec<u32>, String> {
+    let (size, decode): (usize, fn(&[u8]) -> u32) =
+        match (accessor.data_type(), accessor.dimensions()) {
+            (DataType::U8, Dimensions::Scalar) => (1, |b| b[0].into()),
+            (DataType::U16, Dimensions::Scalar) => (2, |b| u16::from_le_bytes([b[0], b[1]]).into()),
+            (DataType::U32, Dimensions::Scalar) => {
+                (4, |b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            }
+            (t, d) => {
+                return Err(format!(
+                    "index accessor {} is {t:?} {d:?} (need U8, U16 or U32 Scalar)",
+                    accessor.index()
+                ))
+            }
+        };
+    read_accessor(accessor, buffers, size, decode)
+}
+
+/// Accessors without a buffer view are zeros; more of them than this is taken as an attack.
+const MAX_VIEWLESS_COUNT: usize = 1 << 24;
+
+/// Decodes an accessor's `count` elements of `size` bytes each, sparse substitution included.
+fn read_accessor<T: Copy + Default>(
+    accessor: &Accessor,
+    buffers: &Buffers,
+    size: usize,
+    decode: impl Fn(&[u8]) -> T,
+) -> Result<Vec<T>, String> {
+    let what = format!("accessor {}", accessor.index());
+    let count = accessor.count();
+    let mut values = match accessor.view() {
+        Some(view) => {
+            let stride = view.stride().unwrap_or(size);
+            let bytes = view_bytes(&view, buffers)?;
+            strided(bytes, accessor.offset(), stride, size, count, &what)?
+                .map(&decode)
+                .collect()
+        }
+        None if count <= MAX_VIEWLESS_COUNT => vec![T::default(); count],
+        None => return Err(format!("{what}: {count} elements and no buffer view")),
+    };
+    if let Some(sparse) = accessor.sparse() {
+        let n = sparse.count();
+        let (indices, values_at) = (sparse.indices(), sparse.values());
+        let index_size = indices.index_type().size();
+        let index_bytes = view_bytes(&indices.view(), buffers)?;
+        let value_bytes = view_bytes(&values_at.view(), buffers)?;
+        let index_iter = strided(
+            index_bytes,
+            indices.offset(),
+            index_size,
+            index_size,
+            n,
+            &what,
+        )?;
+        let value_iter = strided(value_bytes, values_at.offset(), size, size, n, &what)?;
+        for (i, v) in index_iter.zip(value_iter) {
+            let i = i.iter().rev().fold(0usize, |acc, &b| acc << 8 | b as usize);
+            let slot = values
+                .get_mut(i)
+                .ok_or_else(|| format!("{what}: sparse index {i} out of range (0..{count})"))?;
+            *slot = decode(v);
+        }
+    }
+    Ok(values)
+}
+
+/// The `count` element slices of `size` bytes, `stride` apart from `offset` on, all of them
+/// checked to lie inside `bytes`.
+fn strided<'b>(
+    bytes: &'b [u8],
+    offset: usize,
+    stride: usize,
+    size: usize,
+    count: usize,
+    what: &str,
+) -> Result<impl Iterator<Item = &'b [u8]> + 'b, String> {
+    if stride < size {
+        return Err(format!(
+            "{what}: stride {stride} is less than the element size {size}"
+        ));
+    }
+    let end = match count {
+        0 => Some(offset),
+        _ => stride
+            .checked_mul(count - 1)
+            .and_then(|s| s.checked_add(offset))
+            .and_then(|s| s.checked_add(size)),
+    };
+    match end {
+        Some(end) if end <= bytes.len() => {}
+        _ => {
+            return Err(format!(
+                "{what}: {count} elements of {size} bytes (stride {stride}, offset {offset}) \
+                 do not fit the buffer view's {} bytes",
+                bytes.len()
+            ))
+        }
+    }
+    Ok((0..count).map(move |i| &bytes[offset + i * stride..][..size]))
+}
+
+fn view_bytes<'b>(view: &::gltf::buffer::View, buffers: &'b Buffers) -> Result<&'b [u8], String> {
+    let data = buffers.get(view.buffer().index())?;
+    let start = view.offset();
+    start
+        .checked_add(view.length())
+        .and_then(|end| data.get(start..end))
+        .ok_or_else(|| {
+            format!(
+                "buffer view {} (offset {start}, length {}) exceeds buffer {} ({} bytes)",
+                view.index(),
+                view.length(),
+                view.buffer().index(),
+                data.len()
+            )
+        })
+}
+
+/// Each buffer's bytes, or why they could not be had; a buffer that no primitive uses
+/// (an image's, say) may fail without failing the load.
+struct Buffers<'a>(Vec<Result<Cow<'a, [u8]>, String>>);
+
+impl<'a> Buffers<'a> {
+    fn load(path: &Path, gltf: &'a Gltf) -> Buffers<'a> {
+        let blob = gltf.blob.as_deref();
+        Buffers(
+            gltf.document
+                .buffers()
+                .map(|b| buffer_bytes(path, &b, blob))
+                .collect(),
+        )
+    }
+
+    fn get(&self, index: usize) -> Result<&[u8], String> {
+        match self.0.get(index) {
+            Some(Ok(bytes)) => Ok(bytes),
+            Some(Err(message)) => Err(message.clone()),
+            None => Err(format!("no buffer {index}")),
+        }
+    }
+}
+
+fn buffer_bytes<'a>(
+    path: &Path,
+    buffer: &::gltf::Buffer,
+    blob: Option<&'a [u8]>,
+) -> Result<Cow<'a, [u8]>, String> {
+    let i = buffer.index();
+    let bytes = match buffer.source() {
+        Source::Bin => Cow::Borrowed(blob.ok_or_else(|| {
+            format!("buffer {i} is the GLB binary chunk, which the file does not have")
+        })?),
+        Source::Uri(uri) if uri.starts_with("data:") => {
+            Cow::Owned(data_uri(uri).map_err(|m| format!("buffer {i}: {m}"))?)
+        }
+        Source::Uri(uri) if uri.contains("://") => {
+            return Err(format!("buffer {i}: `{uri}` is not a local file"))
+        }
+        Source::Uri(uri) => {
+            let name = percent_decoded(uri).map_err(|m| format!("buffer {i}: {m}"))?;
+            let file = path.parent().unwrap_or(Path::new("")).join(name);
+            Cow::Owned(
+                std::fs::read(&file)
+                    .map_err(|e| format!("buffer {i}: cannot read `{}`: {e}", file.display()))?,
+            )
+        }
+    };
+    if bytes.len() < buffer.length() {
+        return Err(format!(
+            "buffer {i} has {} bytes, its byteLength says {}",
+            bytes.len(),
+            buffer.length()
+        ));
+    }
+    Ok(bytes)
+}
+
+/// The payload of a base64 `data:` URI (`data:[type];base64,PAYLOAD`).
+fn data_uri(uri: &str) -> Result<Vec<u8>, String> {
+    let (meta, payload) = uri.split_once(',').ok_or("`data:` URI without a `,`")?;
+    if !meta.ends_with(";base64") {
+        return Err("`data:` URI that is not base64".into());
+    }
+    base64(payload)
+}
+
+/// Standard (or URL-safe) base64; padding optional. Small enough not to need a crate.
+fn base64(text: &str) -> Result<Vec<u8>, String> {
+    let mut out = Vec::with_capacity(text.len() / 4 * 3);
+    let (mut acc, mut bits) = (0u32, 0u32);
+    for (i, c) in text.bytes().enumerate() {
+        let v = match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' | b'-' => 62,
+            b'/' | b'_' => 63,
+            b'=' => break,
+            _ => return Err(format!("invalid base64 character at offset {i}")),
+        };
+        acc = (acc << 6) | u32::from(v);
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+            acc &= (1 << bits) - 1;
+        }
+    }
+    Ok(out)
+}
+
+/// A relative URI's `%XX` escapes decoded into a file name.
+fn percent_decoded(uri: &str) -> Result<String, String> {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let byte = uri
+                .get(i + 1..i + 3)
+                .and_then(|hex| u8::from_str_radix(hex, 16).ok())
+                .ok_or_else(|| format!("bad `%` escape in URI `{uri}`"))?;
+            out.push(byte);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).map_err(|_| format!("URI `{uri}` is not UTF-8 once decoded"))
+}

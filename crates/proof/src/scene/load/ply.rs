@@ -1,0 +1,322 @@
+//! PLY (Stanford polygon file), ascii and binary little/big endian.
+//!
+//! In: the bytes of a PLY file with a `vertex` element (`x y z` of any scalar type, optional
+//! `nx ny nz`) and a `face` element (a `vertex_indices` or `vertex_index` list of any integer
+//! type). Out: one [`MeshPart`], polygons fan-triangulated, with normals when the vertices
+//! carry all three of `nx ny nz`. Other elements and properties are read and dropped.
+//!
+//! Errors name the place: `line N` for the header; for the payload the element and its
+//! index (`face 12`), preceded by the line in ascii files (`line 20, face 12`).
+
+use std::path::Path;
+
+use glam::Vec3;
+use ply_rs_bw::parser::{ParseError, Parser, Reader};
+use ply_rs_bw::ply::{
+    ElementDef, Encoding, Header, Property, PropertyAccess, PropertyAccessResult, PropertyType,
+    ScalarType,
+};
+
+use super::checked;
+use crate::scene::{Mesh, MeshPart, SceneError};
+
+pub(super) fn load(path: &Path, bytes: &[u8]) -> Result<Vec<MeshPart>, SceneError> {
+    let mut reader = Reader::new(bytes);
+    let header = Parser::<Skipped>::new()
+        .read_header(&mut reader)
+        .map_err(|e| header_error(path, bytes, &e))?;
+    let layout = Layout::of(&header).map_err(|message| SceneError::at(path, "header", message))?;
+
+    let mut vertices: Vec<Vertex> = Vec::new();
+    let mut faces: Vec<Face> = Vec::new();
+    let mut faces_first_line = 0;
+    // Binary payloads have no lines to quote.
+    let ascii_bytes = if header.encoding == Encoding::Ascii {
+        bytes
+    } else {
+        &[]
+    };
+    for def in header.elements.values() {
+        // The reader counts one line per element, in binary files too.
+        let first_line = reader.line();
+        let result = match def.name.as_str() {
+            "vertex" => read_element(&mut reader, def, &header).map(|v| vertices = v),
+            "face" => {
+                faces_first_line = first_line;
+                read_element(&mut reader, def, &header).map(|f| faces = f)
+            }
+            _ => read_element::<Skipped>(&mut reader, def, &header).map(drop),
+        };
+        result.map_err(|e| {
+            let index = reader.line() - first_line;
+            let place = Place::new(header.encoding, reader.line(), &def.name, index);
+            SceneError::at(
+                path,
+                place.to_string(),
+                message_of(&e, ascii_bytes, reader.line()),
+            )
+        })?;
+    }
+
+    let mesh = Mesh {
+        positions: vertices.iter().map(|v| Vec3::from_array(v.p)).collect(),
+        normals: layout
+            .normals
+            .then(|| vertices.iter().map(|v| Vec3::from_array(v.n)).collect()),
+        triangles: triangulate(&faces, vertices.len()).map_err(|(i, message)| {
+            let place = Place::new(header.encoding, faces_first_line + i, "face", i);
+            SceneError::at(path, place.to_string(), message)
+        })?,
+        lines: Vec::new(),
+    };
+    let part = MeshPart {
+        mesh,
+        kd: None,
+        opacity: None,
+    };
+    Ok(vec![checked(path, "mesh", part)?])
+}
+
+/// What the header promises, checked before the payload is read.
+struct Layout {
+    normals: bool,
+}
+
+impl Layout {
+    fn of(header: &Header) -> Result<Layout, String> {
+        let vertex = header.elements.get("vertex").ok_or("no `vertex` element")?;
+        let scalar = |name: &str| {
+            matches!(
+                vertex.properties.get(name).map(|p| &p.data_type),
+                Some(PropertyType::Scalar(_))
+            )
+        };
+        if let Some(missing) = ["x", "y", "z"].into_iter().find(|&n| !scalar(n)) {
+            return Err(format!("`vertex` has no scalar property `{missing}`"));
+        }
+        if u32::try_from(vertex.count).is_err() {
+            return Err(format!("{} vertices is more than 2^32", vertex.count));
+        }
+        let face = header
+            .elements
+            .get("face")
+            .ok_or("no `face` element (point clouds are not meshes)")?;
+        let list = FACE_LISTS
+            .iter()
+            .find_map(|&n| face.properties.get(n))
+            .ok_or("`face` has no `vertex_indices` (or `vertex_index`) property")?;
+        match &list.data_type {
+            PropertyType::List(_, ScalarType::Float | ScalarType::Double) => Err(format!(
+                "`face` property `{}` is a list of floats (need integers)",
+                list.name
+            )),
+            PropertyType::List(..) => Ok(Layout {
+                normals: ["nx", "ny", "nz"].into_iter().all(scalar),
+            }),
+            PropertyType::Scalar(_) => {
+                Err(format!("`face` property `{}` is not a list", list.name))
+            }
+        }
+    }
+}
+
+/// The names a face's vertex list goes by in the wild.
+const FACE_LISTS: [&str; 2] = ["vertex_indices", "vertex_index"];
+
+fn read_element<E: PropertyAccess>(
+    reader: &mut Reader<&[u8]>,
+    def: &ElementDef,
+    header: &Header,
+) -> Result<Vec<E>, ParseError> {
+    Parser::<E>::new().read_payload_for_element(reader, def, header)
+}
+
+/// Fans each face into triangles; the error is the face's index and what is wrong with it.
+fn triangulate(faces: &[Face], vertex_count: usize) -> Result<Vec<[u32; 3]>, (usize, String)> {
+    let mut triangles = Vec::with_capacity(faces.len());
+    for (i, face) in faces.iter().enumerate() {
+        let f = &face.0;
+        if f.len() < 3 {
+            return Err((
+                i,
+                format!("face with {} vertices (need at least 3)", f.len()),
+            ));
+        }
+        if let Some(&bad) = f.iter().find(|&&v| v < 0 || v >= vertex_count as i64) {
+            return Err((
+                i,
+                format!("vertex index {bad} out of range (0..{vertex_count})"),
+            ));
+        }
+        let v = |k: usize| f[k] as u32;
+        triangles.extend((1..f.len() - 1).map(|k| [v(0), v(k), v(k + 1)]));
+    }
+    Ok(triangles)
+}
+
+/// Where an element is: its line in ascii files (binary ones have no lines), its index.
+struct Place<'a> {
+    line: Option<usize>,
+    element: &'a str,
+    index: usize,
+}
+
+impl<'a> Place<'a> {
+    fn new(encoding: Encoding, line: usize, element: &'a str, index: usize) -> Self {
+        Place {
+            line: (encoding == Encoding::Ascii).then_some(line),
+            element,
+            index,
+        }
+    }
+}
+
+impl std::fmt::Display for Place<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if let Some(line) = self.line {
+            write!(f, "line {line}, ")?;
+        }
+        write!(f, "{} {}", self.element, self.index)
+    }
+}
+
+fn header_error(path: &Path, bytes: &[u8], e: &ParseError) -> SceneError {
+    let text = e.to_string();
+    // The rest of a header error's message is a dump of the header grammar.
+    let summary = strip_line(e, &text)
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .trim();
+    let Some(line) = e.line() else {
+        return SceneError::at(path, "header", summary);
+    };
+    let message = match line_text(bytes, line) {
+        Some(t) if summary.starts_with("Couldn't parse line") => {
+            format!("`{t}` is not a PLY header line")
+        }
+        Some(t) if summary.starts_with("Expected magic number") => {
+            format!("`{t}` is not the PLY magic `ply`: not a PLY file")
+        }
+        _ => summary.to_string(),
+    };
+    SceneError::at(path, format!("line {line}"), message)
+}
+
+/// The message without the `Line N: ` prefix that `ply-rs` puts before it.
+fn strip_line<'t>(e: &ParseError, text: &'t str) -> &'t str {
+    match e.line() {
+        Some(n) => text.strip_prefix(&format!("Line {n}: ")).unwrap_or(text),
+        None => text,
+    }
+}
+
+/// A one-line account of a parser error. `ply-rs` nests its messages (`Couldn't read element
+/// line.` / `String: '…'` / `Error: …`, down to parser-generator dumps); this keeps the
+/// outermost summary, the offending text of line `line` (0: none) and the innermost cause.
+fn message_of(e: &ParseError, bytes: &[u8], line: usize) -> String {
+    let text = e.to_string();
+    let text = strip_line(e, &text);
+    let summary = text.lines().next().unwrap_or_default().trim();
+    if summary.contains("end of file") {
+        return summary.to_string();
+    }
+    let cause = text
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("Error: "))
+        .last()
+        .map(
+            |c| match c.contains(" {") || c.contains("expected one of") {
+                // A `Debug` dump of a grammar or number-parsing error.
+                true => "a value is not a number of the declared type",
+                false => c.trim_end_matches([',', ' ']),
+            },
+        );
+    let what = match line_text(bytes, line) {
+        Some(l) if summary.starts_with("Couldn't") => format!("cannot read `{l}`"),
+        _ => summary.trim_end_matches('.').to_string(),
+    };
+    match cause {
+        Some(cause) => format!("{what}: {cause}"),
+        None => what,
+    }
+}
+
+/// Line `n` (1-based) of the file, when it is short printable text.
+fn line_text(bytes: &[u8], n: usize) -> Option<&str> {
+    let line = bytes.split(|&b| b == b'\n').nth(n.checked_sub(1)?)?;
+    let line = std::str::from_utf8(line).ok()?.trim();
+    (!line.is_empty() && line.len() <= 80 && !line.chars().any(char::is_control)).then_some(line)
+}
+
+/// A vertex: position and normal, whatever scalar type the file stores them in.
+struct Vertex {
+    p: [f32; 3],
+    n: [f32; 3],
+}
+
+impl PropertyAccess for Vertex {
+    fn new() -> Self {
+        Vertex {
+            p: [0.0; 3],
+            n: [0.0; 3],
+        }
+    }
+
+    fn set_property(&mut self, name: &str, property: Property) -> PropertyAccessResult {
+        let slot = match name {
+            "x" => &mut self.p[0],
+            "y" => &mut self.p[1],
+            "z" => &mut self.p[2],
+            "nx" => &mut self.n[0],
+            "ny" => &mut self.n[1],
+            "nz" => &mut self.n[2],
+            _ => return PropertyAccessResult::Ignored,
+        };
+        match property.to_f32_lossy() {
+            Some(value) => {
+                *slot = value;
+                PropertyAccessResult::Set
+            }
+            // A list where a coordinate should be; the header check keeps it from happening.
+            None => PropertyAccessResult::UnsupportedType,
+        }
+    }
+}
+
+/// A face: its vertex indices, widened so that negative ones can be reported.
+struct Face(Vec<i64>);
+
+impl PropertyAccess for Face {
+    fn new() -> Self {
+        Face(Vec::new())
+    }
+
+    fn set_property(&mut self, name: &str, property: Property) -> PropertyAccessResult {
+        if !FACE_LISTS.contains(&name) {
+            return PropertyAccessResult::Ignored;
+        }
+        fn widen<T: Copy + Into<i64>>(v: &[T]) -> Vec<i64> {
+            v.iter().map(|&i| i.into()).collect()
+        }
+        self.0 = match &property {
+            Property::ListChar(v) => widen(v),
+            Property::ListUChar(v) => widen(v),
+            Property::ListShort(v) => widen(v),
+            Property::ListUShort(v) => widen(v),
+            Property::ListInt(v) => widen(v),
+            Property::ListUInt(v) => widen(v),
+            _ => return PropertyAccessResult::UnsupportedType,
+        };
+        PropertyAccessResult::Set
+    }
+}
+
+/// Any other element: parsed (the format leaves no way to skip it) and dropped.
+struct Skipped;
+
+impl PropertyAccess for Skipped {
+    fn new() -> Self {
+        Skipped
+    }
+}
