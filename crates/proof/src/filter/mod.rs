@@ -17,8 +17,50 @@ pub mod mask;
 
 use glam::Vec3;
 
-use crate::opp::SubpixelMask;
+use crate::geometry::FrameSetup;
+use crate::opp::{Coverage, Entry, SubpixelMask};
 use crate::scene::FilterKind;
+use mask::{centre_inside, object_mask};
+
+/// The filter stage's visibility pass over one pixel's list: appends the entries that can
+/// still be seen (some subpixel of theirs not yet hidden by opaque entries in front) with
+/// their masks, and returns how many entries it walked before the pixel was fully covered.
+pub fn visible_entries(
+    setup: &FrameSetup,
+    list: &[Entry],
+    out: &mut Vec<(Entry, SubpixelMask)>,
+) -> usize {
+    let mut open = SubpixelMask::FULL;
+    for (walked, entry) in list.iter().enumerate() {
+        let mask = entry_mask(setup, entry);
+        if !(mask & open).is_empty() {
+            out.push((*entry, mask));
+            if setup.luts.is_opaque(entry.object) {
+                open = open & !mask;
+            }
+        }
+        if open.is_empty() {
+            return walked + 1;
+        }
+    }
+    list.len()
+}
+
+/// The subpixels an entry covers, as the filter stage sees them.
+#[inline]
+pub fn entry_mask(setup: &FrameSetup, entry: &Entry) -> SubpixelMask {
+    if setup.filter == FilterKind::Center {
+        return if centre_inside(&entry.distances) {
+            SubpixelMask::FULL
+        } else {
+            SubpixelMask::EMPTY
+        };
+    }
+    if entry.coverage == Coverage::Full {
+        return SubpixelMask::FULL;
+    }
+    object_mask(&setup.objects[entry.object.0 as usize], &entry.distances)
+}
 
 /// Subpixels of one pixel that all show the same colour.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]

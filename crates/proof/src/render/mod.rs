@@ -22,16 +22,16 @@ use std::time::Instant;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::filter::mask::{centre_inside, object_mask};
-use crate::filter::{box_filter, needs_neighbours, tent_contributions, tent_gather, Resolver};
+use crate::filter::{
+    box_filter, needs_neighbours, tent_contributions, tent_gather, visible_entries, Resolver,
+};
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor, FrameSetup};
 use crate::opp::comparator::{build_list, cuts_list};
-use crate::opp::coverage::classify;
 use crate::opp::{
     distances_at, object_processor, step_right, Coverage, Entry, ObjectId, PixelRect, SubpixelMask,
 };
-use crate::scene::{FilterKind, Scene};
+use crate::scene::Scene;
 use crate::shade::shade_entry;
 use crate::stats::FrameStats;
 
@@ -261,21 +261,7 @@ fn render_tile(
         for i in ext.x0..ext.x1 {
             s.visible_start.push(s.visible.len());
             let list = &s.lists[index(i, j)];
-            let mut open = SubpixelMask::FULL;
-            let mut walked = 0;
-            for entry in list {
-                walked += 1;
-                let mask = entry_mask(setup, entry);
-                if !(mask & open).is_empty() {
-                    s.visible.push((*entry, mask));
-                    if setup.luts.is_opaque(entry.object) {
-                        open = open & !mask;
-                    }
-                }
-                if open.is_empty() {
-                    break;
-                }
-            }
+            let walked = visible_entries(setup, list, &mut s.visible);
             if in_tile(i, j) {
                 stats.entries_hidden += (list.len() - walked) as u64;
             }
@@ -348,20 +334,58 @@ fn behind(key: (f32, u32), cut: (f32, u32)) -> bool {
     key.0.total_cmp(&cut.0).then(key.1.cmp(&cut.1)).is_gt()
 }
 
-/// The subpixels an entry covers, as the filter stage sees them.
-#[inline]
-pub fn entry_mask(setup: &FrameSetup, entry: &Entry) -> SubpixelMask {
-    if setup.filter == FilterKind::Center {
-        return if centre_inside(&entry.distances) {
-            SubpixelMask::FULL
-        } else {
-            SubpixelMask::EMPTY
-        };
+/// Shading and filter stages for a whole frame whose lists are given (`lists[j·W + i]`), on
+/// one thread and without tiles: what the cycle-level simulator and the reference tests use.
+/// The same stage functions as the tiled renderer, in the same order per pixel, so the frame
+/// buffer is bit-identical to it when the lists are the same.
+pub fn frame_from_lists(setup: &FrameSetup, lists: &[Vec<Entry>]) -> (FrameBuffer, FrameStats) {
+    let (w, h) = (setup.width as i32, setup.height as i32);
+    let mut stats = FrameStats {
+        width: setup.width,
+        height: setup.height,
+        threads: 1,
+        geometry: setup.stats.clone(),
+        ..FrameStats::default()
+    };
+    let mut frame = FrameBuffer::new(setup.width, setup.height, setup.background);
+    let mut resolver = Resolver::new();
+    let mut visible = Vec::new();
+    let tent = needs_neighbours(setup.filter);
+    let mut contributions = Vec::with_capacity(if tent { lists.len() } else { 0 });
+    for j in 0..h {
+        for i in 0..w {
+            let list = &lists[(j * w + i) as usize];
+            stats.count_list(list.len());
+            visible.clear();
+            stats.entries_hidden +=
+                (list.len() - visible_entries(setup, list, &mut visible)) as u64;
+            stats.entries_shaded += visible.len() as u64;
+            resolver.reset();
+            for (entry, mask) in &visible {
+                let colour = shade_entry(&setup.shading, &setup.luts, entry, i, j);
+                resolver.add(*mask, colour, setup.luts.opacity(entry.object));
+            }
+            let fragments = resolver.finish(setup.background);
+            if tent {
+                contributions.push(tent_contributions(fragments));
+            } else {
+                frame.pixels[(j * w + i) as usize] = box_filter(fragments);
+            }
+        }
     }
-    if entry.coverage == Coverage::Full {
-        return SubpixelMask::FULL;
+    if tent {
+        for j in 0..h {
+            for i in 0..w {
+                frame.pixels[(j * w + i) as usize] = tent_gather(|dx, dy| {
+                    let (x, y) = (i + dx, j + dy);
+                    (x >= 0 && x < w && y >= 0 && y < h)
+                        .then(|| &contributions[(y * w + x) as usize])
+                });
+            }
+        }
     }
-    object_mask(&setup.objects[entry.object.0 as usize], &entry.distances)
+    stats.finish();
+    (frame, stats)
 }
 
 /// The paper's list for one pixel, built by asking every object directly (no tiles, no
@@ -385,6 +409,5 @@ pub fn pixel_list(setup: &FrameSetup, i: i32, j: i32) -> Vec<Entry> {
         })
         .collect();
     build_list(&mut list, |o| setup.luts.is_opaque(o));
-    let _ = classify;
     list
 }
