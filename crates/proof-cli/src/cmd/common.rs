@@ -1,11 +1,11 @@
 //! Options and helpers several subcommands share: loading the scene, the size and filter
 //! overrides, warnings about skipped geometry.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::ValueEnum;
-use proof::scene::{self, ClassifierKind, FilterKind, Scene};
+use proof::scene::{self, ClassifierKind, FilterKind, PowerMode, Scene, ShadingModel};
 
 /// `--filter`.
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -43,11 +43,96 @@ impl From<ClassifierArg> for ClassifierKind {
     }
 }
 
-/// The scene named on the command line, or the built-in teapot.
-pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
-    match path {
-        Some(p) => Ok(scene::load_scene(p)?),
-        None => Ok(scene::default_scene()),
+/// The scene and the overrides every subcommand that renders accepts.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct SceneArgs {
+    /// Scene file (.toml) or mesh file (.obj, .ply, .gltf, .glb); default: the built-in teapot.
+    pub scene: Option<PathBuf>,
+    /// Image size, WIDTHxHEIGHT (overrides the scene's).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Filter of the filter stage (overrides the scene's).
+    #[arg(long, value_enum)]
+    pub filter: Option<FilterArg>,
+    /// Coverage classifier of the object processors (overrides the scene's).
+    #[arg(long, value_enum)]
+    pub classifier: Option<ClassifierArg>,
+    /// Shading algorithm (overrides the scene's).
+    #[arg(long, value_enum)]
+    pub shading: Option<ShadingArg>,
+    /// Renormalise interpolated normals: true or false (overrides the scene's).
+    #[arg(long)]
+    pub normalize: Option<bool>,
+    /// Compute x^m from a look-up table of N entries (0: exactly).
+    #[arg(long, value_name = "N")]
+    pub power_lut: Option<u32>,
+    /// Put the viewer at infinity, so V and H are constant per directional light (§5.2.2).
+    #[arg(long)]
+    pub viewer_at_infinity: bool,
+}
+
+/// `--shading`.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ShadingArg {
+    Unlit,
+    Flat,
+    Gouraud,
+    Phong,
+}
+
+impl From<ShadingArg> for ShadingModel {
+    fn from(s: ShadingArg) -> ShadingModel {
+        match s {
+            ShadingArg::Unlit => ShadingModel::Unlit,
+            ShadingArg::Flat => ShadingModel::Flat,
+            ShadingArg::Gouraud => ShadingModel::Gouraud,
+            ShadingArg::Phong => ShadingModel::Phong,
+        }
+    }
+}
+
+impl SceneArgs {
+    /// The scene named on the command line (or the built-in teapot), with the overrides.
+    pub fn load(&self) -> Result<Scene> {
+        let mut scene = match &self.scene {
+            Some(p) => scene::load_scene(p)?,
+            None => scene::default_scene(),
+        };
+        self.apply(&mut scene)?;
+        Ok(scene)
+    }
+
+    /// Applies the overrides to a scene.
+    pub fn apply(&self, scene: &mut Scene) -> Result<()> {
+        if let Some(size) = &self.size {
+            let (w, h) = parse_size(size)?;
+            scene.image.width = w;
+            scene.image.height = h;
+        }
+        if let Some(f) = self.filter {
+            scene.filter = f.into();
+        }
+        if let Some(c) = self.classifier {
+            scene.classifier = c.into();
+        }
+        if let Some(m) = self.shading {
+            scene.shading.model = m.into();
+        }
+        if let Some(n) = self.normalize {
+            scene.shading.normalize = n;
+        }
+        match self.power_lut {
+            Some(0) => scene.shading.power = PowerMode::Exact,
+            Some(1) => {
+                bail!("--power-lut 1: a table needs at least 2 entries (0 computes x^m exactly)")
+            }
+            Some(n) => scene.shading.power = PowerMode::Table(n),
+            None => {}
+        }
+        if self.viewer_at_infinity {
+            scene.shading.viewer_at_infinity = true;
+        }
+        Ok(())
     }
 }
 
@@ -68,27 +153,6 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
         bail!("--size {s}: width and height must be 1 to 16384");
     }
     Ok((w, h))
-}
-
-/// Applies `--size`, `--filter` and `--classifier` to a scene.
-pub fn apply_overrides(
-    scene: &mut Scene,
-    size: Option<&str>,
-    filter: Option<FilterArg>,
-    classifier: Option<ClassifierArg>,
-) -> Result<()> {
-    if let Some(size) = size {
-        let (w, h) = parse_size(size)?;
-        scene.image.width = w;
-        scene.image.height = h;
-    }
-    if let Some(f) = filter {
-        scene.filter = f.into();
-    }
-    if let Some(c) = classifier {
-        scene.classifier = c.into();
-    }
-    Ok(())
 }
 
 /// Prints a warning for every kind of primitive the geometry processor had to skip.

@@ -5,24 +5,15 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use proof::render::Renderer;
 
-use super::common::{self, ClassifierArg, FilterArg};
+use super::common::{self, SceneArgs};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Scene file (.toml) or mesh file (.obj, .ply, .gltf, .glb); default: the built-in teapot.
-    pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub scene: SceneArgs,
     /// Output PNG.
     #[arg(short, long, default_value = "teapot.png")]
     pub output: PathBuf,
-    /// Image size, WIDTHxHEIGHT (overrides the scene's).
-    #[arg(long)]
-    pub size: Option<String>,
-    /// Filter of the filter stage (overrides the scene's).
-    #[arg(long, value_enum)]
-    pub filter: Option<FilterArg>,
-    /// Coverage classifier of the object processors (overrides the scene's).
-    #[arg(long, value_enum)]
-    pub classifier: Option<ClassifierArg>,
     /// Worker threads (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -34,13 +25,7 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let output = common::output_path(args.output)?;
     let stats_path = args.stats.map(common::output_path).transpose()?;
-    let mut scene = common::load_scene(args.scene.as_deref())?;
-    common::apply_overrides(
-        &mut scene,
-        args.size.as_deref(),
-        args.filter,
-        args.classifier,
-    )?;
+    let scene = args.scene.load()?;
 
     let renderer = Renderer::new(args.threads);
     let rendered = renderer.render(&scene);
