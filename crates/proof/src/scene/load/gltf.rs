@@ -37,6 +37,8 @@ pub(super) fn load(path: &Path, bytes: &[u8]) -> Result<Vec<MeshPart>, SceneErro
     for (mesh, world) in instances {
         for primitive in mesh.primitives() {
             if primitive.mode() != Mode::Triangles {
+                // There is no channel for warnings here: the count only reaches the error
+                // below, when nothing else is left to draw.
                 skipped += 1;
                 continue;
             }
@@ -61,15 +63,15 @@ fn check_glb_header(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
     if !bytes.starts_with(b"glTF") {
-        return match is_glb_name {
-            true => Err(SceneError::at(
+        if is_glb_name {
+            return Err(SceneError::at(
                 path,
                 "GLB header",
                 "no `glTF` magic: not a GLB file",
-            )),
-            // JSON, or garbage that the JSON parser will place.
-            false => Ok(()),
-        };
+            ));
+        }
+        // JSON, or garbage that the JSON parser will place.
+        return Ok(());
     }
     let Some(length) = bytes.get(8..12) else {
         return Err(SceneError::at(
@@ -218,9 +220,12 @@ fn primitive_part(
     let mirrored = world.determinant() < 0.0;
     let triangles = indices
         .chunks_exact(3)
-        .map(|t| match mirrored {
-            true => [t[0], t[2], t[1]],
-            false => [t[0], t[1], t[2]],
+        .map(|t| {
+            if mirrored {
+                [t[0], t[2], t[1]]
+            } else {
+                [t[0], t[1], t[2]]
+            }
         })
         .collect();
     let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
@@ -495,4 +500,346 @@ fn percent_decoded(uri: &str) -> Result<String, String> {
         }
     }
     String::from_utf8(out).map_err(|_| format!("URI `{uri}` is not UTF-8 once decoded"))
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+
+    use super::base64;
+    use crate::scene::load::testing::{data, load_err, load_ok, TempDir};
+
+    /// Buffer of the test files: a triangle's positions (0..36), normals (36..72) and u16
+    /// indices (72..78), padded to 80 bytes.
+    fn triangle_bin(indices: [u16; 3]) -> Vec<u8> {
+        let mut out = Vec::new();
+        let positions = [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        let normals = [[0.0f32, 0.0, 1.0]; 3];
+        for v in positions.iter().chain(&normals) {
+            v.iter().for_each(|c| out.extend(c.to_le_bytes()));
+        }
+        out.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
+        out.extend([0, 0]);
+        out
+    }
+
+    /// A glTF document over `triangle_bin`: its buffer at `uri` (none: the GLB chunk), the
+    /// given `nodes` and `scenes` (JSON), a material, and a points primitive to skip.
+    /// `position` overrides the component type and count of the POSITION accessor.
+    fn document(
+        uri: Option<&str>,
+        nodes: &str,
+        scenes: &str,
+        position: Option<(u32, usize)>,
+    ) -> String {
+        let uri = uri
+            .map(|u| format!(r#", "uri": "{u}""#))
+            .unwrap_or_default();
+        let (component, count) = position.unwrap_or((5126, 3));
+        let position = format!(
+            r#"{{"bufferView": 0, "componentType": {component}, "count": {count},
+                "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}}"#
+        );
+        format!(
+            r#"{{
+  "asset": {{"version": "2.0"}},
+  {scenes}
+  "nodes": {nodes},
+  "materials": [{{"pbrMetallicRoughness": {{"baseColorFactor": [0.5, 0.25, 1.0, 0.75]}}}}],
+  "meshes": [{{"primitives": [
+    {{"attributes": {{"POSITION": 0, "NORMAL": 1}}, "indices": 2, "material": 0}},
+    {{"attributes": {{"POSITION": 0}}, "mode": 0}}
+  ]}}],
+  "accessors": [
+    {position},
+    {{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC3"}},
+    {{"bufferView": 2, "componentType": 5123, "count": 3, "type": "SCALAR"}}
+  ],
+  "bufferViews": [
+    {{"buffer": 0, "byteOffset": 0, "byteLength": 36}},
+    {{"buffer": 0, "byteOffset": 36, "byteLength": 36}},
+    {{"buffer": 0, "byteOffset": 72, "byteLength": 6}}
+  ],
+  "buffers": [{{"byteLength": 80{uri}}}]
+}}"#
+        )
+    }
+
+    /// A parent translated by +10 x with a child scaled by 2 that shows the mesh.
+    const NODES: &str =
+        r#"[{"children": [1], "translation": [10, 0, 0]}, {"mesh": 0, "scale": [2, 2, 2]}]"#;
+    const SCENES: &str = r#""scene": 0, "scenes": [{"nodes": [0]}],"#;
+
+    fn glb(json: &str, bin: &[u8]) -> Vec<u8> {
+        let mut json = json.as_bytes().to_vec();
+        json.resize(json.len().next_multiple_of(4), b' ');
+        let total = 12 + 8 + json.len() + 8 + bin.len();
+        let mut out = b"glTF".to_vec();
+        out.extend(2u32.to_le_bytes());
+        out.extend((total as u32).to_le_bytes());
+        out.extend((json.len() as u32).to_le_bytes());
+        out.extend(b"JSON");
+        out.extend(json);
+        out.extend((bin.len() as u32).to_le_bytes());
+        out.extend(b"BIN\0");
+        out.extend(bin);
+        out
+    }
+
+    fn base64_encode(bytes: &[u8]) -> String {
+        const ALPHABET: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        let mut out = String::new();
+        for chunk in bytes.chunks(3) {
+            let n = chunk.iter().fold(0u32, |acc, &b| acc << 8 | u32::from(b))
+                << (8 * (3 - chunk.len()));
+            for k in 0..=chunk.len() {
+                out.push(ALPHABET[(n >> (18 - 6 * k) & 63) as usize] as char);
+            }
+        }
+        while out.len() % 4 != 0 {
+            out.push('=');
+        }
+        out
+    }
+
+    /// The triangle as `NODES` places it, with the material's factors.
+    fn assert_transformed_triangle(parts: &[crate::scene::MeshPart]) {
+        assert_eq!(parts.len(), 1, "the points primitive is skipped");
+        let part = &parts[0];
+        let mesh = &part.mesh;
+        let expected = [
+            Vec3::new(10.0, 0.0, 0.0),
+            Vec3::new(12.0, 0.0, 0.0),
+            Vec3::new(10.0, 2.0, 0.0),
+        ];
+        assert_eq!(mesh.positions, expected);
+        assert_eq!(mesh.triangles, [[0, 1, 2]]);
+        // The inverse transpose of a uniform scale by 2 halves the normals.
+        assert_eq!(
+            mesh.normals.as_deref(),
+            Some(&[Vec3::new(0.0, 0.0, 0.5); 3][..])
+        );
+        assert_eq!(part.kd, Some([0.5, 0.25, 1.0]));
+        assert_eq!(part.opacity, Some(0.75));
+    }
+
+    #[test]
+    fn gltf_with_external_buffer_applies_node_transforms() {
+        let dir = TempDir::new();
+        dir.write("tri angle.bin", triangle_bin([0, 1, 2]));
+        let json = document(Some("tri%20angle.bin"), NODES, SCENES, None);
+        assert_transformed_triangle(&load_ok(&dir.write("tri.gltf", json)));
+    }
+
+    #[test]
+    fn glb_with_binary_chunk() {
+        let dir = TempDir::new();
+        let bytes = glb(
+            &document(None, NODES, SCENES, None),
+            &triangle_bin([0, 1, 2]),
+        );
+        assert_transformed_triangle(&load_ok(&dir.write("tri.glb", bytes)));
+    }
+
+    #[test]
+    fn gltf_with_data_uri() {
+        let dir = TempDir::new();
+        let uri = format!(
+            "data:application/octet-stream;base64,{}",
+            base64_encode(&triangle_bin([0, 1, 2]))
+        );
+        let json = document(Some(&uri), NODES, SCENES, None);
+        assert_transformed_triangle(&load_ok(&dir.write("tri.gltf", json)));
+    }
+
+    #[test]
+    fn base64_round_trip() {
+        for n in 0..10 {
+            let bytes: Vec<u8> = (0..n).map(|i| (i * 37 + 200) as u8).collect();
+            assert_eq!(base64(&base64_encode(&bytes)).unwrap(), bytes);
+        }
+        assert!(base64("ab*c").is_err());
+    }
+
+    #[test]
+    fn mirroring_transform_flips_the_winding() {
+        let dir = TempDir::new();
+        dir.write("tri.bin", triangle_bin([0, 1, 2]));
+        let nodes = r#"[{"mesh": 0, "scale": [-1, 1, 1]}]"#;
+        let parts = load_ok(&dir.write("tri.gltf", document(Some("tri.bin"), nodes, SCENES, None)));
+        let mesh = &parts[0].mesh;
+        assert_eq!(mesh.triangles, [[0, 2, 1]]);
+        assert_eq!(mesh.positions[1], Vec3::new(-1.0, 0.0, 0.0));
+        // Still +z: the flipped triangle (0, -x, +y) faces +z, as the normals do.
+        let [a, b, c] = mesh.triangles[0].map(|i| mesh.positions[i as usize]);
+        assert!((b - a).cross(c - a).z > 0.0);
+        assert_eq!(mesh.normals.as_ref().unwrap()[0], Vec3::Z);
+    }
+
+    #[test]
+    fn without_scenes_every_mesh_is_loaded_untransformed() {
+        let dir = TempDir::new();
+        dir.write("tri.bin", triangle_bin([0, 1, 2]));
+        let json = document(Some("tri.bin"), NODES, "", None);
+        let parts = load_ok(&dir.write("tri.gltf", json));
+        assert_eq!(parts[0].mesh.positions, [Vec3::ZERO, Vec3::X, Vec3::Y]);
+    }
+
+    #[test]
+    fn without_a_default_scene_all_scenes_are_walked() {
+        let dir = TempDir::new();
+        dir.write("tri.bin", triangle_bin([0, 1, 2]));
+        let scenes = r#""scenes": [{"nodes": [0]}, {"nodes": [1]}],"#;
+        let parts = load_ok(&dir.write("tri.gltf", document(Some("tri.bin"), NODES, scenes, None)));
+        assert_eq!(parts.len(), 2, "node 1 is shown by both scenes");
+        assert_eq!(parts[1].mesh.positions[1], Vec3::new(2.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn primitive_without_material_has_no_colour() {
+        let dir = TempDir::new();
+        let json =
+            document(None, r#"[{"mesh": 0}]"#, SCENES, None).replace(r#", "material": 0"#, "");
+        let parts = load_ok(&dir.write("plain.glb", glb(&json, &triangle_bin([0, 1, 2]))));
+        assert_eq!((parts[0].kd, parts[0].opacity), (None, None));
+    }
+
+    #[test]
+    fn bad_glb_files_are_refused() {
+        let dir = TempDir::new();
+        let good = glb(
+            &document(None, NODES, SCENES, None),
+            &triangle_bin([0, 1, 2]),
+        );
+        let cases: [(&str, Vec<u8>, &str, &str); 5] = [
+            (
+                "cut.glb",
+                good[..good.len() / 2].to_vec(),
+                "GLB header",
+                "truncated",
+            ),
+            ("header.glb", good[..10].to_vec(), "GLB header", "truncated"),
+            (
+                "tiny.glb",
+                [&b"glTF"[..], &2u32.to_le_bytes(), &4u32.to_le_bytes()].concat(),
+                "GLB header",
+                "too small",
+            ),
+            (
+                "version.glb",
+                [&b"glTF"[..], &7u32.to_le_bytes(), &good[8..]].concat(),
+                "GLB",
+                "unsupported version",
+            ),
+            (
+                "json.glb",
+                glb("{ not json", &[]),
+                "JSON chunk line 1, column 3",
+                "invalid glTF JSON",
+            ),
+        ];
+        for (name, bytes, place, message) in cases {
+            load_err(&dir.write(name, bytes), Some(place), message);
+        }
+        load_err(&data("garbage.glb"), Some("GLB header"), "not a GLB file");
+    }
+
+    #[test]
+    fn bad_gltf_files_are_refused() {
+        let dir = TempDir::new();
+        dir.write("tri.bin", triangle_bin([0, 1, 2]));
+        dir.write("short.bin", &triangle_bin([0, 1, 2])[..40]);
+        dir.write("bad_index.bin", triangle_bin([0, 1, 7]));
+        let prim = "mesh 0 primitive 0";
+        let doc = |uri: &str, position| document(Some(uri), NODES, SCENES, position);
+        let cases = [
+            (
+                "garbage.gltf",
+                "\u{1}\u{2} garbage".to_string(),
+                "line 1, column 1",
+                "invalid glTF JSON",
+            ),
+            (
+                "missing_bin.gltf",
+                doc("nowhere.bin", None),
+                prim,
+                "buffer 0: cannot read",
+            ),
+            (
+                "short_bin.gltf",
+                doc("short.bin", None),
+                prim,
+                "buffer 0 has 40 bytes, its byteLength says 80",
+            ),
+            (
+                "remote.gltf",
+                doc("https://example.invalid/x.bin", None),
+                prim,
+                "not a local file",
+            ),
+            (
+                "bad_base64.gltf",
+                doc("data:application/octet-stream;base64,AA*A", None),
+                prim,
+                "invalid base64",
+            ),
+            (
+                "not_base64.gltf",
+                doc("data:text/plain,hello", None),
+                prim,
+                "not base64",
+            ),
+            (
+                "bad_index.gltf",
+                doc("bad_index.bin", None),
+                prim,
+                "vertex index 7 out of range",
+            ),
+            (
+                "overrun.gltf",
+                doc("tri.bin", Some((5126, 5))),
+                prim,
+                "do not fit the buffer view",
+            ),
+            (
+                "wrong_type.gltf",
+                doc("tri.bin", Some((5123, 3))),
+                prim,
+                "need F32 Vec3",
+            ),
+            (
+                "empty_accessor.gltf",
+                doc("tri.bin", Some((5126, 0))),
+                prim,
+                "3 normals for 0 positions",
+            ),
+        ];
+        for (name, json, place, message) in cases {
+            load_err(&dir.write(name, json), Some(place), message);
+        }
+        let bad_mesh = document(Some("tri.bin"), r#"[{"mesh": 5}]"#, SCENES, None);
+        load_err(
+            &dir.write("bad_mesh.gltf", bad_mesh),
+            Some("nodes[0].mesh"),
+            "Index out of bounds",
+        );
+        let cycle = document(
+            Some("tri.bin"),
+            r#"[{"children": [1]}, {"children": [0], "mesh": 0}]"#,
+            SCENES,
+            None,
+        );
+        load_err(
+            &dir.write("cycle.gltf", cycle),
+            Some("node 0"),
+            "own ancestor (cycle)",
+        );
+        let points = document(Some("tri.bin"), NODES, SCENES, None)
+            .replace(r#""indices": 2, "#, r#""mode": 0, "#);
+        load_err(
+            &dir.write("points.gltf", points),
+            None,
+            "no triangle primitives (2 of other modes skipped)",
+        );
+    }
 }

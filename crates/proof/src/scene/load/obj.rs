@@ -96,12 +96,7 @@ impl Scan {
             Some("vn") => numbers::<3>(&mut words, "normal").map(|_| self.normals += 1),
             Some("f") => self.face(words),
             Some("l") => self.polyline(words),
-            // `tobj` takes the name after the first space and refuses an empty one.
-            Some("usemtl")
-                if line
-                    .split_once(' ')
-                    .is_none_or(|(_, n)| n.trim().is_empty()) =>
-            {
+            Some("usemtl") if !names_a_material(line) => {
                 Err("`usemtl` without a material name".into())
             }
             // Comments, names, groups, material libraries and unknown keywords: ignored, as
@@ -212,6 +207,13 @@ impl Scan {
     }
 }
 
+/// Whether a `usemtl` line has a name as `tobj` reads it (after the first space; `tobj`
+/// refuses an empty one).
+fn names_a_material(line: &str) -> bool {
+    line.split_once(' ')
+        .is_some_and(|(_, name)| !name.trim().is_empty())
+}
+
 /// Resolves one OBJ index (1-based, or negative counting back from the last of `count`
 /// elements defined so far) to 0-based; an empty field is an absent index.
 fn index(field: &str, count: usize, what: &str) -> Result<Option<u32>, String> {
@@ -267,6 +269,8 @@ fn without_line_elements(text: &str) -> Cow<'_, str> {
 
 /// Runs `tobj` on validated text; it should not fail, but if it does, it has no line.
 fn tobj_models(path: &Path, text: &str) -> Result<Vec<tobj::Model>, SceneError> {
+    // The struct update is for the fields that `tobj`'s optional features add.
+    #[allow(clippy::needless_update)]
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,

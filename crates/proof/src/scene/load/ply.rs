@@ -24,7 +24,7 @@ pub(super) fn load(path: &Path, bytes: &[u8]) -> Result<Vec<MeshPart>, SceneErro
     let mut reader = Reader::new(bytes);
     let header = Parser::<Skipped>::new()
         .read_header(&mut reader)
-        .map_err(|e| header_error(path, bytes, &e))?;
+        .map_err(|e| header_error(path, bytes, reader.line(), &e))?;
     let layout = Layout::of(&header).map_err(|message| SceneError::at(path, "header", message))?;
 
     let mut vertices: Vec<Vertex> = Vec::new();
@@ -180,7 +180,7 @@ impl std::fmt::Display for Place<'_> {
     }
 }
 
-fn header_error(path: &Path, bytes: &[u8], e: &ParseError) -> SceneError {
+fn header_error(path: &Path, bytes: &[u8], reader_line: usize, e: &ParseError) -> SceneError {
     let text = e.to_string();
     // The rest of a header error's message is a dump of the header grammar.
     let summary = strip_line(e, &text)
@@ -188,17 +188,18 @@ fn header_error(path: &Path, bytes: &[u8], e: &ParseError) -> SceneError {
         .next()
         .unwrap_or_default()
         .trim();
-    let Some(line) = e.line() else {
-        return SceneError::at(path, "header", summary);
-    };
-    let message = match line_text(bytes, line) {
-        Some(t) if summary.starts_with("Couldn't parse line") => {
-            format!("`{t}` is not a PLY header line")
+    // Errors of reading (invalid UTF-8) carry no line; the reader knows where it stopped.
+    let line = e.line().unwrap_or(reader_line);
+    let text = line_text(bytes, line);
+    let message = if summary.starts_with("Couldn't parse line") {
+        match text {
+            Some(t) => format!("`{t}` is not a PLY header line"),
+            None => "not a PLY header line".to_string(),
         }
-        Some(t) if summary.starts_with("Expected magic number") => {
-            format!("`{t}` is not the PLY magic `ply`: not a PLY file")
-        }
-        _ => summary.to_string(),
+    } else if summary.starts_with("Expected magic number") {
+        "no `ply` magic: not a PLY file".to_string()
+    } else {
+        summary.to_string()
     };
     SceneError::at(path, format!("line {line}"), message)
 }
@@ -224,14 +225,15 @@ fn message_of(e: &ParseError, bytes: &[u8], line: usize) -> String {
     let cause = text
         .lines()
         .filter_map(|l| l.trim().strip_prefix("Error: "))
-        .last()
-        .map(
-            |c| match c.contains(" {") || c.contains("expected one of") {
+        .next_back()
+        .map(|c| {
+            if c.contains(" {") || c.contains("expected one of") {
                 // A `Debug` dump of a grammar or number-parsing error.
-                true => "a value is not a number of the declared type",
-                false => c.trim_end_matches([',', ' ']),
-            },
-        );
+                "a value is not a number of the declared type"
+            } else {
+                c.trim_end_matches([',', ' '])
+            }
+        });
     let what = match line_text(bytes, line) {
         Some(l) if summary.starts_with("Couldn't") => format!("cannot read `{l}`"),
         _ => summary.trim_end_matches('.').to_string(),
@@ -318,5 +320,195 @@ struct Skipped;
 impl PropertyAccess for Skipped {
     fn new() -> Self {
         Skipped
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+
+    use crate::scene::load::testing::{data, load_err, load_ok, TempDir};
+
+    /// A binary PLY: 4 vertices (double x y z, an ignored uchar), an `edge` element to skip,
+    /// then `faces` as `list uchar int` (any length, any value, for the bad cases).
+    fn binary_ply(big_endian: bool, faces: &[&[i32]]) -> Vec<u8> {
+        let order = if big_endian { "big" } else { "little" };
+        let mut out = format!(
+            "ply\nformat binary_{order}_endian 1.0\nelement vertex 4\n\
+             property double x\nproperty double y\nproperty double z\nproperty uchar red\n\
+             element edge 1\nproperty int vertex1\nproperty int vertex2\n\
+             element face {}\nproperty list uchar int vertex_indices\nend_header\n",
+            faces.len()
+        )
+        .into_bytes();
+        let f64_bytes = |v: f64| {
+            if big_endian {
+                v.to_be_bytes()
+            } else {
+                v.to_le_bytes()
+            }
+        };
+        let i32_bytes = |v: i32| {
+            if big_endian {
+                v.to_be_bytes()
+            } else {
+                v.to_le_bytes()
+            }
+        };
+        for p in [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.5],
+        ] {
+            p.iter().for_each(|&c| out.extend(f64_bytes(c)));
+            out.push(7);
+        }
+        [0, 1].iter().for_each(|&v| out.extend(i32_bytes(v)));
+        for face in faces {
+            out.push(face.len() as u8);
+            face.iter().for_each(|&v| out.extend(i32_bytes(v)));
+        }
+        out
+    }
+
+    #[test]
+    fn ascii_cube_with_normals() {
+        let parts = load_ok(&data("cube_ascii.ply"));
+        assert_eq!(parts.len(), 1);
+        let mesh = &parts[0].mesh;
+        assert_eq!(mesh.positions.len(), 8);
+        assert_eq!(mesh.triangles.len(), 12);
+        assert_eq!(mesh.positions[6], Vec3::ONE);
+        assert_eq!(mesh.normals.as_ref().map(|n| n[0]), Some(Vec3::NEG_ONE));
+        assert_eq!(mesh.triangles[0], [0, 3, 2]);
+        assert_eq!(mesh.triangles[1], [0, 2, 1]);
+    }
+
+    #[test]
+    fn binary_little_and_big_endian() {
+        let dir = TempDir::new();
+        for big_endian in [false, true] {
+            let bytes = binary_ply(big_endian, &[&[0, 1, 2, 3], &[0, 2, 3]]);
+            let parts = load_ok(&dir.write(&format!("quad{big_endian}.ply"), bytes));
+            let mesh = &parts[0].mesh;
+            assert_eq!(mesh.positions[3], Vec3::new(0.0, 1.0, 0.5));
+            assert_eq!(mesh.triangles, [[0, 1, 2], [0, 2, 3], [0, 2, 3]]);
+            assert_eq!(mesh.normals, None);
+        }
+    }
+
+    #[test]
+    fn integer_coordinates_and_other_index_types() {
+        let dir = TempDir::new();
+        let text = "ply\nformat ascii 1.0\nelement vertex 3\nproperty int x\nproperty short y\n\
+                    property uchar z\nelement face 1\nproperty list int ushort vertex_index\n\
+                    end_header\n0 0 0\n2 0 1\n0 -3 0\n3 0 1 2\n";
+        let parts = load_ok(&dir.write("ints.ply", text));
+        let mesh = &parts[0].mesh;
+        assert_eq!(
+            mesh.positions,
+            [Vec3::ZERO, Vec3::new(2.0, 0.0, 1.0), -3.0 * Vec3::Y]
+        );
+        assert_eq!(mesh.triangles, [[0, 1, 2]]);
+    }
+
+    #[test]
+    fn corpus_of_bad_ascii_files_names_line_and_element() {
+        let cases = [
+            ("ply_truncated.ply", "line 15, face 1", "end of file"),
+            (
+                "ply_bad_index.ply",
+                "line 14, face 1",
+                "vertex index 7 out of range",
+            ),
+            (
+                "ply_bad_number.ply",
+                "line 11, vertex 1",
+                "cannot read `1 zero 0`",
+            ),
+            (
+                "ply_bad_header.ply",
+                "line 6",
+                "`propertee float z` is not a PLY header line",
+            ),
+        ];
+        for (name, place, message) in cases {
+            load_err(&data(name), Some(place), message);
+        }
+    }
+
+    #[test]
+    fn bad_binary_files_name_the_element() {
+        let dir = TempDir::new();
+        let good = binary_ply(false, &[&[0, 1, 2], &[0, 2, 3]]);
+        let cut = dir.write("cut.ply", &good[..good.len() - 5]);
+        load_err(&cut, Some("face 1"), "end of file");
+        let cut = dir.write("cut_vertex.ply", &good[..good.len() - 60]);
+        load_err(&cut, Some("vertex 2"), "end of file");
+        let cases: [(&[&[i32]], &str, &str); 3] = [
+            (
+                &[&[0, 1, 2], &[0, 4, 3]],
+                "face 1",
+                "vertex index 4 out of range (0..4)",
+            ),
+            (&[&[0, -1, 2]], "face 0", "vertex index -1 out of range"),
+            (&[&[0, 1, 2], &[0, 1]], "face 1", "face with 2 vertices"),
+        ];
+        for (i, (faces, place, message)) in cases.into_iter().enumerate() {
+            let path = dir.write(&format!("bad{i}.ply"), binary_ply(true, faces));
+            load_err(&path, Some(place), message);
+        }
+    }
+
+    #[test]
+    fn bad_headers_are_refused() {
+        let dir = TempDir::new();
+        let head = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n";
+        let cases = [
+            (
+                "garbage.ply",
+                b"\x00\x01\x02 not a ply".to_vec(),
+                Some("line 1"),
+                "magic",
+            ),
+            (
+                "text.ply",
+                b"solid cube\n".to_vec(),
+                Some("line 1"),
+                "not a PLY file",
+            ),
+            (
+                "no_end.ply",
+                head.into(),
+                Some("line 6"),
+                "missing 'end_header'",
+            ),
+            (
+                "no_z.ply",
+                format!("{head}end_header\n0 0\n").into_bytes(),
+                Some("header"),
+                "no scalar property `z`",
+            ),
+            (
+                "no_faces.ply",
+                format!("{head}property float z\nend_header\n0 0 0\n").into_bytes(),
+                Some("header"),
+                "no `face` element",
+            ),
+            (
+                "float_faces.ply",
+                format!(
+                    "{head}property float z\nelement face 1\n\
+                     property list uchar float vertex_indices\nend_header\n0 0 0\n3 0 0 0\n"
+                )
+                .into_bytes(),
+                Some("header"),
+                "list of floats",
+            ),
+        ];
+        for (name, bytes, place, message) in cases {
+            load_err(&dir.write(name, bytes), place, message);
+        }
     }
 }

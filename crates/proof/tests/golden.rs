@@ -1,0 +1,73 @@
+//! Golden images: the default teapot (and a few variants) must render exactly as when the
+//! goldens were made — the 8-bit PNG and a hash of every bit of the `f32` frame buffer.
+//! Optimisations may not change a single bit. After an intended change, regenerate with
+//! `PROOF_BLESS=1 cargo test -p proof --test golden` and look at the new images.
+
+use std::path::{Path, PathBuf};
+
+use proof::frame::read_png_rgb8;
+use proof::render::Renderer;
+use proof::scene::{default_scene, FilterKind, Scene};
+
+fn golden_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
+}
+
+/// FNV-1a over the frame buffer's bits: stable across Rust versions, unlike `DefaultHasher`.
+fn fnv1a(words: &[u32]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for w in words {
+        for b in w.to_le_bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h
+}
+
+fn check(name: &str, scene: &Scene) {
+    let rendered = Renderer::new(0).render(scene);
+    let png = golden_dir().join(format!("{name}.png"));
+    let hash_file = golden_dir().join(format!("{name}.bits.txt"));
+    let hash = format!("{:016x}\n", fnv1a(&rendered.frame.bits()));
+    if std::env::var_os("PROOF_BLESS").is_some() {
+        rendered
+            .frame
+            .write_png(&png, scene.image.encoding)
+            .unwrap();
+        std::fs::write(&hash_file, &hash).unwrap();
+        return;
+    }
+    let (w, h, expected) =
+        read_png_rgb8(&png).unwrap_or_else(|e| panic!("{e} (bless with PROOF_BLESS=1)"));
+    assert_eq!((w, h), (scene.image.width, scene.image.height));
+    let got = rendered.frame.to_rgb8(scene.image.encoding);
+    let differing = got.iter().zip(&expected).filter(|(a, b)| a != b).count();
+    assert_eq!(
+        differing,
+        0,
+        "{name}: {differing} channel values differ from {}",
+        png.display()
+    );
+    let expected_hash = std::fs::read_to_string(&hash_file).unwrap();
+    assert_eq!(
+        hash, expected_hash,
+        "{name}: the f32 frame buffer changed (PNG identical)"
+    );
+}
+
+#[test]
+fn default_teapot() {
+    check("teapot", &default_scene());
+}
+
+#[test]
+fn teapot_box_and_center_filters() {
+    for filter in [FilterKind::Box, FilterKind::Center] {
+        let mut scene = default_scene();
+        scene.filter = filter;
+        scene.image.width = 256;
+        scene.image.height = 256;
+        check(&format!("teapot-256-{}", filter.name()), &scene);
+    }
+}
