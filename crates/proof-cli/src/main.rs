@@ -24,12 +24,21 @@ struct Cli {
 enum Command {
     /// Render a scene (default: the built-in teapot) to a PNG.
     Render(cmd::render::Args),
+    /// Measure frames per second and time per stage.
+    Bench(cmd::bench::Args),
+    /// Show a scene in a window, rendered continuously; turn it with the mouse.
+    View(cmd::view::Args),
+    /// Simulate the PROOF hardware cycle by cycle: cycles, stalls, processors needed; sweeps.
+    Simulate(cmd::simulate::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => cmd::render::run(args),
+        Command::Bench(args) => cmd::bench::run(args),
+        Command::View(args) => cmd::view::run(args),
+        Command::Simulate(args) => cmd::simulate::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -43,11 +43,30 @@ impl From<ClassifierArg> for ClassifierKind {
     }
 }
 
-/// The scene and the overrides every subcommand that renders accepts.
+/// The scene and the overrides every subcommand that renders one scene accepts.
 #[derive(clap::Args, Clone, Debug, Default)]
 pub struct SceneArgs {
     /// Scene file (.toml) or mesh file (.obj, .ply, .gltf, .glb); default: the built-in teapot.
     pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub overrides: Overrides,
+}
+
+impl SceneArgs {
+    /// The scene named on the command line (or the built-in teapot), with the overrides.
+    pub fn load(&self) -> Result<Scene> {
+        let mut scene = match &self.scene {
+            Some(p) => scene::load_scene(p)?,
+            None => scene::default_scene(),
+        };
+        self.overrides.apply(&mut scene)?;
+        Ok(scene)
+    }
+}
+
+/// Command-line overrides of a scene's settings.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct Overrides {
     /// Image size, WIDTHxHEIGHT (overrides the scene's).
     #[arg(long)]
     pub size: Option<String>,
@@ -91,17 +110,7 @@ impl From<ShadingArg> for ShadingModel {
     }
 }
 
-impl SceneArgs {
-    /// The scene named on the command line (or the built-in teapot), with the overrides.
-    pub fn load(&self) -> Result<Scene> {
-        let mut scene = match &self.scene {
-            Some(p) => scene::load_scene(p)?,
-            None => scene::default_scene(),
-        };
-        self.apply(&mut scene)?;
-        Ok(scene)
-    }
-
+impl Overrides {
     /// Applies the overrides to a scene.
     pub fn apply(&self, scene: &mut Scene) -> Result<()> {
         if let Some(size) = &self.size {

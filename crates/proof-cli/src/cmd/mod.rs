@@ -1,4 +1,9 @@
 //! One module per subcommand, plus what they share.
 
+pub mod bench;
 pub mod common;
+pub mod pick;
 pub mod render;
+pub mod simulate;
+pub mod turntable;
+pub mod view;

@@ -20,20 +20,37 @@ pub struct Args {
     /// Write per-frame statistics as JSON.
     #[arg(long)]
     pub stats: Option<PathBuf>,
+    #[command(flatten)]
+    pub animation: super::turntable::TurntableArgs,
+    #[command(flatten)]
+    pub pick: super::pick::PickArgs,
 }
 
 pub fn run(args: Args) -> Result<()> {
     let output = common::output_path(args.output)?;
     let stats_path = args.stats.map(common::output_path).transpose()?;
     let scene = args.scene.load()?;
+    let pixel = args.pick.resolve(&scene)?;
 
     let renderer = Renderer::new(args.threads);
+    if args.animation.turntable.is_some() {
+        return super::turntable::run(
+            &args.animation,
+            &scene,
+            &renderer,
+            &output,
+            stats_path.as_deref(),
+        );
+    }
     let rendered = renderer.render(&scene);
     common::warn_skipped(&rendered.stats.geometry);
     rendered
         .frame
         .write_png(&output, scene.image.encoding)
         .with_context(|| format!("{}: cannot write PNG", output.display()))?;
+    if let Some(xy) = pixel {
+        super::pick::print_pixel(&scene, &rendered.frame, xy)?;
+    }
     if let Some(path) = stats_path {
         let json = serde_json::to_string_pretty(&rendered.stats)?;
         proof::frame::write_atomically(&path, json.as_bytes())

@@ -18,7 +18,7 @@ pub mod mask;
 use glam::Vec3;
 
 use crate::geometry::FrameSetup;
-use crate::opp::{Coverage, Entry, SubpixelMask};
+use crate::opp::{Coverage, Entry, PixelRect, SubpixelMask};
 use crate::scene::FilterKind;
 use mask::{centre_inside, object_mask};
 
@@ -206,8 +206,8 @@ pub fn tent_weight(mask: SubpixelMask, dx: i32, dy: i32) -> u32 {
 pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3; 9] {
     let mut out = [Vec3::ZERO; 9];
     for f in fragments {
-        for (k, slot) in out.iter_mut().enumerate() {
-            let w = tent_weight(f.mask, k as i32 % 3 - 1, k as i32 / 3 - 1);
+        let weights = tent_weights(f.mask);
+        for (slot, &w) in out.iter_mut().zip(&weights) {
             if w != 0 {
                 *slot += f.colour * w as f32;
             }
@@ -216,29 +216,96 @@ pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3; 9] {
     out
 }
 
+/// All nine of [`tent_weight`] at once: the subscanline sums once per side, then the rows.
+#[inline]
+pub fn tent_weights(mask: SubpixelMask) -> [u32; 9] {
+    if mask.is_full() {
+        return TENT_FULL_WEIGHTS;
+    }
+    let mut columns = [[0u32; 8]; 3];
+    for b in 0..8 {
+        let byte = (mask.0 >> (8 * b) & 0xff) as usize;
+        for side in 0..3 {
+            columns[side][b] = ROW_WEIGHTS[side][byte];
+        }
+    }
+    let mut out = [0u32; 9];
+    for (k, slot) in out.iter_mut().enumerate() {
+        let (column, rows) = (&columns[k % 3], &TENT_WEIGHTS[k / 3]);
+        *slot = (0..8).map(|b| rows[b] * column[b]).sum();
+    }
+    out
+}
+
+/// The nine weights of a whole pixel (sides 96·16, corners 16·16, centre 96·96).
+const TENT_FULL_WEIGHTS: [u32; 9] = [256, 1536, 256, 1536, 9216, 1536, 256, 1536, 256];
+
 /// The tent filter's total weight from a whole pixel towards offset `k` (as in
 /// [`tent_contributions`]).
 pub fn tent_full_weight(k: usize) -> u32 {
-    tent_weight(SubpixelMask::FULL, k as i32 % 3 - 1, k as i32 / 3 - 1)
+    TENT_FULL_WEIGHTS[k]
 }
 
-/// Gathers the tent filter at a pixel: `neighbour(dx, dy)` gives the contributions of the
-/// neighbour at that offset, or `None` outside the image. Neighbours are visited in a fixed
-/// order, so the sum is the same however the frame is tiled.
-pub fn tent_gather<'a>(neighbour: impl Fn(i32, i32) -> Option<&'a [Vec3; 9]>) -> Vec3 {
-    let mut sum = Vec3::ZERO;
-    let mut weight = 0u32;
-    for dy in -1..=1 {
-        for dx in -1..=1 {
-            if let Some(c) = neighbour(dx, dy) {
-                // The neighbour at (dx, dy) sees this pixel at (−dx, −dy).
-                let k = ((1 - dy) * 3 + (1 - dx)) as usize;
-                sum += c[k];
-                weight += tent_full_weight(k);
+/// The tent filter over a rectangle of pixels: push each pixel's fragments in row-major
+/// order, then gather any pixel whose neighbours inside the image are all in the rectangle.
+///
+/// Most pixels show one colour everywhere (background, or the inside of an object); for
+/// those only the colour is kept, and its contribution `c·w` is formed when gathered —
+/// the same product [`tent_contributions`] would store.
+#[derive(Clone, Debug, Default)]
+pub struct TentGrid {
+    rect: PixelRect,
+    /// Per pixel: its colour if uniform (index `UNIFORM`), else an index into `mixed`.
+    cells: Vec<(Vec3, u32)>,
+    mixed: Vec<[Vec3; 9]>,
+}
+
+const UNIFORM: u32 = u32::MAX;
+
+impl TentGrid {
+    pub fn reset(&mut self, rect: PixelRect) {
+        self.rect = rect;
+        self.cells.clear();
+        self.mixed.clear();
+    }
+
+    /// The next pixel's fragments.
+    #[inline]
+    pub fn push(&mut self, fragments: &[Fragment]) {
+        match fragments {
+            [f] if f.mask.is_full() => self.cells.push((f.colour, UNIFORM)),
+            _ => {
+                self.cells.push((Vec3::ZERO, self.mixed.len() as u32));
+                self.mixed.push(tent_contributions(fragments));
             }
         }
     }
-    sum / weight as f32
+
+    /// The filtered colour of pixel `(i, j)`. Neighbours are visited in a fixed order and
+    /// the weights are exact integers, so the result does not depend on the rectangle.
+    #[inline]
+    pub fn gather(&self, i: i32, j: i32) -> Vec3 {
+        let r = &self.rect;
+        let width = r.x1 - r.x0;
+        let mut sum = Vec3::ZERO;
+        let mut weight = 0u32;
+        for n in 0..9 {
+            let (x, y) = (i + n % 3 - 1, j + n / 3 - 1);
+            if x < r.x0 || x >= r.x1 || y < r.y0 || y >= r.y1 {
+                continue;
+            }
+            // The neighbour at (dx, dy) sees this pixel at (−dx, −dy).
+            let k = (8 - n) as usize;
+            let (colour, index) = self.cells[((y - r.y0) * width + (x - r.x0)) as usize];
+            sum += if index == UNIFORM {
+                Vec3::ZERO + colour * TENT_FULL_WEIGHTS[k] as f32
+            } else {
+                self.mixed[index as usize][k]
+            };
+            weight += TENT_FULL_WEIGHTS[k];
+        }
+        sum / weight as f32
+    }
 }
 
 /// Whether a filter needs the neighbours' fragments.

@@ -19,7 +19,7 @@ use glam::{DMat3, DMat4, DVec3, DVec4, Vec3};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::opp::fixed::{FixedPoint, MAX_COORD, PIXEL};
+use crate::opp::fixed::{doubled_area, FixedPoint, MAX_COORD, PIXEL};
 use crate::opp::primitive::{
     ObjectSetup, PixelRect, PrimitiveProcessor, ScreenVertex, TrianglePrimitive, VectorPrimitive,
 };
@@ -183,46 +183,56 @@ fn model_objects(
     t: &ModelTransform,
 ) -> Vec<ChunkOutput> {
     let mesh = &model.mesh;
-    let world: Vec<DVec3> = mesh
-        .positions
-        .iter()
-        .map(|p| t.model.transform_point3(p.as_dvec3()))
-        .collect();
     let model_normals = mesh
         .normals
         .clone()
         .unwrap_or_else(|| mesh.smooth_normals());
-    let normals: Vec<DVec3> = model_normals
-        .iter()
-        .map(|n| (t.normal * n.as_dvec3()).normalize_or_zero())
+    // Vertices are shared by several triangles: transform, light and project each once.
+    let vertices: Vec<Vertex> = mesh
+        .positions
+        .par_iter()
+        .zip(model_normals.par_iter())
+        .map(|(p, n)| Vertex::new(scene, model, ctx, power, t, *p, *n))
         .collect();
-    let vertex = VertexData {
-        world: &world,
-        normals: &normals,
+    let kind = if scene.shading.model == ShadingModel::Phong {
+        AttrKind::Normal
+    } else {
+        AttrKind::Colour
     };
 
     let mut out: Vec<ChunkOutput> = mesh
         .triangles
         .par_chunks(CHUNK)
         .map(|chunk| {
-            let mut objects = Vec::new();
+            let mut objects = Vec::with_capacity(chunk.len());
             let mut stats = GeometryStats::default();
             let mut scratch = ClipScratch::default();
             for tri in chunk {
                 stats.primitives += 1;
-                let Some(attrs) = triangle_attrs(scene, model, ctx, power, &vertex, tri) else {
+                let corners = tri.map(|i| &vertices[i as usize]);
+                let Some(attrs) = triangle_attrs(scene, model, ctx, power, corners) else {
                     stats.non_finite += 1;
                     continue;
                 };
-                let corners = tri.map(|i| world[i as usize]);
-                let kind = if scene.shading.model == ShadingModel::Phong {
-                    AttrKind::Normal
-                } else {
-                    AttrKind::Colour
-                };
-                emit_triangle(t, corners, attrs, &mut scratch, &mut stats, |setup| {
-                    objects.push((setup, kind))
-                });
+                let mut emit = |setup| objects.push((setup, kind));
+                match corners.map(|v| v.screen) {
+                    // The common case: nothing to clip, the vertices are already on the grid.
+                    [Some(a), Some(b), Some(c)] => {
+                        let mut screen = [a, b, c];
+                        for (v, attr) in screen.iter_mut().zip(&attrs) {
+                            v.attr = attr.map(|x| x as f32);
+                        }
+                        emit_screen_triangle(t, &screen, &mut stats, &mut emit);
+                    }
+                    _ => emit_triangle(
+                        t,
+                        corners.map(|v| v.world),
+                        attrs,
+                        &mut scratch,
+                        &mut stats,
+                        &mut emit,
+                    ),
+                }
             }
             (objects, stats)
         })
@@ -234,7 +244,7 @@ fn model_objects(
     let kd = model.material.kd.as_dvec3().to_array();
     for seg in &mesh.lines {
         stats.primitives += 1;
-        let ends = seg.map(|i| world[i as usize]);
+        let ends = seg.map(|i| vertices[i as usize].world);
         if !ends.iter().all(|p| p.is_finite()) {
             stats.non_finite += 1;
             continue;
@@ -247,9 +257,58 @@ fn model_objects(
     out
 }
 
-struct VertexData<'a> {
-    world: &'a [DVec3],
-    normals: &'a [DVec3],
+/// A mesh vertex after the per-vertex work: world position and normal, the attribute the
+/// shading algorithm interpolates, and — when it lies inside every clipping plane — its
+/// snapped screen position.
+struct Vertex {
+    world: DVec3,
+    normal: DVec3,
+    /// Per-vertex attribute (normal, Gouraud colour or `k_d`), as the clipper carries it.
+    attr: [f64; 3],
+    screen: Option<ScreenVertex>,
+}
+
+impl Vertex {
+    fn new(
+        scene: &Scene,
+        model: &Model,
+        ctx: &ShadingContext,
+        power: &Power,
+        t: &ModelTransform,
+        p: Vec3,
+        n: Vec3,
+    ) -> Vertex {
+        let world = t.model.transform_point3(p.as_dvec3());
+        let normal = (t.normal * n.as_dvec3()).normalize_or_zero();
+        let attr = match scene.shading.model {
+            ShadingModel::Phong => normal.to_array(),
+            ShadingModel::Gouraud if world.is_finite() && normal.is_finite() => illuminate(
+                ctx,
+                &model.material,
+                power,
+                world.as_vec3(),
+                normal.as_vec3(),
+            )
+            .as_dvec3()
+            .to_array(),
+            ShadingModel::Unlit => model.material.kd.as_dvec3().to_array(),
+            // Flat colours are per triangle; a non-finite vertex is never used.
+            _ => [0.0; 3],
+        };
+        let clip = to_clip(t, world, attr);
+        let screen = if world.is_finite() && clip::all_inside(std::slice::from_ref(&clip), t.guard)
+        {
+            to_screen(t, &clip)
+        } else {
+            None
+        };
+        Vertex {
+            world,
+            normal,
+            attr,
+            screen,
+        }
+    }
 }
 
 /// The attribute each corner carries into the OPP, by shading algorithm; `None` if the
@@ -259,24 +318,17 @@ fn triangle_attrs(
     model: &Model,
     ctx: &ShadingContext,
     power: &Power,
-    v: &VertexData,
-    tri: &[u32; 3],
+    v: [&Vertex; 3],
 ) -> Option<[[f64; 3]; 3]> {
-    let p = tri.map(|i| v.world[i as usize]);
-    let n = tri.map(|i| v.normals[i as usize]);
-    if !p.iter().chain(&n).all(|x| x.is_finite()) {
+    if !v
+        .iter()
+        .all(|v| v.world.is_finite() && v.normal.is_finite())
+    {
         return None;
     }
-    let material = &model.material;
-    let lit = |p: DVec3, n: DVec3| {
-        illuminate(ctx, material, power, p.as_vec3(), n.as_vec3())
-            .as_dvec3()
-            .to_array()
-    };
     Some(match scene.shading.model {
-        ShadingModel::Phong => n.map(|n| n.to_array()),
-        ShadingModel::Gouraud => [0, 1, 2].map(|k| lit(p[k], n[k])),
         ShadingModel::Flat => {
+            let (p, n) = (v.map(|v| v.world), v.map(|v| v.normal));
             let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
             // Point the face normal the way the vertex normals point.
             let face = if face.dot(n[0] + n[1] + n[2]) < 0.0 {
@@ -284,10 +336,17 @@ fn triangle_attrs(
             } else {
                 face
             };
-            let c = lit((p[0] + p[1] + p[2]) / 3.0, face);
-            [c; 3]
+            let centroid = (p[0] + p[1] + p[2]) / 3.0;
+            let c = illuminate(
+                ctx,
+                &model.material,
+                power,
+                centroid.as_vec3(),
+                face.as_vec3(),
+            );
+            [c.as_dvec3().to_array(); 3]
         }
-        ShadingModel::Unlit => [material.kd.as_dvec3().to_array(); 3],
+        _ => v.map(|v| v.attr),
     })
 }
 
@@ -322,7 +381,7 @@ fn emit_triangle(
     attrs: [[f64; 3]; 3],
     scratch: &mut ClipScratch,
     stats: &mut GeometryStats,
-    mut emit: impl FnMut(ObjectSetup),
+    emit: &mut impl FnMut(ObjectSetup),
 ) {
     let input = [0, 1, 2].map(|k| to_clip(t, corners[k], attrs[k]));
     let polygon: &[ClipVertex] = if clip::all_inside(&input, t.guard) {
@@ -341,26 +400,33 @@ fn emit_triangle(
         stats.culled += 1;
         return;
     };
-    // Fan from the first vertex: a convex polygon's fan covers it exactly once.
+    emit_screen_triangle(t, &screen, stats, emit);
+}
+
+/// Sets up the triangles of a convex screen polygon (a fan from its first vertex, which
+/// covers it exactly once), handing each to `emit`.
+fn emit_screen_triangle(
+    t: &ModelTransform,
+    screen: &[ScreenVertex],
+    stats: &mut GeometryStats,
+    emit: &mut impl FnMut(ObjectSetup),
+) {
     let mut any = false;
     for k in 1..screen.len() - 1 {
         let primitive = TrianglePrimitive {
             vertices: [screen[0], screen[k], screen[k + 1]],
         };
-        match primitive.setup() {
-            Some(setup) if !setup.pixels.intersect(&t.screen).is_empty() => {
+        if let Some(setup) = primitive.setup() {
+            if !setup.pixels.intersect(&t.screen).is_empty() {
                 emit(setup);
                 any = true;
             }
-            Some(_) => {}
-            None => {}
         }
     }
     if !any {
         // Distinguish "no area" from "not on screen" for the statistics.
-        let area_free = (1..screen.len() - 1).all(|k| {
-            crate::opp::fixed::doubled_area([screen[0].pos, screen[k].pos, screen[k + 1].pos]) == 0
-        });
+        let area_free = (1..screen.len() - 1)
+            .all(|k| doubled_area([screen[0].pos, screen[k].pos, screen[k + 1].pos]) == 0);
         if area_free {
             stats.degenerate += 1;
         } else {

@@ -4,7 +4,7 @@
 //! [`FrameBuffer`] and [`FrameStats`]. This module only schedules; every piece of math is a
 //! stage function ([`crate::opp`], [`crate::shade`], [`crate::filter`]).
 //!
-//! Objects are binned to 32×32-pixel tiles by their bounding boxes; each tile builds its
+//! Objects are binned to 64×64-pixel tiles by their bounding boxes; each tile builds its
 //! pixels' lists object by object (stepping the edge distances incrementally along each
 //! scanline), then runs the filter stage's visibility pass, the shading stage on the entries
 //! that are still visible, and the filter. The tent filter reaches one pixel into the
@@ -22,21 +22,21 @@ use std::time::Instant;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::filter::{
-    box_filter, needs_neighbours, tent_contributions, tent_gather, visible_entries, Resolver,
-};
+use crate::filter::{box_filter, needs_neighbours, visible_entries, Fragment, Resolver, TentGrid};
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor, FrameSetup};
 use crate::opp::comparator::{build_list, cuts_list};
+use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::{
     distances_at, object_processor, step_right, Coverage, Entry, ObjectId, PixelRect, SubpixelMask,
 };
-use crate::scene::Scene;
+use crate::opp::{ObjectSetup, MAX_EDGES};
+use crate::scene::{ClassifierKind, Scene};
 use crate::shade::shade_entry;
 use crate::stats::FrameStats;
 
 /// Tile side in pixels.
-pub const TILE: i32 = 32;
+pub const TILE: i32 = 64;
 
 /// A renderer with its own thread pool.
 pub struct Renderer {
@@ -175,7 +175,7 @@ struct TileScratch {
     visible: Vec<(Entry, SubpixelMask)>,
     visible_start: Vec<usize>,
     colours: Vec<Vec3>,
-    contributions: Vec<[Vec3; 9]>,
+    tent: TentGrid,
     resolver: Resolver,
 }
 
@@ -214,32 +214,42 @@ fn render_tile(
             continue;
         }
         let opaque = setup.luts.objects[id as usize].opaque;
+        let margin = classifier_margin(setup.classifier, object);
         for j in r.y0..r.y1 {
-            let mut d = distances_at(object, r.x0, j);
-            for i in r.x0..r.x1 {
-                let counted = in_tile(i, j);
-                if let Some(entry) =
-                    object_processor(ObjectId(id), object, setup.classifier, i, j, &d)
-                {
-                    if counted {
-                        match entry.coverage {
-                            Coverage::Full => stats.coverage.full += 1,
-                            _ => stats.coverage.partial += 1,
+            let row_in_tile = if j >= tile.y0 && j < tile.y1 {
+                (r.x1.min(tile.x1) - r.x0.max(tile.x0)).max(0) as u64
+            } else {
+                0
+            };
+            let (lo, hi) = row_span(object, &margin, j, r.x0, r.x1);
+            let mut covered_in_tile = 0;
+            if lo < hi {
+                let mut d = distances_at(object, lo, j);
+                for i in lo..hi {
+                    if let Some(entry) =
+                        object_processor(ObjectId(id), object, setup.classifier, i, j, &d)
+                    {
+                        if in_tile(i, j) {
+                            covered_in_tile += 1;
+                            match entry.coverage {
+                                Coverage::Full => stats.coverage.full += 1,
+                                _ => stats.coverage.partial += 1,
+                            }
+                        }
+                        let p = index(i, j);
+                        let key = (entry.depth, id);
+                        if !behind(key, s.cut[p]) {
+                            if cuts_list(&entry, opaque) {
+                                s.cut[p] = key;
+                            }
+                            s.lists[p].push(entry);
                         }
                     }
-                    let p = index(i, j);
-                    let key = (entry.depth, id);
-                    if !behind(key, s.cut[p]) {
-                        if cuts_list(&entry, opaque) {
-                            s.cut[p] = key;
-                        }
-                        s.lists[p].push(entry);
-                    }
-                } else if counted {
-                    stats.coverage.none += 1;
+                    step_right(object, &mut d);
                 }
-                step_right(object, &mut d);
             }
+            // Pixels outside the span are `None` for this classifier (see `row_span`).
+            stats.coverage.none += row_in_tile - covered_in_tile;
         }
     }
     for j in ext.y0..ext.y1 {
@@ -295,18 +305,29 @@ fn render_tile(
     let mut out = vec![Vec3::ZERO; tile.area() as usize];
     let tent = needs_neighbours(setup.filter);
     if tent {
-        s.contributions.clear();
+        s.tent.reset(ext);
     }
     for p in 0..n {
-        s.resolver.reset();
-        for k in s.visible_start[p]..s.visible_start[p + 1] {
-            let (entry, mask) = &s.visible[k];
-            s.resolver
-                .add(*mask, s.colours[k], setup.luts.opacity(entry.object));
-        }
-        let fragments = s.resolver.finish(setup.background);
+        let range = s.visible_start[p]..s.visible_start[p + 1];
+        let single;
+        let fragments: &[Fragment] =
+            match uniform_pixel(setup, &s.visible[range.clone()], &s.colours[range.clone()]) {
+                Some(f) => {
+                    single = [f];
+                    &single
+                }
+                None => {
+                    s.resolver.reset();
+                    for k in range {
+                        let (entry, mask) = &s.visible[k];
+                        s.resolver
+                            .add(*mask, s.colours[k], setup.luts.opacity(entry.object));
+                    }
+                    s.resolver.finish(setup.background)
+                }
+            };
         if tent {
-            s.contributions.push(tent_contributions(fragments));
+            s.tent.push(fragments);
         } else {
             let (i, j) = (ext.x0 + (p % ew) as i32, ext.y0 + (p / ew) as i32);
             out[(j - tile.y0) as usize * tw + (i - tile.x0) as usize] = box_filter(fragments);
@@ -315,18 +336,72 @@ fn render_tile(
     if tent {
         for j in tile.y0..tile.y1 {
             for i in tile.x0..tile.x1 {
-                let contributions = &s.contributions;
-                out[(j - tile.y0) as usize * tw + (i - tile.x0) as usize] =
-                    tent_gather(|dx, dy| {
-                        let (x, y) = (i + dx, j + dy);
-                        (x >= ext.x0 && x < ext.x1 && y >= ext.y0 && y < ext.y1)
-                            .then(|| &contributions[index(x, y)])
-                    });
+                out[(j - tile.y0) as usize * tw + (i - tile.x0) as usize] = s.tent.gather(i, j);
             }
         }
     }
     stats.time_ms.filter += ms(t);
     (out, stats)
+}
+
+/// The one fragment of a pixel that shows a single colour everywhere — nothing (the
+/// background) or one opaque entry covering all of it — computed exactly as the
+/// [`Resolver`] would, without its bookkeeping; `None` for any other pixel.
+#[inline]
+fn uniform_pixel(
+    setup: &FrameSetup,
+    visible: &[(Entry, SubpixelMask)],
+    colours: &[Vec3],
+) -> Option<Fragment> {
+    let colour = match visible {
+        [] => setup.background,
+        [(entry, mask)] if mask.is_full() && setup.luts.is_opaque(entry.object) => colours[0],
+        _ => return None,
+    };
+    // Composited onto nothing with full transmittance: `0 + c·1`, as the resolver computes.
+    Some(Fragment {
+        mask: SubpixelMask::FULL,
+        colour: Vec3::ZERO + colour * 1.0,
+    })
+}
+
+/// Per edge, how far outside the line a pixel centre may be and still not be `None` under
+/// the classifier: the grown triangle's growth, or the subpixel-centre reach.
+fn classifier_margin(classifier: ClassifierKind, object: &ObjectSetup) -> [i64; MAX_EDGES] {
+    match classifier {
+        ClassifierKind::Grown => object.grow,
+        ClassifierKind::Refined | ClassifierKind::Exact => object.edges.map(|e| e.subpixel_reach()),
+    }
+}
+
+/// The pixels `lo..hi` of row `j` (within `x0..x1`) whose centre distances satisfy
+/// `d + margin ≥ 0` for every edge. Every classifier says `None` when an edge fails that
+/// test, so scanning only the span changes no entry; it only skips the bounding box's
+/// empty corners, which for thin or slanted triangles are most of it.
+fn row_span(
+    object: &ObjectSetup,
+    margin: &[i64; MAX_EDGES],
+    j: i32,
+    x0: i32,
+    x1: i32,
+) -> (i32, i32) {
+    let (mut lo, mut hi) = (x0 as i64, x1 as i64);
+    let yc = j as i64 * PIXEL + HALF_PIXEL;
+    for (e, m) in object.edges.iter().zip(margin) {
+        // d(i) + m = (PIXEL·a)·i + k.
+        let k = e.b * yc + e.c + HALF_PIXEL * e.a + m;
+        let step = PIXEL * e.a;
+        match step.cmp(&0) {
+            std::cmp::Ordering::Greater => lo = lo.max(-(k.div_euclid(step))),
+            std::cmp::Ordering::Less => hi = hi.min(k.div_euclid(-step) + 1),
+            std::cmp::Ordering::Equal if k < 0 => return (0, 0),
+            std::cmp::Ordering::Equal => {}
+        }
+        if lo >= hi {
+            return (0, 0);
+        }
+    }
+    (lo as i32, hi as i32)
 }
 
 #[inline]
@@ -351,7 +426,8 @@ pub fn frame_from_lists(setup: &FrameSetup, lists: &[Vec<Entry>]) -> (FrameBuffe
     let mut resolver = Resolver::new();
     let mut visible = Vec::new();
     let tent = needs_neighbours(setup.filter);
-    let mut contributions = Vec::with_capacity(if tent { lists.len() } else { 0 });
+    let mut grid = TentGrid::default();
+    grid.reset(setup.screen());
     for j in 0..h {
         for i in 0..w {
             let list = &lists[(j * w + i) as usize];
@@ -367,7 +443,7 @@ pub fn frame_from_lists(setup: &FrameSetup, lists: &[Vec<Entry>]) -> (FrameBuffe
             }
             let fragments = resolver.finish(setup.background);
             if tent {
-                contributions.push(tent_contributions(fragments));
+                grid.push(fragments);
             } else {
                 frame.pixels[(j * w + i) as usize] = box_filter(fragments);
             }
@@ -376,11 +452,7 @@ pub fn frame_from_lists(setup: &FrameSetup, lists: &[Vec<Entry>]) -> (FrameBuffe
     if tent {
         for j in 0..h {
             for i in 0..w {
-                frame.pixels[(j * w + i) as usize] = tent_gather(|dx, dy| {
-                    let (x, y) = (i + dx, j + dy);
-                    (x >= 0 && x < w && y >= 0 && y < h)
-                        .then(|| &contributions[(y * w + x) as usize])
-                });
+                frame.pixels[(j * w + i) as usize] = grid.gather(i, j);
             }
         }
     }
