@@ -286,7 +286,6 @@ impl TentGrid {
     #[inline]
     pub fn gather(&self, i: i32, j: i32) -> Vec3 {
         let r = &self.rect;
-        let width = r.x1 - r.x0;
         let mut sum = Vec3::ZERO;
         let mut weight = 0u32;
         for n in 0..9 {
@@ -294,19 +293,81 @@ impl TentGrid {
             if x < r.x0 || x >= r.x1 || y < r.y0 || y >= r.y1 {
                 continue;
             }
-            // The neighbour at (dx, dy) sees this pixel at (−dx, −dy).
             let k = (8 - n) as usize;
-            let (colour, index) = self.cells[((y - r.y0) * width + (x - r.x0)) as usize];
-            sum += if index == UNIFORM {
-                Vec3::ZERO + colour * TENT_FULL_WEIGHTS[k] as f32
-            } else {
-                self.mixed[index as usize][k]
-            };
+            sum += self.contribution(self.cell(x, y), k);
             weight += TENT_FULL_WEIGHTS[k];
         }
         sum / weight as f32
     }
+
+    /// [`TentGrid::gather`] for pixels `x0..x1` of row `j`, into `out`. Pixels whose whole
+    /// neighbourhood is inside the rectangle take a straight path, and a neighbourhood of
+    /// one uniform colour (a flat region, the background) reuses the last such result:
+    /// the same inputs through the same operations give the same bits.
+    pub fn gather_row(&self, j: i32, x0: i32, x1: i32, out: &mut [Vec3]) {
+        let r = self.rect;
+        let inner_rows = j > r.y0 && j + 1 < r.y1;
+        let mut memo: Option<([u32; 3], Vec3)> = None;
+        for (i, slot) in (x0..x1).zip(out.iter_mut()) {
+            if !(inner_rows && i > r.x0 && i + 1 < r.x1) {
+                *slot = self.gather(i, j);
+                continue;
+            }
+            let width = (r.x1 - r.x0) as usize;
+            let centre = self.cell(i, j) as usize;
+            let cells = [
+                centre - width - 1,
+                centre - width,
+                centre - width + 1,
+                centre - 1,
+                centre,
+                centre + 1,
+                centre + width - 1,
+                centre + width,
+                centre + width + 1,
+            ];
+            let (colour, index) = self.cells[centre];
+            let key = colour.to_array().map(f32::to_bits);
+            let flat = index == UNIFORM && cells.iter().all(|&c| self.cells[c].1 == UNIFORM && self.cells[c].0.to_array().map(f32::to_bits) == key);
+            if flat {
+                if let Some((k, v)) = memo {
+                    if k == key {
+                        *slot = v;
+                        continue;
+                    }
+                }
+            }
+            let mut sum = Vec3::ZERO;
+            for (n, &c) in cells.iter().enumerate() {
+                sum += self.contribution(c as u32, 8 - n);
+            }
+            let v = sum / FULL_PIXEL_WEIGHT as f32;
+            if flat {
+                memo = Some((key, v));
+            }
+            *slot = v;
+        }
+    }
+
+    #[inline]
+    fn cell(&self, x: i32, y: i32) -> u32 {
+        ((y - self.rect.y0) * (self.rect.x1 - self.rect.x0) + (x - self.rect.x0)) as u32
+    }
+
+    /// What the pixel in `cell` contributes to its neighbour in direction `k`.
+    #[inline]
+    fn contribution(&self, cell: u32, k: usize) -> Vec3 {
+        let (colour, index) = self.cells[cell as usize];
+        if index == UNIFORM {
+            Vec3::ZERO + colour * TENT_FULL_WEIGHTS[k] as f32
+        } else {
+            self.mixed[index as usize][k]
+        }
+    }
 }
+
+/// The tent weight a pixel receives in all from a full neighbourhood (128²).
+const FULL_PIXEL_WEIGHT: u32 = 16384;
 
 /// Whether a filter needs the neighbours' fragments.
 pub fn needs_neighbours(kind: FilterKind) -> bool {

@@ -334,10 +334,8 @@ fn render_tile(
         }
     }
     if tent {
-        for j in tile.y0..tile.y1 {
-            for i in tile.x0..tile.x1 {
-                out[(j - tile.y0) as usize * tw + (i - tile.x0) as usize] = s.tent.gather(i, j);
-            }
+        for (j, row) in (tile.y0..tile.y1).zip(out.chunks_mut(tw)) {
+            s.tent.gather_row(j, tile.x0, tile.x1, row);
         }
     }
     stats.time_ms.filter += ms(t);
