@@ -12,7 +12,7 @@
 //! | unit | width | cost |
 //! |---|---|---|
 //! | broadcast bus | one object description per `broadcast_cycles` | — |
-//! | pixel processor | its own pixels of each object's bounding box | `object_cycles` per object (edge setup, bounding-box test) + `pixel_cycles` per own pixel in the box (coverage, depth compare, store) |
+//! | pixel processor | its own pixels of each object's bounding box | `object_cycles` per object (edge setup, bounding-box test) + `pixel_cycles` per own pixel in the box (coverage, depth compare, store) + `pixel_cycles` per own pixel per frame (clear and read out) |
 //!
 //! Each processor queues the broadcast objects and works through them at its own pace; the
 //! frame is done when the bus has sent every object and the busiest processor has finished
@@ -100,9 +100,11 @@ pub fn run(setup: &FrameSetup, cfg: &ImageSpaceConfig) -> ImageSpaceRun {
         }
     }
     let objects = setup.objects.len() as u64;
-    let per_object = objects * cfg.object_cycles as u64;
-    let max_load = load.iter().max().copied().unwrap_or(0) + per_object;
-    let total_load = load.iter().sum::<u64>() + per_object * load.len() as u64;
+    // Every processor clears and reads out its own pixels once a frame.
+    let owned = (setup.width as u64).div_ceil(a as u64) * (setup.height as u64).div_ceil(b as u64);
+    let fixed = objects * cfg.object_cycles as u64 + owned * cfg.pixel_cycles as u64;
+    let max_load = load.iter().max().copied().unwrap_or(0) + fixed;
+    let total_load = load.iter().sum::<u64>() + fixed * load.len() as u64;
     let broadcast = objects * cfg.broadcast_cycles as u64;
     ImageSpaceRun {
         processors: a * b,

@@ -62,10 +62,14 @@ fn draw(chart: &Chart, path: &Path) -> Result<(), Box<dyn std::error::Error>> {
         .series
         .iter()
         .map(|s| {
-            s.points
+            let mut p: Vec<(f64, f64)> = s
+                .points
                 .iter()
                 .map(|&(x, y)| (axis(x, chart.log_x), axis(y, chart.log_y)))
-                .collect()
+                .collect();
+            // Lines run left to right whatever order the runs were made in.
+            p.sort_by(|a, b| a.0.total_cmp(&b.0));
+            p
         })
         .collect();
     let xs = range(points.iter().flatten().map(|p| p.0));
@@ -79,6 +83,7 @@ fn draw(chart: &Chart, path: &Path) -> Result<(), Box<dyn std::error::Error>> {
         .y_label_area_size(72)
         .build_cartesian_2d(xs, ys)?;
     c.configure_mesh()
+        .light_line_style(WHITE)
         .x_desc(label(&chart.x_label, chart.log_x))
         .y_desc(label(&chart.y_label, chart.log_y))
         .draw()?;

@@ -381,7 +381,7 @@ fn shading_sweep(
         .collect();
     let mut filter_series = Vec::new();
     let mut findings = Vec::new();
-    for s in scenes {
+    for (index, s) in scenes.iter().enumerate() {
         let setup = geometry_processor(&s.scene);
         let r = opp_run(
             &setup,
@@ -412,7 +412,7 @@ fn shading_sweep(
                     p.to_string(),
                     processors.to_string(),
                 ]);
-                if s as *const _ == &scenes[0] as *const _ {
+                if index == 0 {
                     lsp_series[k]
                         .points
                         .push((lights as f64, processors as f64));

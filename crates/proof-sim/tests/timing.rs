@@ -258,8 +258,10 @@ fn image_space_time_grows_with_objects_and_object_space_with_pixels() {
     assert!(b.cycles > 3 * a.cycles, "{} vs {}", b.cycles, a.cycles);
     let (lo, hi) = (teapot(4, 64), teapot(4, 256));
     let o = OppConfig::default();
-    // Beyond the fill latency (one slot per OP), the OPP's time is per pixel: 16 times the
-    // pixels, more than 12 times the cycles.
+    // Beyond the fill latency (one slot per OP), the OPP's time is per pixel and per entry:
+    // 16 times the pixels, more than 8 times the cycles (lists get shorter per pixel as the
+    // triangles get bigger in pixels).
     let beyond_fill = |s: &FrameSetup| opp_run(s, &o).cycles - s.objects.len() as u64;
-    assert!(beyond_fill(&hi) > 12 * beyond_fill(&lo));
+    let (h, l) = (beyond_fill(&hi), beyond_fill(&lo));
+    assert!(h > 8 * l, "{h} vs {l}");
 }

@@ -222,17 +222,17 @@ pub fn tent_weights(mask: SubpixelMask) -> [u32; 9] {
     if mask.is_full() {
         return TENT_FULL_WEIGHTS;
     }
-    let mut columns = [[0u32; 8]; 3];
-    for b in 0..8 {
-        let byte = (mask.0 >> (8 * b) & 0xff) as usize;
-        for side in 0..3 {
-            columns[side][b] = ROW_WEIGHTS[side][byte];
-        }
-    }
+    let bytes: [usize; 8] = std::array::from_fn(|b| (mask.0 >> (8 * b) & 0xff) as usize);
     let mut out = [0u32; 9];
-    for (k, slot) in out.iter_mut().enumerate() {
-        let (column, rows) = (&columns[k % 3], &TENT_WEIGHTS[k / 3]);
-        *slot = (0..8).map(|b| rows[b] * column[b]).sum();
+    for (side, table) in ROW_WEIGHTS.iter().enumerate() {
+        let column: [u32; 8] = std::array::from_fn(|b| table[bytes[b]]);
+        let dot = |rows: &[u32; 8], range: std::ops::Range<usize>| {
+            range.map(|b| rows[b] * column[b]).sum::<u32>()
+        };
+        // The rows above reach only the upper half of the pixel, those below the lower.
+        out[side] = dot(&TENT_WEIGHTS[0], 0..4);
+        out[3 + side] = dot(&TENT_WEIGHTS[1], 0..8);
+        out[6 + side] = dot(&TENT_WEIGHTS[2], 4..8);
     }
     out
 }
@@ -258,22 +258,40 @@ pub struct TentGrid {
     /// Per pixel: its colour if uniform (index `UNIFORM`), else an index into `mixed`.
     cells: Vec<(Vec3, u32)>,
     mixed: Vec<[Vec3; 9]>,
+    /// The colour of flat regions (the background), and per row a bit per pixel that
+    /// shows exactly it.
+    flat: Vec3,
+    flat_bits: Vec<u64>,
+    words_per_row: usize,
 }
 
 const UNIFORM: u32 = u32::MAX;
 
 impl TentGrid {
-    pub fn reset(&mut self, rect: PixelRect) {
+    /// Starts a rectangle; `flat` is the colour expected to fill large regions.
+    pub fn reset(&mut self, rect: PixelRect, flat: Vec3) {
         self.rect = rect;
         self.cells.clear();
         self.mixed.clear();
+        self.flat = flat;
+        self.words_per_row = ((rect.x1 - rect.x0).max(0) as usize).div_ceil(64) + 1;
+        self.flat_bits.clear();
+        self.flat_bits
+            .resize(self.words_per_row * (rect.y1 - rect.y0).max(0) as usize, 0);
     }
 
     /// The next pixel's fragments.
     #[inline]
     pub fn push(&mut self, fragments: &[Fragment]) {
         match fragments {
-            [f] if f.mask.is_full() => self.cells.push((f.colour, UNIFORM)),
+            [f] if f.mask.is_full() => {
+                if f.colour.to_array().map(f32::to_bits) == self.flat.to_array().map(f32::to_bits) {
+                    let width = (self.rect.x1 - self.rect.x0) as usize;
+                    let (y, x) = (self.cells.len() / width, self.cells.len() % width);
+                    self.flat_bits[y * self.words_per_row + x / 64] |= 1 << (x % 64);
+                }
+                self.cells.push((f.colour, UNIFORM));
+            }
             _ => {
                 self.cells.push((Vec3::ZERO, self.mixed.len() as u32));
                 self.mixed.push(tent_contributions(fragments));
@@ -301,20 +319,36 @@ impl TentGrid {
     }
 
     /// [`TentGrid::gather`] for pixels `x0..x1` of row `j`, into `out`. Pixels whose whole
-    /// neighbourhood is inside the rectangle take a straight path, and a neighbourhood of
-    /// one uniform colour (a flat region, the background) reuses the last such result:
+    /// neighbourhood is inside the rectangle take a straight path, and one whose nine
+    /// pixels all show the flat colour gets that neighbourhood's result, computed once:
     /// the same inputs through the same operations give the same bits.
     pub fn gather_row(&self, j: i32, x0: i32, x1: i32, out: &mut [Vec3]) {
         let r = self.rect;
+        let width = (r.x1 - r.x0) as usize;
         let inner_rows = j > r.y0 && j + 1 < r.y1;
-        let mut memo: Option<([u32; 3], Vec3)> = None;
+        let mut flat_value = None;
+        let words = self.words_per_row;
+        let band = |x: usize| -> bool {
+            let y = (j - r.y0) as usize;
+            (0..3).all(|dy| {
+                let row = &self.flat_bits[(y + dy - 1) * words..(y + dy) * words];
+                (x - 1..=x + 1).all(|xx| row[xx / 64] >> (xx % 64) & 1 == 1)
+            })
+        };
         for (i, slot) in (x0..x1).zip(out.iter_mut()) {
             if !(inner_rows && i > r.x0 && i + 1 < r.x1) {
                 *slot = self.gather(i, j);
                 continue;
             }
-            let width = (r.x1 - r.x0) as usize;
-            let centre = self.cell(i, j) as usize;
+            let x = (i - r.x0) as usize;
+            let flat = band(x);
+            if flat {
+                if let Some(v) = flat_value {
+                    *slot = v;
+                    continue;
+                }
+            }
+            let centre = (j - r.y0) as usize * width + x;
             let cells = [
                 centre - width - 1,
                 centre - width,
@@ -326,24 +360,13 @@ impl TentGrid {
                 centre + width,
                 centre + width + 1,
             ];
-            let (colour, index) = self.cells[centre];
-            let key = colour.to_array().map(f32::to_bits);
-            let flat = index == UNIFORM && cells.iter().all(|&c| self.cells[c].1 == UNIFORM && self.cells[c].0.to_array().map(f32::to_bits) == key);
-            if flat {
-                if let Some((k, v)) = memo {
-                    if k == key {
-                        *slot = v;
-                        continue;
-                    }
-                }
-            }
             let mut sum = Vec3::ZERO;
             for (n, &c) in cells.iter().enumerate() {
                 sum += self.contribution(c as u32, 8 - n);
             }
             let v = sum / FULL_PIXEL_WEIGHT as f32;
             if flat {
-                memo = Some((key, v));
+                flat_value = Some(v);
             }
             *slot = v;
         }

@@ -305,7 +305,7 @@ fn render_tile(
     let mut out = vec![Vec3::ZERO; tile.area() as usize];
     let tent = needs_neighbours(setup.filter);
     if tent {
-        s.tent.reset(ext);
+        s.tent.reset(ext, Vec3::ZERO + setup.background * 1.0);
     }
     for p in 0..n {
         let range = s.visible_start[p]..s.visible_start[p + 1];
@@ -425,7 +425,7 @@ pub fn frame_from_lists(setup: &FrameSetup, lists: &[Vec<Entry>]) -> (FrameBuffe
     let mut visible = Vec::new();
     let tent = needs_neighbours(setup.filter);
     let mut grid = TentGrid::default();
-    grid.reset(setup.screen());
+    grid.reset(setup.screen(), Vec3::ZERO + setup.background * 1.0);
     for j in 0..h {
         for i in 0..w {
             let list = &lists[(j * w + i) as usize];
