@@ -56,8 +56,7 @@ pub fn object_mask(setup: &ObjectSetup, d: &[i64; MAX_EDGES]) -> SubpixelMask {
     let mut crossing = [(0i32, 0i32, 0i32); MAX_EDGES];
     let mut n = 0;
     let mut wide = false;
-    for (edge, &dk) in setup.edges.iter().zip(d) {
-        let reach = edge.subpixel_reach();
+    for ((edge, &dk), &reach) in setup.edges.iter().zip(d).zip(&setup.reach) {
         if dk - reach >= 0 {
             continue;
         }

@@ -24,6 +24,7 @@ use crate::opp::primitive::{
     ObjectSetup, PixelRect, PrimitiveProcessor, ScreenVertex, TrianglePrimitive, VectorPrimitive,
 };
 use crate::scene::{ClassifierKind, FilterKind, Model, PowerMode, Scene, ShadingModel};
+use crate::shade::fast_phong;
 use crate::shade::power::Power;
 use crate::shade::{illuminate, ShadingContext};
 use clip::ClipVertex;
@@ -139,6 +140,9 @@ pub fn geometry_processor(scene: &Scene) -> FrameSetup {
             opaque: model.material.opacity >= 1.0,
         };
         let chunks = model_objects(scene, model, &shading, &luts.powers[index], &transform);
+        let count: usize = chunks.iter().map(|(o, _)| o.len()).sum();
+        objects.reserve(count);
+        luts.objects.reserve(count);
         for (chunk_objects, chunk_stats) in chunks {
             stats.add(&chunk_stats);
             for (setup, attr) in chunk_objects {
@@ -194,6 +198,9 @@ fn model_objects(
         .zip(model_normals.par_iter())
         .map(|(p, n)| Vertex::new(scene, model, ctx, power, t, *p, *n))
         .collect();
+    // Fast Phong: one `x^m` per model, shared by its objects' coefficient sets.
+    let fast_phong_power = (scene.shading.model == ShadingModel::FastPhong)
+        .then(|| std::sync::Arc::new(power.clone()));
     let kind = if scene.shading.model == ShadingModel::Phong {
         AttrKind::Normal
     } else {
@@ -214,7 +221,13 @@ fn model_objects(
                     stats.non_finite += 1;
                     continue;
                 };
-                let mut emit = |setup| objects.push((setup, kind));
+                let mut emit = |mut setup: ObjectSetup| {
+                    if let Some(power) = &fast_phong_power {
+                        let f = fast_phong::setup(ctx, &model.material, power, &setup);
+                        setup.fast_phong = Some(Box::new(f));
+                    }
+                    objects.push((setup, kind))
+                };
                 match corners.map(|v| v.screen) {
                     // The common case: nothing to clip, the vertices are already on the grid.
                     [Some(a), Some(b), Some(c)] => {
@@ -281,7 +294,7 @@ impl Vertex {
         let world = t.model.transform_point3(p.as_dvec3());
         let normal = (t.normal * n.as_dvec3()).normalize_or_zero();
         let attr = match scene.shading.model {
-            ShadingModel::Phong => normal.to_array(),
+            ShadingModel::Phong | ShadingModel::FastPhong => normal.to_array(),
             ShadingModel::Gouraud if world.is_finite() && normal.is_finite() => illuminate(
                 ctx,
                 &model.material,

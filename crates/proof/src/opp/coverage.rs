@@ -90,7 +90,7 @@ pub fn refined(setup: &ObjectSetup, i: i32, j: i32, d: &[i64; MAX_EDGES]) -> Cov
     }
     let mut full = true;
     for (k, &dk) in d.iter().enumerate() {
-        let reach = setup.edges[k].subpixel_reach();
+        let reach = setup.reach[k];
         if dk + reach < 0 {
             return Coverage::None;
         }

@@ -6,6 +6,7 @@
 //! one object processor does for one pixel; the renderer and the cycle-level simulator
 //! schedule them differently and get the same lists.
 
+pub mod classifier_stats;
 pub mod comparator;
 pub mod coverage;
 pub mod fixed;
@@ -53,7 +54,11 @@ pub fn object_processor(
         object,
         coverage,
         depth: setup.depth.eval(x, y),
-        attr: setup.attr.map(|p| p.eval(x, y)),
+        // Fast Phong (§5.1): the OP evaluates the illumination model itself.
+        attr: match &setup.fast_phong {
+            Some(f) => f.colour_at_pixel(i, j),
+            None => setup.attr.map(|p| p.eval(x, y)),
+        },
         distances: *d,
     })
 }

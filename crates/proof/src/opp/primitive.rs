@@ -122,6 +122,9 @@ pub struct ObjectSetup {
     /// Per edge, how far the paper's grown-triangle classifier pushes the line out (half the
     /// pixel diagonal, in the edge's scaled units, rounded up).
     pub grow: [i64; MAX_EDGES],
+    /// Per edge, how far its value moves from the pixel centre to the farthest subpixel
+    /// centre ([`Edge::subpixel_reach`]), kept because every classification needs it.
+    pub reach: [i64; MAX_EDGES],
     /// Fixed-point bounding box of the primitive (min and max corner).
     pub bounds: (FixedPoint, FixedPoint),
     /// Pixels whose area meets the bounding box (not clipped to the screen).
@@ -130,6 +133,9 @@ pub struct ObjectSetup {
     pub depth: Plane,
     /// The interpolated attribute: the normal (Phong) or the colour (Gouraud and the rest).
     pub attr: [Plane; 3],
+    /// Fast Phong: the per-object quadratics the OP evaluates into the entry's colour
+    /// (boxed, so objects shaded otherwise stay small).
+    pub fast_phong: Option<Box<crate::shade::fast_phong::FastPhongSetup>>,
 }
 
 /// A screen-space vertex as the geometry processor hands it on.
@@ -233,10 +239,12 @@ impl PrimitiveProcessor for TrianglePrimitive {
             kind: PrimitiveKind::Triangle,
             edges,
             grow: grow_all(&edges),
+            reach: edges.map(|e| e.subpixel_reach()),
             bounds,
             pixels: pixel_rect(bounds.0, bounds.1),
             depth,
             attr,
+            fast_phong: None,
         })
     }
 }
@@ -292,10 +300,12 @@ impl PrimitiveProcessor for VectorPrimitive {
             kind: PrimitiveKind::Vector,
             edges,
             grow: grow_all(&edges),
+            reach: edges.map(|e| e.subpixel_reach()),
             bounds,
             pixels: pixel_rect(bounds.0, bounds.1),
             depth: along(s.depth, e.depth),
             attr: [0, 1, 2].map(|k| along(s.attr[k], e.attr[k])),
+            fast_phong: None,
         })
     }
 }

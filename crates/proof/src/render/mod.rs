@@ -368,7 +368,7 @@ fn uniform_pixel(
 fn classifier_margin(classifier: ClassifierKind, object: &ObjectSetup) -> [i64; MAX_EDGES] {
     match classifier {
         ClassifierKind::Grown => object.grow,
-        ClassifierKind::Refined | ClassifierKind::Exact => object.edges.map(|e| e.subpixel_reach()),
+        ClassifierKind::Refined | ClassifierKind::Exact => object.reach,
     }
 }
 

@@ -253,9 +253,14 @@ fn models_from_parts(
                     material.opacity = a.clamp(0.0, 1.0);
                 }
             }
+            let mut mesh = part.mesh;
+            // Derive missing normals once, here, rather than in every frame.
+            if mesh.normals.is_none() {
+                mesh.normals = Some(mesh.smooth_normals());
+            }
             Model {
                 name: name.to_string(),
-                mesh: part.mesh,
+                mesh,
                 transform: Mat4::IDENTITY,
                 material,
                 width_px: 1.0,

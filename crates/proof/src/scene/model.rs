@@ -56,14 +56,18 @@ pub enum ShadingModel {
     Gouraud,
     /// Normals interpolated by the object processors; the model evaluated per list entry.
     Phong,
+    /// Bishop & Weimer's second-order Taylor form of the model, evaluated by the object
+    /// processors themselves ([`crate::shade::fast_phong`]).
+    FastPhong,
 }
 
 impl ShadingModel {
-    pub const ALL: [ShadingModel; 4] = [
+    pub const ALL: [ShadingModel; 5] = [
         ShadingModel::Unlit,
         ShadingModel::Flat,
         ShadingModel::Gouraud,
         ShadingModel::Phong,
+        ShadingModel::FastPhong,
     ];
 
     pub fn name(self) -> &'static str {
@@ -72,6 +76,7 @@ impl ShadingModel {
             ShadingModel::Flat => "flat",
             ShadingModel::Gouraud => "gouraud",
             ShadingModel::Phong => "phong",
+            ShadingModel::FastPhong => "fast-phong",
         }
     }
 }

@@ -11,6 +11,7 @@
 //! processor (`B = L`, `m = 1`) and a specular one (`B = H`). The geometry processor uses
 //! the same chain for Gouraud vertex colours and flat colours, so the math exists once.
 
+pub mod fast_phong;
 pub mod power;
 
 use glam::{DMat4, DVec4, Vec3};

@@ -1,0 +1,462 @@
+//! Fast Phong shading (§5.1; Bishop & Weimer, "Fast Phong Shading", SIGGRAPH 1986): the
+//! illumination model developed into a second-order Taylor series in screen `x, y`, so that
+//! the object processor evaluates it by itself and no shading stage is needed ("all
+//! computations can take place within the object processors").
+//!
+//! In: from the geometry processor, one triangle's registers ([`ObjectSetup`]: its normal
+//! planes — the same screen-linear interpolation of the vertex normals that Phong shading
+//! uses — its depth plane and its bounding lines), the shading context and the material.
+//! Out: a [`FastPhongSetup`] held by the object processor, which turns a screen position into
+//! the entry's linear RGB colour (the entry's attribute is then a colour, like Gouraud's,
+//! and the shading stage passes it through).
+//!
+//! **The approximation.** With `N(x, y)` the interpolated normal, each light contributes a
+//! diffuse term `L·N/|N|` and a specular base `H·N/|N|` (raised to `m` afterwards, by the
+//! material's [`Power`], exactly or by table as §5.2.2 proposes). Both are `B·N/|N|` for a
+//! vector `B` held constant over the triangle, and this module expands that function to
+//! second order about the triangle's centroid, giving a quadratic
+//! `a s² + b s t + c t² + d s + e t + f` per light and term. Held constant per triangle, at
+//! the centroid: the view vector `V` (unless the viewer is at infinity, when it is constant
+//! anyway), a point light's `L`, hence `H = normalize(L + V)`, and the two-sided flip (the
+//! normal is turned when `N·V < 0` at the centroid). For directional lights and a viewer at
+//! infinity the only approximation is the Taylor series. With `normalize = false` the
+//! function is the linear `B·N` and the "series" is exact: the appendix experiment.
+//!
+//! **Determinism.** A pixel's value must not depend on where a scan starts (tiles, threads,
+//! the simulator's time slots). The coefficients are quantised once per object to `i64`
+//! fixed point with [`COEFF_BITS`] fractional bits, over integer positions in 1/16 pixel
+//! ([`UNITS_PER_PIXEL`]; pixel centres and the 8×8 subpixel centres are all on that grid)
+//! relative to the expansion point. In integers the hardware's forward differences
+//! ([`Stepper`]: two additions per pixel) and the direct evaluation ([`Quadratic::eval`])
+//! give the same number bit for bit, so the object processor evaluates the quadratic
+//! directly at each pixel it is asked about, and the result equals the incremental scan from
+//! any starting pixel (tested below). Positions are bounded by the guard band (|s|, |t| <
+//! 2^21) and the coefficients are clamped to ±2^62, so the `i128` sums cannot overflow.
+
+use std::sync::Arc;
+
+use glam::{DVec3, Vec3};
+
+use super::power::Power;
+use super::{light_source_processor, PreparedLight, ShadingContext};
+use crate::opp::fixed::PIXEL;
+use crate::opp::primitive::{ObjectSetup, Plane};
+use crate::scene::Material;
+
+/// Fractional bits of the quantised coefficients.
+pub const COEFF_BITS: u32 = 40;
+/// Positions are integers in units of `1 / UNITS_PER_PIXEL` pixel.
+pub const UNITS_PER_PIXEL: i64 = 16;
+/// The largest coefficient magnitude kept (a degenerate normal field can ask for more).
+const COEFF_LIMIT: f64 = (1u64 << 62) as f64;
+
+/// A quadratic in the position `(s, t)` (1/16 pixel, relative to the expansion point), in
+/// fixed point: value = `(ss·s² + st·s·t + tt·t² + s1·s + t1·t + one) / 2^COEFF_BITS`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Hash)]
+pub struct Quadratic {
+    pub ss: i64,
+    pub st: i64,
+    pub tt: i64,
+    pub s1: i64,
+    pub t1: i64,
+    pub one: i64,
+}
+
+impl Quadratic {
+    /// Rounds real coefficients `[ss, st, tt, s, t, 1]` to fixed point, clamped.
+    pub fn quantise(c: [f64; 6]) -> Quadratic {
+        let q = |v: f64| {
+            let x = (v * (1u64 << COEFF_BITS) as f64).round();
+            // `as` maps NaN to 0; a non-finite series contributes nothing.
+            x.clamp(-COEFF_LIMIT, COEFF_LIMIT) as i64
+        };
+        Quadratic {
+            ss: q(c[0]),
+            st: q(c[1]),
+            tt: q(c[2]),
+            s1: q(c[3]),
+            t1: q(c[4]),
+            one: q(c[5]),
+        }
+    }
+
+    /// The exact fixed-point value at `(s, t)`.
+    #[inline]
+    pub fn eval(&self, s: i64, t: i64) -> i128 {
+        let (s, t) = (s as i128, t as i128);
+        (self.ss as i128 * s + self.st as i128 * t + self.s1 as i128) * s
+            + (self.tt as i128 * t + self.t1 as i128) * t
+            + self.one as i128
+    }
+
+    /// A fixed-point value as a real number.
+    #[inline]
+    pub fn to_real(q: i128) -> f32 {
+        (q as f64 / (1u64 << COEFF_BITS) as f64) as f32
+    }
+}
+
+/// Forward differences of a [`Quadratic`] along `s` in steps of `step` units: what the
+/// object processor's adders do from pixel to pixel (`value += first; first += second`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Stepper {
+    pub value: i128,
+    first: i128,
+    second: i128,
+}
+
+impl Stepper {
+    /// Starts at `(s, t)`.
+    pub fn new(q: &Quadratic, s: i64, t: i64, step: i64) -> Stepper {
+        let value = q.eval(s, t);
+        let h = step as i128;
+        Stepper {
+            value,
+            first: q.eval(s + step, t) - value,
+            second: 2 * q.ss as i128 * h * h,
+        }
+    }
+
+    #[inline]
+    pub fn step(&mut self) {
+        self.value += self.first;
+        self.first += self.second;
+    }
+}
+
+/// Second-order Taylor coefficients of a function of `(u, v)` (pixels) about `(0, 0)`:
+/// `f ≈ f + fu·u + fv·v + ½fuu·u² + fuv·u·v + ½fvv·v²`.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Taylor2 {
+    pub f: f64,
+    pub fu: f64,
+    pub fv: f64,
+    pub fuu: f64,
+    pub fuv: f64,
+    pub fvv: f64,
+}
+
+impl Taylor2 {
+    /// The series at `(u, v)`, in floating point (for tests and error estimates).
+    pub fn eval(&self, u: f64, v: f64) -> f64 {
+        self.f
+            + self.fu * u
+            + self.fv * v
+            + 0.5 * self.fuu * u * u
+            + self.fuv * u * v
+            + 0.5 * self.fvv * v * v
+    }
+
+    /// The same polynomial over positions in 1/16 pixel, quantised.
+    pub fn quantise(&self) -> Quadratic {
+        let k = UNITS_PER_PIXEL as f64;
+        Quadratic::quantise([
+            0.5 * self.fuu / (k * k),
+            self.fuv / (k * k),
+            0.5 * self.fvv / (k * k),
+            self.fu / k,
+            self.fv / k,
+            self.f,
+        ])
+    }
+}
+
+/// `B·N/|N|` (or `B·N` when not normalising) for `N(u, v) = n0 + nu·u + nv·v`, to second
+/// order about `(0, 0)`. With `Q = N·N` and `g = Q^(−1/2)`, `f = (B·N)·g` and
+/// `g_u = −½Q^(−3/2)Q_u`, `g_uv = ¾Q^(−5/2)Q_uQ_v − ½Q^(−3/2)Q_uv`; a zero normal at the
+/// expansion point gives the zero series (Phong's `normalize_or_zero` gives 0 there too).
+pub fn taylor_dot(b: DVec3, n0: DVec3, nu: DVec3, nv: DVec3, normalize: bool) -> Taylor2 {
+    let (p, pu, pv) = (b.dot(n0), b.dot(nu), b.dot(nv));
+    if !normalize {
+        return Taylor2 {
+            f: p,
+            fu: pu,
+            fv: pv,
+            ..Taylor2::default()
+        };
+    }
+    let q = n0.dot(n0);
+    if !(q > 1e-24) {
+        return Taylor2::default();
+    }
+    let (qu, qv) = (2.0 * n0.dot(nu), 2.0 * n0.dot(nv));
+    let (quu, quv, qvv) = (2.0 * nu.dot(nu), 2.0 * nu.dot(nv), 2.0 * nv.dot(nv));
+    let g = q.powf(-0.5);
+    let (g3, g5) = (g * g * g, g * g * g * g * g);
+    let (gu, gv) = (-0.5 * g3 * qu, -0.5 * g3 * qv);
+    let guu = 0.75 * g5 * qu * qu - 0.5 * g3 * quu;
+    let guv = 0.75 * g5 * qu * qv - 0.5 * g3 * quv;
+    let gvv = 0.75 * g5 * qv * qv - 0.5 * g3 * qvv;
+    Taylor2 {
+        f: p * g,
+        fu: pu * g + p * gu,
+        fv: pv * g + p * gv,
+        fuu: 2.0 * pu * gu + p * guu,
+        fuv: pu * gv + pv * gu + p * guv,
+        fvv: 2.0 * pv * gv + p * gvv,
+    }
+}
+
+/// One light's two quadratics and the factors of its two light-source processors.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FastPhongLight {
+    /// `L·N/|N|`.
+    pub diffuse: Quadratic,
+    /// `H·N/|N|`, before the power.
+    pub specular: Quadratic,
+    /// `k_d·I_l`.
+    pub kd_intensity: Vec3,
+    /// `k_s·I_l`.
+    pub ks_intensity: Vec3,
+}
+
+/// What an object processor holds for a fast-Phong triangle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FastPhongSetup {
+    /// The expansion point, in 1/16 pixel.
+    pub origin: (i64, i64),
+    /// `k_d·I_a`: the ambient processor's output.
+    pub ambient: Vec3,
+    pub m: f32,
+    /// The material's `x^m` (one table shared by all of a model's objects).
+    pub power: Arc<Power>,
+    pub lights: Vec<FastPhongLight>,
+}
+
+impl FastPhongSetup {
+    /// The colour at the centre of pixel `(i, j)`.
+    #[inline]
+    pub fn colour_at_pixel(&self, i: i32, j: i32) -> [f32; 3] {
+        let half = UNITS_PER_PIXEL / 2;
+        self.colour_at(
+            i as i64 * UNITS_PER_PIXEL + half,
+            j as i64 * UNITS_PER_PIXEL + half,
+        )
+    }
+
+    /// The colour at screen position `(x, y)` in 1/16 pixel (any pixel or subpixel centre).
+    #[inline]
+    pub fn colour_at(&self, x: i64, y: i64) -> [f32; 3] {
+        let (s, t) = (x - self.origin.0, y - self.origin.1);
+        self.colour_from(|k| {
+            let l = &self.lights[k];
+            (l.diffuse.eval(s, t), l.specular.eval(s, t))
+        })
+    }
+
+    /// The light-source processor chain of §5.2.1 over the per-light fixed-point values.
+    #[inline]
+    fn colour_from(&self, values: impl Fn(usize) -> (i128, i128)) -> [f32; 3] {
+        let mut acc = self.ambient;
+        for (k, light) in self.lights.iter().enumerate() {
+            let (diffuse, specular) = values(k);
+            let d = Quadratic::to_real(diffuse);
+            let s = Quadratic::to_real(specular);
+            acc = light_source_processor(acc, light.kd_intensity, d, 1.0, &Power::Exact);
+            acc = light_source_processor(acc, light.ks_intensity, s, self.m, &self.power);
+        }
+        acc.to_array()
+    }
+
+    /// The colours of pixels `i0..i1` of row `j`, by forward differences: the hardware's
+    /// incremental scan, equal bit for bit to [`FastPhongSetup::colour_at_pixel`].
+    pub fn scan_row(&self, i0: i32, i1: i32, j: i32) -> Vec<[f32; 3]> {
+        let half = UNITS_PER_PIXEL / 2;
+        let s = i0 as i64 * UNITS_PER_PIXEL + half - self.origin.0;
+        let t = j as i64 * UNITS_PER_PIXEL + half - self.origin.1;
+        let mut steppers: Vec<(Stepper, Stepper)> = self
+            .lights
+            .iter()
+            .map(|l| {
+                (
+                    Stepper::new(&l.diffuse, s, t, UNITS_PER_PIXEL),
+                    Stepper::new(&l.specular, s, t, UNITS_PER_PIXEL),
+                )
+            })
+            .collect();
+        let mut out = Vec::with_capacity((i1 - i0).max(0) as usize);
+        for _ in i0..i1 {
+            out.push(self.colour_from(|k| (steppers[k].0.value, steppers[k].1.value)));
+            for (d, s) in &mut steppers {
+                d.step();
+                s.step();
+            }
+        }
+        out
+    }
+}
+
+/// The geometry processor's per-triangle work for fast Phong: expands every light's terms
+/// about the triangle's centroid. `object` must be a triangle set up with the vertex normals
+/// as its attribute planes.
+pub fn setup(
+    ctx: &ShadingContext,
+    material: &Material,
+    power: &Arc<Power>,
+    object: &ObjectSetup,
+) -> FastPhongSetup {
+    let (cx, cy) = centroid(object);
+    let origin = (
+        (cx * UNITS_PER_PIXEL as f64).round() as i64,
+        (cy * UNITS_PER_PIXEL as f64).round() as i64,
+    );
+    let (x, y) = (
+        origin.0 as f64 / UNITS_PER_PIXEL as f64,
+        origin.1 as f64 / UNITS_PER_PIXEL as f64,
+    );
+    let n0 = DVec3::from(object.attr.map(|p| eval64(&p, x, y)));
+    let nu = DVec3::from(object.attr.map(|p| p.dx as f64));
+    let nv = DVec3::from(object.attr.map(|p| p.dy as f64));
+    let depth = eval64(&object.depth, x, y) as f32;
+    let p = ctx.world_position(x as f32, y as f32, depth);
+    let v = ctx
+        .view_dir
+        .unwrap_or_else(|| (ctx.eye - p).normalize_or_zero());
+    // Two-sided: one decision per triangle, at the expansion point.
+    let sign = if ctx.settings.two_sided && n0.dot(v.as_dvec3()) < 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
+    let normalize = ctx.settings.normalize;
+    let series = |b: Vec3| taylor_dot(b.as_dvec3() * sign, n0, nu, nv, normalize).quantise();
+    let lights = ctx
+        .lights
+        .iter()
+        .map(|light| {
+            let (l, intensity) = match *light {
+                PreparedLight::Directional { l, intensity } => (l, intensity),
+                PreparedLight::Point {
+                    position,
+                    intensity,
+                } => ((position - p).normalize_or_zero(), intensity),
+            };
+            let h = (l + v).normalize_or_zero();
+            FastPhongLight {
+                diffuse: series(l),
+                specular: series(h),
+                kd_intensity: material.kd * intensity,
+                ks_intensity: material.ks * intensity,
+            }
+        })
+        .collect();
+    FastPhongSetup {
+        origin,
+        ambient: material.kd * ctx.settings.ambient,
+        m: material.m,
+        power: Arc::clone(power),
+        lights,
+    }
+}
+
+/// A plane's value in `f64` (the registers are `f32`; the expansion wants full precision).
+fn eval64(p: &Plane, x: f64, y: f64) -> f64 {
+    p.v0 as f64 + p.dx as f64 * (x - p.x0 as f64) + p.dy as f64 * (y - p.y0 as f64)
+}
+
+/// The triangle's centroid in pixels, from its three bounding lines (edge `k` runs from
+/// vertex `k` to vertex `k + 1`, so vertex `k` is where edges `k − 1` and `k` meet). The
+/// fill rule's unit in `c` moves a vertex by at most 1/256 pixel, which does not matter for
+/// an expansion point. Falls back to the bounding box's centre should two lines be parallel.
+fn centroid(object: &ObjectSetup) -> (f64, f64) {
+    let e = &object.edges;
+    let mut sum = (0.0, 0.0);
+    for k in 0..3 {
+        let (p, q) = (e[(k + 2) % 3], e[k]);
+        let det = p.a as i128 * q.b as i128 - q.a as i128 * p.b as i128;
+        if det == 0 {
+            let (lo, hi) = object.bounds;
+            let mid = |a: i64, b: i64| (a + b) as f64 * 0.5 / PIXEL as f64;
+            return (mid(lo.x, hi.x), mid(lo.y, hi.y));
+        }
+        let x = p.b as i128 * q.c as i128 - q.b as i128 * p.c as i128;
+        let y = q.a as i128 * p.c as i128 - p.a as i128 * q.c as i128;
+        sum.0 += x as f64 / det as f64;
+        sum.1 += y as f64 / det as f64;
+    }
+    let scale = 3.0 * PIXEL as f64;
+    (sum.0 / scale, sum.1 / scale)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::opp::fixed::FixedPoint;
+    use crate::opp::primitive::{PrimitiveProcessor, ScreenVertex, TrianglePrimitive};
+
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    #[test]
+    fn forward_differences_equal_direct_evaluation_bit_for_bit() {
+        let mut rng = Lcg(7);
+        for _ in 0..200 {
+            let c = [0; 6].map(|_| (rng.next() - 0.5) * 2f64.powi((rng.next() * 30.0) as i32));
+            let q = Quadratic::quantise(c);
+            let (s0, t) = (
+                ((rng.next() - 0.5) * 1e5) as i64,
+                ((rng.next() - 0.5) * 1e5) as i64,
+            );
+            let step = UNITS_PER_PIXEL;
+            let mut st = Stepper::new(&q, s0, t, step);
+            for k in 0..300 {
+                assert_eq!(st.value, q.eval(s0 + k * step, t), "{q:?} at step {k}");
+                st.step();
+            }
+        }
+    }
+
+    #[test]
+    fn series_matches_the_function_near_the_expansion_point() {
+        let b = DVec3::new(0.3, -0.5, 0.8).normalize();
+        let n0 = DVec3::new(0.1, 0.2, 0.9);
+        let (nu, nv) = (DVec3::new(0.02, -0.01, 0.0), DVec3::new(0.0, 0.015, -0.01));
+        let t = taylor_dot(b, n0, nu, nv, true);
+        let exact = |u: f64, v: f64| {
+            let n = n0 + nu * u + nv * v;
+            b.dot(n) / n.length()
+        };
+        for (u, v) in [(0.0, 0.0), (0.5, -0.3), (2.0, 1.0), (-3.0, 2.0)] {
+            let err = (t.eval(u, v) - exact(u, v)).abs();
+            // Third order in the step: |u|³ · |nu|³ / |n0|³ at most, roughly.
+            let bound = 1e-12 + 2.0 * (u.abs() + v.abs()).powi(3) * 0.03f64.powi(3);
+            assert!(err <= bound, "({u}, {v}): error {err} > {bound}");
+        }
+        // The quantised polynomial at a pixel equals the series there to ~2^-40.
+        let q = t.quantise();
+        let k = UNITS_PER_PIXEL;
+        let got = Quadratic::to_real(q.eval(2 * k, -k)) as f64;
+        assert!((got - t.eval(2.0, -1.0)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn unnormalised_series_is_the_exact_linear_dot_product() {
+        let b = DVec3::new(0.0, 0.6, 0.8);
+        let (n0, nu, nv) = (DVec3::Z, DVec3::X * 0.1, DVec3::Y * 0.1);
+        let t = taylor_dot(b, n0, nu, nv, false);
+        assert_eq!((t.fuu, t.fuv, t.fvv), (0.0, 0.0, 0.0));
+        assert!((t.eval(1.0, 2.0) - b.dot(n0 + nu + nv * 2.0)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn centroid_from_the_bounding_lines() {
+        let v = |x: f64, y: f64| ScreenVertex {
+            pos: FixedPoint::snap(x, y).unwrap(),
+            depth: 0.5,
+            attr: [0.0, 0.0, 1.0],
+        };
+        let tri = TrianglePrimitive {
+            vertices: [v(1.0, 1.0), v(10.0, 2.5), v(4.0, 9.0)],
+        };
+        let (x, y) = centroid(&tri.setup().unwrap());
+        assert!((x - 5.0).abs() < 0.01 && (y - 12.5 / 3.0).abs() < 0.01, "{x} {y}");
+    }
+}
