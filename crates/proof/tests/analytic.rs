@@ -115,3 +115,32 @@ fn a_floor_reaching_behind_the_eye_is_clipped_not_lost() {
         }
     }
 }
+
+/// Two unlit planes that cross at `x = 4.5`: red in front on the left, blue on the right.
+fn crossing_planes(intersection_aa: bool) -> String {
+    format!(
+        "[image]\nwidth = 9\nheight = 3\n[camera]\nprojection = \"pixels\"\n[shading]\nmodel = \"unlit\"\n[filter]\nkind = \"box\"\nintersection_aa = {intersection_aa}\n\
+         [[objects]]\ntriangles = [[[-20.0, -20.0, 0.055], [30.0, -20.0, 0.555], [-20.0, 40.0, 0.055]]]\nmaterial = {{ kd = [1.0, 0.0, 0.0] }}\n\
+         [[objects]]\ntriangles = [[[-20.0, -20.0, 0.545], [30.0, -20.0, 0.045], [-20.0, 40.0, 0.545]]]\nmaterial = {{ kd = [0.0, 0.0, 1.0] }}\n"
+    )
+}
+
+#[test]
+fn intersection_anti_aliasing_splits_a_pixel_where_planes_cross() {
+    // Red depth 0.3 + 0.01·(x − 4.5), blue 0.3 − 0.01·(x − 4.5): equal on x = 4.5.
+    let aa = render(&crossing_planes(true));
+    let centre = aa.get(4, 1);
+    assert!(
+        (centre.x - 0.5).abs() < 1e-6 && (centre.z - 0.5).abs() < 1e-6,
+        "half red, half blue: {centre:?}"
+    );
+    assert_eq!(aa.get(3, 1).to_array(), [1.0, 0.0, 0.0]);
+    assert_eq!(aa.get(5, 1).to_array(), [0.0, 0.0, 1.0]);
+    // The paper's per-pixel visibility gives the whole pixel to one of them.
+    let paper = render(&crossing_planes(false));
+    let c = paper.get(4, 1);
+    assert!(
+        c.to_array() == [1.0, 0.0, 0.0] || c.to_array() == [0.0, 0.0, 1.0],
+        "{c:?}"
+    );
+}

@@ -9,7 +9,7 @@ use proof::geometry::geometry_processor;
 use proof::opp::comparator::{build_list, insert};
 use proof::opp::{Coverage, Entry, ObjectId};
 use proof::render::{frame_from_lists, pixel_list, Renderer};
-use proof::scene::{parse_scene, ClassifierKind, FilterKind, Scene};
+use proof::scene::{parse_scene, ClassifierKind, FilterKind, Scene, ShadingPosition};
 use proptest::prelude::*;
 
 fn entry(id: u32, depth: f32, coverage: Coverage) -> Entry {
@@ -86,10 +86,16 @@ fn variants(scene: &Scene) -> Vec<Scene> {
     let mut out = Vec::new();
     for filter in FilterKind::ALL {
         for classifier in ClassifierKind::ALL {
-            let mut s = scene.clone();
-            s.filter = filter;
-            s.classifier = classifier;
-            out.push(s);
+            for intersection_aa in [false, true] {
+                for position in [ShadingPosition::Centre, ShadingPosition::Centroid] {
+                    let mut s = scene.clone();
+                    s.filter = filter;
+                    s.classifier = classifier;
+                    s.intersection_aa = intersection_aa;
+                    s.shading.position = position;
+                    out.push(s);
+                }
+            }
         }
     }
     out

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::ValueEnum;
-use proof::scene::{self, ClassifierKind, FilterKind, PowerMode, Scene, ShadingModel};
+use proof::scene::{
+    self, ClassifierKind, FilterKind, PowerMode, Scene, ShadingModel, ShadingPosition,
+};
 
 /// `--filter`.
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -88,6 +90,21 @@ pub struct Overrides {
     /// Put the viewer at infinity, so V and H are constant per directional light (§5.2.2).
     #[arg(long)]
     pub viewer_at_infinity: bool,
+    /// Resolve visibility per subpixel from the entries' depth planes (anti-aliases
+    /// intersecting surfaces; beyond the paper).
+    #[arg(long)]
+    pub intersection_aa: bool,
+    /// Where partial entries are shaded: the pixel centre (the paper) or the centroid of
+    /// the subpixels they cover.
+    #[arg(long, value_enum, value_name = "WHERE")]
+    pub shade_at: Option<ShadeAtArg>,
+}
+
+/// `--shade-at`.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ShadeAtArg {
+    Centre,
+    Centroid,
 }
 
 /// `--shading`.
@@ -140,6 +157,15 @@ impl Overrides {
         }
         if self.viewer_at_infinity {
             scene.shading.viewer_at_infinity = true;
+        }
+        if self.intersection_aa {
+            scene.intersection_aa = true;
+        }
+        if let Some(at) = self.shade_at {
+            scene.shading.position = match at {
+                ShadeAtArg::Centre => ShadingPosition::Centre,
+                ShadeAtArg::Centroid => ShadingPosition::Centroid,
+            };
         }
         Ok(())
     }

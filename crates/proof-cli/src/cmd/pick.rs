@@ -28,7 +28,7 @@ use proof::opp::comparator::{cuts_list, order};
 use proof::opp::{distances_at, object_processor, Entry, ObjectId, PrimitiveKind, SubpixelMask};
 use proof::render::pixel_list;
 use proof::scene::{Encoding, Scene};
-use proof::shade::shade_entry;
+use proof::shade::shade_visible;
 
 /// The pick flag of `proof render`.
 #[derive(clap::Args, Clone, Debug, Default)]
@@ -143,7 +143,7 @@ fn walk(setup: &FrameSetup, list: &[Entry], i: i32, j: i32) -> Vec<Picked> {
                 mask,
                 wins,
                 visible,
-                colour: shade_entry(&setup.shading, &setup.luts, entry, i, j),
+                colour: shade_visible(setup, entry, mask, i, j),
             }
         })
         .collect()

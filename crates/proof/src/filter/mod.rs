@@ -30,6 +30,15 @@ pub fn visible_entries(
     list: &[Entry],
     out: &mut Vec<(Entry, SubpixelMask)>,
 ) -> usize {
+    if setup.intersection_aa {
+        // Any entry may be in front at some subpixel: all that cover one are visible.
+        out.extend(
+            list.iter()
+                .map(|e| (*e, entry_mask(setup, e)))
+                .filter(|(_, m)| !m.is_empty()),
+        );
+        return list.len();
+    }
     let mut open = SubpixelMask::FULL;
     for (walked, entry) in list.iter().enumerate() {
         let mask = entry_mask(setup, entry);
@@ -134,6 +143,70 @@ impl Resolver {
             }
         }
         self.open.retain(|o| !o.mask.is_empty());
+    }
+
+    /// A whole pixel: its visible entries (front to back, with their masks) and their
+    /// colours in, its fragments out — per pixel as the paper does, or per subpixel with
+    /// intersection anti-aliasing.
+    pub fn resolve(
+        &mut self,
+        setup: &FrameSetup,
+        i: i32,
+        j: i32,
+        visible: &[(Entry, SubpixelMask)],
+        colours: &[Vec3],
+    ) -> &[Fragment] {
+        if setup.intersection_aa && !visible.is_empty() {
+            return self.resolve_per_subpixel(setup, i, j, visible, colours);
+        }
+        self.reset();
+        for ((entry, mask), colour) in visible.iter().zip(colours) {
+            self.add(*mask, *colour, setup.luts.opacity(entry.object));
+        }
+        self.finish(setup.background)
+    }
+
+    /// Visibility per subpixel from the entries' depth planes (intersection
+    /// anti-aliasing): at each subpixel centre the entries covering it are ordered by their
+    /// depth there (ties by object id) and composited front to back until opaque.
+    pub fn resolve_per_subpixel(
+        &mut self,
+        setup: &FrameSetup,
+        i: i32,
+        j: i32,
+        visible: &[(Entry, SubpixelMask)],
+        colours: &[Vec3],
+    ) -> &[Fragment] {
+        self.open.clear();
+        self.done.clear();
+        let mut layers: Vec<(f32, u32, usize)> = Vec::with_capacity(visible.len());
+        for bit in 0..64u32 {
+            let x = i as f32 + ((bit % 8) as f32 + 0.5) / 8.0;
+            let y = j as f32 + ((bit / 8) as f32 + 0.5) / 8.0;
+            layers.clear();
+            for (k, (entry, mask)) in visible.iter().enumerate() {
+                if mask.0 >> bit & 1 == 1 {
+                    let depth = setup.objects[entry.object.0 as usize].depth.eval(x, y);
+                    layers.push((depth, entry.object.0, k));
+                }
+            }
+            layers.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let (mut colour, mut transmittance) = (Vec3::ZERO, 1.0f32);
+            for &(_, _, k) in &layers {
+                let opacity = setup.luts.opacity(visible[k].0.object).min(1.0);
+                colour += colours[k] * (opacity * transmittance);
+                transmittance *= 1.0 - opacity;
+                if transmittance <= 0.0 {
+                    break;
+                }
+            }
+            colour += setup.background * transmittance;
+            self.done.push(Fragment {
+                mask: SubpixelMask(1 << bit),
+                colour,
+            });
+        }
+        &self.done
     }
 
     /// Closes the pixel: what is still open shows the background.

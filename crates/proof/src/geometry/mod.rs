@@ -37,6 +37,8 @@ pub struct FrameSetup {
     pub height: u32,
     pub background: Vec3,
     pub filter: FilterKind,
+    /// Visibility per subpixel from the depth planes (see `Scene::intersection_aa`).
+    pub intersection_aa: bool,
     pub classifier: ClassifierKind,
     /// One per object, indexed by `ObjectId`.
     pub objects: Vec<ObjectSetup>,
@@ -162,6 +164,7 @@ pub fn geometry_processor(scene: &Scene) -> FrameSetup {
         height: h,
         background: scene.image.background,
         filter: scene.filter,
+        intersection_aa: scene.intersection_aa,
         classifier: scene.classifier,
         objects,
         luts,

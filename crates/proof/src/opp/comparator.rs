@@ -5,11 +5,14 @@
 //! first, cut after the first entry that is opaque and `Full`. That rule does not depend on
 //! the order of insertion; [`insert`] and [`build_list`] both produce it, and the cycle-level
 //! simulator's stream comparator uses [`precedes`] and [`cuts_list`] to produce it in time.
+//! With intersection anti-aliasing (beyond the paper) the rule keeps more: see
+//! [`build_list_subpixel`].
 
 use std::cmp::Ordering;
 
 use super::coverage::Coverage;
-use super::primitive::MAX_EDGES;
+use super::primitive::{ObjectSetup, MAX_EDGES};
+use crate::geometry::FrameSetup;
 
 /// Numbers the objects (primitives) of one frame; also the index of its LUT entries.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
@@ -75,5 +78,53 @@ pub fn insert(list: &mut Vec<Entry>, entry: Entry, is_opaque: impl Fn(ObjectId) 
     list.insert(at, entry);
     if cuts {
         list.truncate(at + 1);
+    }
+}
+
+/// How far an object's depth can be from its pixel-centre value at any subpixel centre of
+/// a pixel (the centres lie within 7/16 pixel of the pixel centre in x and y), rounded up
+/// generously for the `f32` evaluation of the plane.
+#[inline]
+pub fn depth_reach(setup: &ObjectSetup) -> f32 {
+    (setup.depth.dx.abs() + setup.depth.dy.abs()) * (7.0 / 16.0) * (1.0 + 1e-4) + 1e-6
+}
+
+/// Whether an entry with centre depth `depth` and [`depth_reach`] `reach` lies behind the
+/// plane of an opaque `Full` entry whose farthest depth over the pixel is `far`, at every
+/// subpixel.
+#[inline]
+pub fn behind_everywhere(depth: f32, reach: f32, far: f32) -> bool {
+    depth - reach > far
+}
+
+/// The list rule when visibility is resolved per subpixel (intersection anti-aliasing):
+/// every object whose class is not `None`, sorted by (depth, id), without those that lie
+/// behind an opaque `Full` entry at every subpixel — an entry after such an entry in depth
+/// order may still be in front of it at some subpixel, where the two intersect.
+pub fn build_list_subpixel(
+    entries: &mut Vec<Entry>,
+    is_opaque: impl Fn(ObjectId) -> bool,
+    reach: impl Fn(ObjectId) -> f32,
+) {
+    entries.retain(|e| e.coverage != Coverage::None);
+    entries.sort_unstable_by(order);
+    let far = entries
+        .iter()
+        .filter(|e| cuts_list(e, is_opaque(e.object)))
+        .map(|e| e.depth + reach(e.object))
+        .fold(f32::INFINITY, f32::min);
+    entries.retain(|e| !behind_everywhere(e.depth, reach(e.object), far));
+}
+
+/// The list rule the frame asks for: the paper's, or the per-subpixel one.
+pub fn apply_list_rule(setup: &FrameSetup, entries: &mut Vec<Entry>) {
+    if setup.intersection_aa {
+        build_list_subpixel(
+            entries,
+            |o| setup.luts.is_opaque(o),
+            |o| depth_reach(&setup.objects[o.0 as usize]),
+        );
+    } else {
+        build_list(entries, |o| setup.luts.is_opaque(o));
     }
 }

@@ -25,14 +25,14 @@ use rayon::prelude::*;
 use crate::filter::{box_filter, needs_neighbours, visible_entries, Fragment, Resolver, TentGrid};
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor, FrameSetup};
-use crate::opp::comparator::{build_list, cuts_list};
+use crate::opp::comparator::{apply_list_rule, behind_everywhere, cuts_list, depth_reach};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::{
     distances_at, object_processor, step_right, Coverage, Entry, ObjectId, PixelRect, SubpixelMask,
 };
 use crate::opp::{ObjectSetup, MAX_EDGES};
 use crate::scene::{ClassifierKind, Scene};
-use crate::shade::shade_entry;
+use crate::shade::shade_visible;
 use crate::stats::FrameStats;
 
 /// Tile side in pixels.
@@ -215,6 +215,8 @@ fn render_tile(
         }
         let opaque = setup.luts.objects[id as usize].opaque;
         let margin = classifier_margin(setup.classifier, object);
+        // With intersection anti-aliasing the early cut compares depth ranges, not depths.
+        let reach = setup.intersection_aa.then(|| depth_reach(object));
         for j in r.y0..r.y1 {
             let row_in_tile = if j >= tile.y0 && j < tile.y1 {
                 (r.x1.min(tile.x1) - r.x0.max(tile.x0)).max(0) as u64
@@ -237,11 +239,7 @@ fn render_tile(
                             }
                         }
                         let p = index(i, j);
-                        let key = (entry.depth, id);
-                        if !behind(key, s.cut[p]) {
-                            if cuts_list(&entry, opaque) {
-                                s.cut[p] = key;
-                            }
+                        if keep_entry(&mut s.cut[p], &entry, id, opaque, reach) {
                             s.lists[p].push(entry);
                         }
                     }
@@ -255,7 +253,7 @@ fn render_tile(
     for j in ext.y0..ext.y1 {
         for i in ext.x0..ext.x1 {
             let list = &mut s.lists[index(i, j)];
-            build_list(list, |o| setup.luts.is_opaque(o));
+            apply_list_rule(setup, list);
             if in_tile(i, j) {
                 stats.count_list(list.len());
             }
@@ -287,9 +285,8 @@ fn render_tile(
     for j in ext.y0..ext.y1 {
         for i in ext.x0..ext.x1 {
             let range = s.visible_start[p]..s.visible_start[p + 1];
-            for (entry, _) in &s.visible[range.clone()] {
-                s.colours
-                    .push(shade_entry(&setup.shading, &setup.luts, entry, i, j));
+            for (entry, mask) in &s.visible[range.clone()] {
+                s.colours.push(shade_visible(setup, entry, *mask, i, j));
             }
             if in_tile(i, j) {
                 stats.entries_shaded += range.len() as u64;
@@ -317,13 +314,9 @@ fn render_tile(
                     &single
                 }
                 None => {
-                    s.resolver.reset();
-                    for k in range {
-                        let (entry, mask) = &s.visible[k];
-                        s.resolver
-                            .add(*mask, s.colours[k], setup.luts.opacity(entry.object));
-                    }
-                    s.resolver.finish(setup.background)
+                    let (i, j) = (ext.x0 + (p % ew) as i32, ext.y0 + (p / ew) as i32);
+                    s.resolver
+                        .resolve(setup, i, j, &s.visible[range.clone()], &s.colours[range])
                 }
             };
         if tent {
@@ -353,7 +346,11 @@ fn uniform_pixel(
 ) -> Option<Fragment> {
     let colour = match visible {
         [] => setup.background,
-        [(entry, mask)] if mask.is_full() && setup.luts.is_opaque(entry.object) => colours[0],
+        [(entry, mask)]
+            if mask.is_full() && setup.luts.is_opaque(entry.object) && !setup.intersection_aa =>
+        {
+            colours[0]
+        }
         _ => return None,
     };
     // Composited onto nothing with full transmittance: `0 + c·1`, as the resolver computes.
@@ -402,6 +399,39 @@ fn row_span(
     (lo as i32, hi as i32)
 }
 
+/// The comparator's early cut, per pixel: `cut` is the closest opaque `Full` entry so far,
+/// as (depth, id) — or, with intersection anti-aliasing (`reach` given), as (farthest depth
+/// over the pixel, id). Returns whether `entry` can still be on the list, and updates the cut.
+#[inline]
+fn keep_entry(
+    cut: &mut (f32, u32),
+    entry: &Entry,
+    id: u32,
+    opaque: bool,
+    reach: Option<f32>,
+) -> bool {
+    match reach {
+        None => {
+            let key = (entry.depth, id);
+            if behind(key, *cut) {
+                return false;
+            }
+            if cuts_list(entry, opaque) {
+                *cut = key;
+            }
+        }
+        Some(reach) => {
+            if behind_everywhere(entry.depth, reach, cut.0) {
+                return false;
+            }
+            if cuts_list(entry, opaque) && entry.depth + reach < cut.0 {
+                *cut = (entry.depth + reach, id);
+            }
+        }
+    }
+    true
+}
+
 #[inline]
 fn behind(key: (f32, u32), cut: (f32, u32)) -> bool {
     key.0.total_cmp(&cut.0).then(key.1.cmp(&cut.1)).is_gt()
@@ -423,6 +453,7 @@ pub fn frame_from_lists(setup: &FrameSetup, lists: &[Vec<Entry>]) -> (FrameBuffe
     let mut frame = FrameBuffer::new(setup.width, setup.height, setup.background);
     let mut resolver = Resolver::new();
     let mut visible = Vec::new();
+    let mut colours = Vec::new();
     let tent = needs_neighbours(setup.filter);
     let mut grid = TentGrid::default();
     grid.reset(setup.screen(), Vec3::ZERO + setup.background * 1.0);
@@ -434,12 +465,13 @@ pub fn frame_from_lists(setup: &FrameSetup, lists: &[Vec<Entry>]) -> (FrameBuffe
             stats.entries_hidden +=
                 (list.len() - visible_entries(setup, list, &mut visible)) as u64;
             stats.entries_shaded += visible.len() as u64;
-            resolver.reset();
-            for (entry, mask) in &visible {
-                let colour = shade_entry(&setup.shading, &setup.luts, entry, i, j);
-                resolver.add(*mask, colour, setup.luts.opacity(entry.object));
-            }
-            let fragments = resolver.finish(setup.background);
+            colours.clear();
+            colours.extend(
+                visible
+                    .iter()
+                    .map(|(entry, mask)| shade_visible(setup, entry, *mask, i, j)),
+            );
+            let fragments = resolver.resolve(setup, i, j, &visible, &colours);
             if tent {
                 grid.push(fragments);
             } else {
@@ -478,6 +510,6 @@ pub fn pixel_list(setup: &FrameSetup, i: i32, j: i32) -> Vec<Entry> {
             )
         })
         .collect();
-    build_list(&mut list, |o| setup.luts.is_opaque(o));
+    apply_list_rule(setup, &mut list);
     list
 }

@@ -83,6 +83,11 @@ pub fn parse_scene(text: &str, path: &Path) -> Result<Scene, SceneError> {
     let check = Checker { path };
     let image = check.image(raw.image)?;
     let shading = check.shading(raw.shading)?;
+    let intersection_aa = raw
+        .filter
+        .as_ref()
+        .and_then(|f| f.intersection_aa)
+        .unwrap_or(false);
     let filter = match raw.filter {
         Some(f) => check.filter(f)?,
         None => FilterKind::Tent,
@@ -106,7 +111,7 @@ pub fn parse_scene(text: &str, path: &Path) -> Result<Scene, SceneError> {
         models.extend(check.object(i, object, &base)?);
     }
     let camera = raw.camera;
-    finish_scene(
+    let mut scene = finish_scene(
         image,
         camera.map(|c| (c, check)),
         shading,
@@ -115,7 +120,9 @@ pub fn parse_scene(text: &str, path: &Path) -> Result<Scene, SceneError> {
         lights,
         models,
         path,
-    )
+    )?;
+    scene.intersection_aa = intersection_aa;
+    Ok(scene)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -150,6 +157,7 @@ fn finish_scene(
         },
         shading,
         filter,
+        intersection_aa: false,
         classifier,
         lights: Vec::new(),
         models,
@@ -229,6 +237,7 @@ fn default_shading() -> ShadingSettings {
         two_sided: true,
         viewer_at_infinity: false,
         power: PowerMode::Exact,
+        position: ShadingPosition::Centre,
     }
 }
 
@@ -324,12 +333,15 @@ struct RawShading {
     viewer_at_infinity: Option<bool>,
     /// 0: `x^m` exactly; N > 1: from a look-up table of N entries.
     power_lut: Option<i64>,
+    /// "centre" or "centroid".
+    position: Option<String>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawFilter {
     kind: Option<String>,
+    intersection_aa: Option<bool>,
 }
 
 #[derive(Deserialize)]
@@ -498,6 +510,17 @@ impl Checker<'_> {
         }
         s.two_sided = raw.two_sided.unwrap_or(s.two_sided);
         s.viewer_at_infinity = raw.viewer_at_infinity.unwrap_or(s.viewer_at_infinity);
+        if let Some(p) = raw.position {
+            s.position = self.choice(
+                "[shading] position",
+                &p,
+                &[
+                    ("centre", ShadingPosition::Centre),
+                    ("center", ShadingPosition::Centre),
+                    ("centroid", ShadingPosition::Centroid),
+                ],
+            )?;
+        }
         if let Some(n) = raw.power_lut {
             s.power = match n {
                 0 => PowerMode::Exact,

@@ -101,6 +101,28 @@ pub struct ShadingSettings {
     /// Put the viewer at infinity, so `V` and, for directional lights, `H` are constant (§5.2.2).
     pub viewer_at_infinity: bool,
     pub power: PowerMode,
+    /// Where a partial entry's attributes are evaluated.
+    pub position: ShadingPosition,
+}
+
+/// Where the shading stage evaluates a list entry (beyond the paper, which shades at the
+/// pixel centre).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ShadingPosition {
+    /// The pixel centre, as the OPP interpolates it (§4.1). For an entry that covers the
+    /// pixel only partly the centre may lie outside the object: its normal is extrapolated.
+    Centre,
+    /// The centroid of the subpixels the entry covers: always inside (or on) the object.
+    Centroid,
+}
+
+impl ShadingPosition {
+    pub fn name(self) -> &'static str {
+        match self {
+            ShadingPosition::Centre => "centre",
+            ShadingPosition::Centroid => "centroid",
+        }
+    }
 }
 
 /// The filter stage's filter (§6).
@@ -205,6 +227,9 @@ pub struct Scene {
     pub camera: Camera,
     pub shading: ShadingSettings,
     pub filter: FilterKind,
+    /// Resolve visibility per subpixel from each entry's depth plane (beyond the paper,
+    /// which resolves it per pixel and so aliases where surfaces intersect).
+    pub intersection_aa: bool,
     pub classifier: ClassifierKind,
     pub lights: Vec<Light>,
     pub models: Vec<Model>,

@@ -17,9 +17,10 @@
 //! second order about the triangle's centroid, giving a quadratic
 //! `a s² + b s t + c t² + d s + e t + f` per light and term. Held constant per triangle, at
 //! the centroid: the view vector `V` (unless the viewer is at infinity, when it is constant
-//! anyway), a point light's `L`, hence `H = normalize(L + V)`, and the two-sided flip (the
-//! normal is turned when `N·V < 0` at the centroid). For directional lights and a viewer at
-//! infinity the only approximation is the Taylor series. With `normalize = false` the
+//! anyway), a point light's `L`, and hence `H = normalize(L + V)`. The two-sided flip is per
+//! pixel, as Phong's: `N·V` is linear in screen space (for the centroid's `V`), its sign is
+//! one more exact fixed-point evaluation, and turning `N` only negates `B·N/|N|`. For
+//! directional lights and a viewer at infinity the only approximation is the Taylor series. With `normalize = false` the
 //! function is the linear `B·N` and the "series" is exact: the appendix experiment.
 //!
 //! **Determinism.** A pixel's value must not depend on where a scan starts (tiles, threads,
@@ -217,6 +218,8 @@ pub struct FastPhongSetup {
     pub origin: (i64, i64),
     /// `k_d·I_a`: the ambient processor's output.
     pub ambient: Vec3,
+    /// Two-sided shading: `V·N` (linear); where it is negative the normal is turned.
+    pub facing: Option<Quadratic>,
     pub m: f32,
     /// The material's `x^m` (one table shared by all of a model's objects).
     pub power: Arc<Power>,
@@ -238,18 +241,25 @@ impl FastPhongSetup {
     #[inline]
     pub fn colour_at(&self, x: i64, y: i64) -> [f32; 3] {
         let (s, t) = (x - self.origin.0, y - self.origin.1);
-        self.colour_from(|k| {
+        let back = self.facing.is_some_and(|f| f.eval(s, t) < 0);
+        self.colour_from(back, |k| {
             let l = &self.lights[k];
             (l.diffuse.eval(s, t), l.specular.eval(s, t))
         })
     }
 
-    /// The light-source processor chain of §5.2.1 over the per-light fixed-point values.
+    /// The light-source processor chain of §5.2.1 over the per-light fixed-point values,
+    /// negated where the surface is seen from the back.
     #[inline]
-    fn colour_from(&self, values: impl Fn(usize) -> (i128, i128)) -> [f32; 3] {
+    fn colour_from(&self, back: bool, values: impl Fn(usize) -> (i128, i128)) -> [f32; 3] {
         let mut acc = self.ambient;
         for (k, light) in self.lights.iter().enumerate() {
             let (diffuse, specular) = values(k);
+            let (diffuse, specular) = if back {
+                (-diffuse, -specular)
+            } else {
+                (diffuse, specular)
+            };
             let d = Quadratic::to_real(diffuse);
             let s = Quadratic::to_real(specular);
             acc = light_source_processor(acc, light.kd_intensity, d, 1.0, &Power::Exact);
@@ -274,12 +284,17 @@ impl FastPhongSetup {
                 )
             })
             .collect();
+        let mut facing = self.facing.map(|f| Stepper::new(&f, s, t, UNITS_PER_PIXEL));
         let mut out = Vec::with_capacity((i1 - i0).max(0) as usize);
         for _ in i0..i1 {
-            out.push(self.colour_from(|k| (steppers[k].0.value, steppers[k].1.value)));
+            let back = facing.is_some_and(|f| f.value < 0);
+            out.push(self.colour_from(back, |k| (steppers[k].0.value, steppers[k].1.value)));
             for (d, s) in &mut steppers {
                 d.step();
                 s.step();
+            }
+            if let Some(f) = &mut facing {
+                f.step();
             }
         }
         out
@@ -312,14 +327,13 @@ pub fn setup(
     let v = ctx
         .view_dir
         .unwrap_or_else(|| (ctx.eye - p).normalize_or_zero());
-    // Two-sided: one decision per triangle, at the expansion point.
-    let sign = if ctx.settings.two_sided && n0.dot(v.as_dvec3()) < 0.0 {
-        -1.0
-    } else {
-        1.0
-    };
     let normalize = ctx.settings.normalize;
-    let series = |b: Vec3| taylor_dot(b.as_dvec3() * sign, n0, nu, nv, normalize).quantise();
+    let series = |b: Vec3| taylor_dot(b.as_dvec3(), n0, nu, nv, normalize).quantise();
+    // Only the sign of V·N matters: the unnormalised (linear, exact) form.
+    let facing = ctx
+        .settings
+        .two_sided
+        .then(|| taylor_dot(v.as_dvec3(), n0, nu, nv, false).quantise());
     let lights = ctx
         .lights
         .iter()
@@ -343,6 +357,7 @@ pub fn setup(
     FastPhongSetup {
         origin,
         ambient: material.kd * ctx.settings.ambient,
+        facing,
         m: material.m,
         power: Arc::clone(power),
         lights,
@@ -457,6 +472,9 @@ mod tests {
             vertices: [v(1.0, 1.0), v(10.0, 2.5), v(4.0, 9.0)],
         };
         let (x, y) = centroid(&tri.setup().unwrap());
-        assert!((x - 5.0).abs() < 0.01 && (y - 12.5 / 3.0).abs() < 0.01, "{x} {y}");
+        assert!(
+            (x - 5.0).abs() < 0.01 && (y - 12.5 / 3.0).abs() < 0.01,
+            "{x} {y}"
+        );
     }
 }

@@ -17,8 +17,9 @@ pub mod power;
 use glam::{DMat4, DVec4, Vec3};
 
 use crate::geometry::lut::{AttrKind, Luts};
-use crate::opp::Entry;
-use crate::scene::{Light, Material, Projection, Scene, ShadingSettings};
+use crate::geometry::FrameSetup;
+use crate::opp::{Entry, SubpixelMask};
+use crate::scene::{Light, Material, Projection, Scene, ShadingPosition, ShadingSettings};
 use power::Power;
 
 /// A light prepared for the light-source processors.
@@ -139,8 +140,53 @@ pub fn illuminate(
     i
 }
 
-/// The colour of one list entry at pixel `(i, j)`.
+/// The colour of a list entry that the filter stage can see, with `mask` its subpixels:
+/// evaluated at the pixel centre, or at the centroid of `mask` if the scene asks for it.
+pub fn shade_visible(
+    setup: &FrameSetup,
+    entry: &Entry,
+    mask: SubpixelMask,
+    i: i32,
+    j: i32,
+) -> Vec3 {
+    if setup.shading.settings.position == ShadingPosition::Centre
+        || mask.is_full()
+        || mask.is_empty()
+    {
+        return shade_entry(&setup.shading, &setup.luts, entry, i, j);
+    }
+    let (cx, cy) = mask_centroid(mask);
+    let (x, y) = (i as f32 + cx, j as f32 + cy);
+    let object = &setup.objects[entry.object.0 as usize];
+    let at_centroid = Entry {
+        depth: object.depth.eval(x, y),
+        attr: object.attr.map(|p| p.eval(x, y)),
+        ..*entry
+    };
+    shade_at(&setup.shading, &setup.luts, &at_centroid, x, y)
+}
+
+/// The mean position of a mask's subpixel centres within the pixel, in pixels.
+pub fn mask_centroid(mask: SubpixelMask) -> (f32, f32) {
+    let (mut sx, mut sy) = (0u32, 0u32);
+    let mut bits = mask.0;
+    while bits != 0 {
+        let k = bits.trailing_zeros();
+        sx += 2 * (k % 8) + 1;
+        sy += 2 * (k / 8) + 1;
+        bits &= bits - 1;
+    }
+    let n = mask.count() as f32 * 16.0;
+    (sx as f32 / n, sy as f32 / n)
+}
+
+/// The colour of one list entry at pixel `(i, j)`, evaluated at the pixel centre.
 pub fn shade_entry(ctx: &ShadingContext, luts: &Luts, entry: &Entry, i: i32, j: i32) -> Vec3 {
+    shade_at(ctx, luts, entry, i as f32 + 0.5, j as f32 + 0.5)
+}
+
+/// The colour of an entry whose depth and attribute are those at screen point `(x, y)`.
+fn shade_at(ctx: &ShadingContext, luts: &Luts, entry: &Entry, x: f32, y: f32) -> Vec3 {
     let lut = &luts.objects[entry.object.0 as usize];
     let attr = Vec3::from(entry.attr);
     let colour = match lut.attr {
@@ -148,7 +194,7 @@ pub fn shade_entry(ctx: &ShadingContext, luts: &Luts, entry: &Entry, i: i32, j: 
         AttrKind::Normal => {
             let material = &luts.materials[lut.material as usize];
             let power = &luts.powers[lut.material as usize];
-            let p = ctx.world_position(i as f32 + 0.5, j as f32 + 0.5, entry.depth);
+            let p = ctx.world_position(x, y, entry.depth);
             let n = if ctx.settings.normalize {
                 attr.normalize_or_zero()
             } else {
