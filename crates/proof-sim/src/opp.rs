@@ -34,7 +34,7 @@
 //! input idles (bubbles at the input).
 
 use proof::geometry::FrameSetup;
-use proof::opp::comparator::{cuts_list, precedes};
+use proof::opp::comparator::{behind_everywhere, cuts_list, depth_reach, precedes};
 use proof::opp::{distances_at, object_processor, step_right, Entry, ObjectId};
 
 use crate::assign::{rows, Assignment};
@@ -137,6 +137,33 @@ pub fn comparator(list: &mut Vec<Entry>, own: Entry, opaque: impl Fn(ObjectId) -
     let dropped = if cuts { list.len() - at - 1 } else { 0 };
     list.truncate(list.len() - dropped);
     Outcome::Inserted { dropped }
+}
+
+/// The comparator under intersection anti-aliasing (the library's
+/// [`proof::opp::comparator::build_list_subpixel`] rule): an entry is discarded only if it
+/// lies behind an opaque `Full` entry of the list at every subpixel, and an opaque `Full`
+/// entry drops the entries behind it at every subpixel (not a suffix: an entry later in
+/// depth order may still cross it).
+pub fn comparator_subpixel(setup: &FrameSetup, list: &mut Vec<Entry>, own: Entry) -> Outcome {
+    let reach = |e: &Entry| depth_reach(&setup.objects[e.object.0 as usize]);
+    let opaque_full = |e: &Entry| cuts_list(e, setup.luts.is_opaque(e.object));
+    let own_reach = reach(&own);
+    if list
+        .iter()
+        .any(|e| opaque_full(e) && behind_everywhere(own.depth, own_reach, e.depth + reach(e)))
+    {
+        return Outcome::Discarded;
+    }
+    let at = list.partition_point(|e| precedes(e, &own));
+    list.insert(at, own);
+    let before = list.len();
+    if opaque_full(&own) {
+        let far = own.depth + own_reach;
+        list.retain(|e| !behind_everywhere(e.depth, reach(e), far));
+    }
+    Outcome::Inserted {
+        dropped: before - list.len(),
+    }
 }
 
 /// Runs the OPP over the frame. `progress(rows)` is called as scanlines are done.
@@ -432,7 +459,12 @@ fn pixel(
         let k = op as usize;
         chain.travel(&mut gap, at, op);
         counts.produced[k] += 1;
-        match comparator(list, entry, |o| setup.luts.is_opaque(o)) {
+        let outcome = if setup.intersection_aa {
+            comparator_subpixel(setup, list, entry)
+        } else {
+            comparator(list, entry, |o| setup.luts.is_opaque(o))
+        };
+        match outcome {
             Outcome::Discarded => counts.discarded[k] += 1,
             Outcome::Inserted { dropped } => {
                 counts.inserted[k] += 1;

@@ -185,3 +185,17 @@ fn the_default_teapot_at_512_is_bit_identical_to_the_renderer() {
     let sim = run(&setup, &SimConfig::default());
     assert_frame_matches_renderer(&scene, &setup, &sim);
 }
+
+#[test]
+fn intersection_anti_aliasing_is_modelled_too() {
+    for mesh in ["cube", "teapot"] {
+        let mut scene = builtin(mesh, 48);
+        scene.intersection_aa = true;
+        let setup = geometry_processor(&scene);
+        for (name, cfg) in configs() {
+            let sim = run(&setup, &cfg);
+            assert_lists_follow_the_rule(&setup, &sim, &format!("{mesh} {name} intersection-aa"));
+            assert_frame_matches_renderer(&scene, &setup, &sim);
+        }
+    }
+}

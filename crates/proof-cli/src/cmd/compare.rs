@@ -300,7 +300,9 @@ mod tests {
     fn ssim_is_symmetric_and_falls_with_noise() {
         let base = |x: u32, y: u32| ((x as f64 * 0.3).sin() * 60.0 + (y as f64 * 0.2).cos() * 50.0 + 128.0) as u8;
         let a = image(48, 40, |x, y, _| base(x, y));
-        let noise = |x: u32, y: u32, k: u32| (((x * 2654435761u32) ^ (y * 40503)).wrapping_mul(k) >> 28) as i32 - 8;
+        let noise = |x: u32, y: u32, k: u32| {
+            ((x.wrapping_mul(2654435761) ^ y.wrapping_mul(40503)).wrapping_mul(k) >> 28) as i32 - 8
+        };
         let b1 = image(48, 40, |x, y, _| (base(x, y) as i32 + noise(x, y, 7) / 4).clamp(0, 255) as u8);
         let b2 = image(48, 40, |x, y, _| (base(x, y) as i32 + noise(x, y, 7) * 3).clamp(0, 255) as u8);
         let (s1, s2) = (ssim(&a, &b1), ssim(&a, &b2));
