@@ -188,3 +188,16 @@ fn classifier_changes_lists_but_not_the_frame() {
         );
     }
 }
+
+#[test]
+fn opp_lists_are_the_paper_lists() {
+    for (name, scene) in scenes() {
+        let setup = geometry_processor(&scene);
+        let lists = proof::render::opp_lists(&setup);
+        let w = scene.image.width as i32;
+        for (p, list) in lists.iter().enumerate() {
+            let (i, j) = (p as i32 % w, p as i32 / w);
+            assert_eq!(list, &pixel_list(&setup, i, j), "{name}: pixel ({i}, {j})");
+        }
+    }
+}

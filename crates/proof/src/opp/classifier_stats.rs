@@ -9,11 +9,14 @@
 //! the lists the paper's rule builds from those outputs. A pure function of the setup, run
 //! apart from the renderer (it asks every object about every pixel of its bounding box once
 //! per classifier, which is more than a frame costs): `proof render --stats` and
-//! `proof figures` call it. The counts equal the renderer's own `coverage` and
-//! `list_entries` for the same classifier (tested), so the two can be read side by side.
+//! `proof figures` call it. The lists follow the frame's rule — the paper's, or the wider
+//! one of intersection anti-aliasing ([`super::comparator::build_list_subpixel`]) — and the
+//! counts equal the renderer's own `coverage` and `list_entries` for the same classifier
+//! (tested), so the two can be read side by side.
 
 use serde::Serialize;
 
+use super::comparator::{behind_everywhere, depth_reach};
 use super::coverage::{classify, Coverage};
 use super::{distances_at, step_right, ObjectId};
 use crate::filter::mask::object_mask;
@@ -35,7 +38,9 @@ pub struct ClassifierStats {
     pub false_partial: u64,
     /// `false_partial / coverage.partial`: the share of partial outputs that are wrong.
     pub false_partial_rate: f64,
-    /// Entries in all the frame's lists under the paper's rule.
+    /// The list rule counted: `paper`, or `subpixel` (intersection anti-aliasing).
+    pub list_rule: String,
+    /// Entries in all the frame's lists under that rule.
     pub list_entries: u64,
     /// `list_entries / (width · height)`, as the renderer's `mean_list_length`.
     pub mean_list_length: f64,
@@ -67,12 +72,14 @@ pub fn classifier_stats(setup: &FrameSetup) -> Vec<ClassifierStats> {
     classifier_stats_for(setup, &ClassifierKind::ALL)
 }
 
-/// A list entry reduced to what the list rule needs: pixel, depth, object id, and whether
-/// it cuts the list (opaque and `Full`).
+/// A list entry reduced to what the list rule needs: pixel, depth (and how far it can
+/// move within the pixel, for the subpixel rule), object id, and whether it cuts the list
+/// (opaque and `Full`).
 #[derive(Clone, Copy)]
 struct Candidate {
     pixel: u32,
     depth: f32,
+    reach: f32,
     object: u32,
     cuts: bool,
 }
@@ -83,6 +90,12 @@ pub fn classifier_stats_for(setup: &FrameSetup, kinds: &[ClassifierKind]) -> Vec
         .iter()
         .map(|k| ClassifierStats {
             classifier: k.name().to_string(),
+            list_rule: if setup.intersection_aa {
+                "subpixel"
+            } else {
+                "paper"
+            }
+            .to_string(),
             ..ClassifierStats::default()
         })
         .collect();
@@ -90,10 +103,28 @@ pub fn classifier_stats_for(setup: &FrameSetup, kinds: &[ClassifierKind]) -> Vec
     classify_all(setup, kinds, &mut stats, &mut candidates);
     let pixels = setup.width as u64 * setup.height as u64;
     for (s, c) in stats.iter_mut().zip(&candidates) {
-        count_lists(c, pixels as usize, s);
+        s.count(&list_lengths_of(setup, c));
         s.finish(pixels);
     }
     stats
+}
+
+/// The length of every pixel's list (row-major) under one classifier: for pictures of
+/// where the lists are long.
+pub fn list_lengths(setup: &FrameSetup, kind: ClassifierKind) -> Vec<u32> {
+    let mut stats = [ClassifierStats::default()];
+    let mut candidates = [Vec::new()];
+    classify_all(setup, &[kind], &mut stats, &mut candidates);
+    list_lengths_of(setup, &candidates[0])
+}
+
+fn list_lengths_of(setup: &FrameSetup, candidates: &[Candidate]) -> Vec<u32> {
+    let pixels = setup.width as usize * setup.height as usize;
+    if setup.intersection_aa {
+        lengths_subpixel(candidates, pixels)
+    } else {
+        lengths_paper(candidates, pixels)
+    }
 }
 
 /// Asks every object about every pixel of its bounding box, under every classifier, and
@@ -107,6 +138,11 @@ fn classify_all(
     let screen = setup.screen();
     for (id, object) in setup.objects.iter().enumerate() {
         let opaque = setup.luts.is_opaque(ObjectId(id as u32));
+        let reach = if setup.intersection_aa {
+            depth_reach(object)
+        } else {
+            0.0
+        };
         let r = object.pixels.intersect(&screen);
         if r.is_empty() {
             continue;
@@ -139,6 +175,7 @@ fn classify_all(
                         candidates[k].push(Candidate {
                             pixel,
                             depth,
+                            reach,
                             object: id as u32,
                             cuts: opaque && class == Coverage::Full,
                         });
@@ -152,7 +189,7 @@ fn classify_all(
 
 /// The paper's list rule, counted: per pixel, the entries up to and including the closest
 /// (by depth, then object id, as the comparator orders) opaque `Full` one.
-fn count_lists(candidates: &[Candidate], pixels: usize, s: &mut ClassifierStats) {
+fn lengths_paper(candidates: &[Candidate], pixels: usize) -> Vec<u32> {
     let mut cut = vec![(f32::INFINITY, u32::MAX); pixels];
     for c in candidates.iter().filter(|c| c.cuts) {
         let slot = &mut cut[c.pixel as usize];
@@ -166,8 +203,31 @@ fn count_lists(candidates: &[Candidate], pixels: usize, s: &mut ClassifierStats)
             length[c.pixel as usize] += 1;
         }
     }
-    s.list_entries = length.iter().map(|&n| n as u64).sum();
-    s.covered_pixels = length.iter().filter(|&&n| n > 0).count() as u64;
+    length
+}
+
+/// The intersection anti-aliasing rule, counted: per pixel, the entries that are not behind
+/// the nearest opaque `Full` entry's plane at every subpixel.
+fn lengths_subpixel(candidates: &[Candidate], pixels: usize) -> Vec<u32> {
+    let mut far = vec![f32::INFINITY; pixels];
+    for c in candidates.iter().filter(|c| c.cuts) {
+        let slot = &mut far[c.pixel as usize];
+        *slot = slot.min(c.depth + c.reach);
+    }
+    let mut length = vec![0u32; pixels];
+    for c in candidates {
+        if !behind_everywhere(c.depth, c.reach, far[c.pixel as usize]) {
+            length[c.pixel as usize] += 1;
+        }
+    }
+    length
+}
+
+impl ClassifierStats {
+    fn count(&mut self, lengths: &[u32]) {
+        self.list_entries = lengths.iter().map(|&n| n as u64).sum();
+        self.covered_pixels = lengths.iter().filter(|&&n| n > 0).count() as u64;
+    }
 }
 
 #[inline]

@@ -80,7 +80,7 @@ impl Renderer {
     pub fn render_setup(&self, setup: &FrameSetup) -> Rendered {
         let start = Instant::now();
         let tiles = tiles(setup);
-        let bins = bin_objects(setup, &tiles);
+        let bins = bin_objects(setup, &tiles, apron(setup));
         let results: Vec<(Vec<Vec3>, FrameStats)> = self.pool.install(|| {
             tiles
                 .par_iter()
@@ -143,10 +143,9 @@ fn apron(setup: &FrameSetup) -> i32 {
 
 /// Object ids per tile, in id order, for every object whose bounding box meets the tile or
 /// its apron.
-fn bin_objects(setup: &FrameSetup, tiles: &[PixelRect]) -> Vec<Vec<u32>> {
+fn bin_objects(setup: &FrameSetup, tiles: &[PixelRect], a: i32) -> Vec<Vec<u32>> {
     let columns = (setup.width as i32 + TILE - 1) / TILE;
     let rows = (setup.height as i32 + TILE - 1) / TILE;
-    let a = apron(setup);
     let mut bins = vec![Vec::new(); tiles.len()];
     for (id, object) in setup.objects.iter().enumerate() {
         let r = object.pixels;
@@ -163,44 +162,21 @@ fn bin_objects(setup: &FrameSetup, tiles: &[PixelRect]) -> Vec<Vec<u32>> {
     bins
 }
 
-/// Per-thread buffers, reused from tile to tile so pixels allocate nothing.
-#[derive(Default)]
-struct TileScratch {
-    lists: Vec<Vec<Entry>>,
-    /// Per pixel, the (depth, id) of the closest opaque `Full` entry so far: anything behind
-    /// it is off the list already.
-    cut: Vec<(f32, u32)>,
-    /// The entries the filter can see, flat, with their masks; `visible_start[p]` is where
-    /// pixel `p`'s begin.
-    visible: Vec<(Entry, SubpixelMask)>,
-    visible_start: Vec<usize>,
-    colours: Vec<Vec3>,
-    tent: TentGrid,
-    resolver: Resolver,
-}
-
-fn render_tile(
+/// The object processor pipeline over one tile: fills `s.lists` (row-major over `ext`, the
+/// tile and its apron) with each pixel's list under the frame's list rule, and counts the
+/// coverage classes and list lengths of the tile's own pixels into `stats`.
+fn tile_lists(
     setup: &FrameSetup,
     tile: PixelRect,
+    ext: PixelRect,
     bin: &[u32],
     s: &mut TileScratch,
-) -> (Vec<Vec3>, FrameStats) {
-    let mut stats = FrameStats::default();
-    let a = apron(setup);
-    let ext = PixelRect {
-        x0: tile.x0 - a,
-        y0: tile.y0 - a,
-        x1: tile.x1 + a,
-        y1: tile.y1 + a,
-    }
-    .intersect(&setup.screen());
+    stats: &mut FrameStats,
+) {
     let ew = (ext.x1 - ext.x0) as usize;
     let n = ext.area() as usize;
     let index = |i: i32, j: i32| (j - ext.y0) as usize * ew + (i - ext.x0) as usize;
     let in_tile = |i: i32, j: i32| i >= tile.x0 && i < tile.x1 && j >= tile.y0 && j < tile.y1;
-
-    // Object processor pipeline: each object's pixels, then the list rule per pixel.
-    let t = Instant::now();
     if s.lists.len() < n {
         s.lists.resize_with(n, Vec::new);
     }
@@ -259,6 +235,74 @@ fn render_tile(
             }
         }
     }
+}
+
+/// The object processor pipeline alone, over the whole frame on all threads of the pool it
+/// runs in: every pixel's list (row-major), as the renderer builds it. For benchmarks and
+/// tools that study the lists.
+pub fn opp_lists(setup: &FrameSetup) -> Vec<Vec<Entry>> {
+    let tiles = tiles(setup);
+    let bins = bin_objects(setup, &tiles, 0);
+    let per_tile: Vec<Vec<Vec<Entry>>> = tiles
+        .par_iter()
+        .zip(bins.par_iter())
+        .map_init(TileScratch::default, |s, (tile, bin)| {
+            let mut stats = FrameStats::default();
+            tile_lists(setup, *tile, *tile, bin, s, &mut stats);
+            s.lists[..tile.area() as usize].to_vec()
+        })
+        .collect();
+    let w = setup.width as usize;
+    let mut lists = vec![Vec::new(); w * setup.height as usize];
+    for (tile, tile_lists) in tiles.iter().zip(per_tile) {
+        let tw = (tile.x1 - tile.x0) as usize;
+        for (k, list) in tile_lists.into_iter().enumerate() {
+            let (x, y) = (tile.x0 as usize + k % tw, tile.y0 as usize + k / tw);
+            lists[y * w + x] = list;
+        }
+    }
+    lists
+}
+
+/// Per-thread buffers, reused from tile to tile so pixels allocate nothing.
+#[derive(Default)]
+struct TileScratch {
+    lists: Vec<Vec<Entry>>,
+    /// Per pixel, the (depth, id) of the closest opaque `Full` entry so far: anything behind
+    /// it is off the list already.
+    cut: Vec<(f32, u32)>,
+    /// The entries the filter can see, flat, with their masks; `visible_start[p]` is where
+    /// pixel `p`'s begin.
+    visible: Vec<(Entry, SubpixelMask)>,
+    visible_start: Vec<usize>,
+    colours: Vec<Vec3>,
+    tent: TentGrid,
+    resolver: Resolver,
+}
+
+fn render_tile(
+    setup: &FrameSetup,
+    tile: PixelRect,
+    bin: &[u32],
+    s: &mut TileScratch,
+) -> (Vec<Vec3>, FrameStats) {
+    let mut stats = FrameStats::default();
+    let a = apron(setup);
+    let ext = PixelRect {
+        x0: tile.x0 - a,
+        y0: tile.y0 - a,
+        x1: tile.x1 + a,
+        y1: tile.y1 + a,
+    }
+    .intersect(&setup.screen());
+    let ew = (ext.x1 - ext.x0) as usize;
+    let n = ext.area() as usize;
+    let index = |i: i32, j: i32| (j - ext.y0) as usize * ew + (i - ext.x0) as usize;
+    let in_tile = |i: i32, j: i32| i >= tile.x0 && i < tile.x1 && j >= tile.y0 && j < tile.y1;
+
+    // Object processor pipeline: each object's pixels, then the list rule per pixel.
+    let t = Instant::now();
+    tile_lists(setup, tile, ext, bin, s, &mut stats);
     stats.time_ms.opp = ms(t);
 
     // Filter stage, visibility pass: which entries can still be seen, with their masks.

@@ -18,10 +18,11 @@
 //! `a s² + b s t + c t² + d s + e t + f` per light and term. Held constant per triangle, at
 //! the centroid: the view vector `V` (unless the viewer is at infinity, when it is constant
 //! anyway), a point light's `L`, and hence `H = normalize(L + V)`. The two-sided flip is per
-//! pixel, as Phong's: `N·V` is linear in screen space (for the centroid's `V`), its sign is
-//! one more exact fixed-point evaluation, and turning `N` only negates `B·N/|N|`. For
-//! directional lights and a viewer at infinity the only approximation is the Taylor series. With `normalize = false` the
-//! function is the linear `B·N` and the "series" is exact: the appendix experiment.
+//! pixel, as Phong's: the sign of `V·N` with the pixel's own `V` is that of a quadratic
+//! (see [`facing_series`]), one more exact fixed-point evaluation, and turning `N` only
+//! negates `B·N/|N|`. For directional lights and a viewer at infinity the only approximation
+//! is the Taylor series. With `normalize = false` the function is the linear `B·N` and the
+//! "series" is exact: the appendix experiment.
 //!
 //! **Determinism.** A pixel's value must not depend on where a scan starts (tiles, threads,
 //! the simulator's time slots). The coefficients are quantised once per object to `i64`
@@ -36,7 +37,7 @@
 
 use std::sync::Arc;
 
-use glam::{DVec3, Vec3};
+use glam::{DVec3, DVec4, Vec3};
 
 use super::power::Power;
 use super::{light_source_processor, PreparedLight, ShadingContext};
@@ -177,7 +178,8 @@ pub fn taylor_dot(b: DVec3, n0: DVec3, nu: DVec3, nv: DVec3, normalize: bool) ->
         };
     }
     let q = n0.dot(n0);
-    if !(q > 1e-24) {
+    // Also catches a NaN normal.
+    if q.is_nan() || q <= 1e-24 {
         return Taylor2::default();
     }
     let (qu, qv) = (2.0 * n0.dot(nu), 2.0 * n0.dot(nv));
@@ -235,6 +237,14 @@ impl FastPhongSetup {
             i as i64 * UNITS_PER_PIXEL + half,
             j as i64 * UNITS_PER_PIXEL + half,
         )
+    }
+
+    /// The colour at screen point `(x, y)` in pixels, rounded to the 1/16-pixel grid (at most
+    /// 1/32 pixel away): for shading at the centroid of an entry's subpixels.
+    #[inline]
+    pub fn colour_at_point(&self, x: f32, y: f32) -> [f32; 3] {
+        let k = UNITS_PER_PIXEL as f64;
+        self.colour_at((x as f64 * k).round() as i64, (y as f64 * k).round() as i64)
     }
 
     /// The colour at screen position `(x, y)` in 1/16 pixel (any pixel or subpixel centre).
@@ -329,11 +339,10 @@ pub fn setup(
         .unwrap_or_else(|| (ctx.eye - p).normalize_or_zero());
     let normalize = ctx.settings.normalize;
     let series = |b: Vec3| taylor_dot(b.as_dvec3(), n0, nu, nv, normalize).quantise();
-    // Only the sign of V·N matters: the unnormalised (linear, exact) form.
     let facing = ctx
         .settings
         .two_sided
-        .then(|| taylor_dot(v.as_dvec3(), n0, nu, nv, false).quantise());
+        .then(|| facing_series(ctx, object, (x, y), [n0, nu, nv]).quantise());
     let lights = ctx
         .lights
         .iter()
@@ -361,6 +370,50 @@ pub fn setup(
         m: material.m,
         power: Arc::clone(power),
         lights,
+    }
+}
+
+/// `V·N` up to a positive factor, as an exact quadratic in screen position: the two-sided
+/// flip's sign, per pixel, as Phong decides it. With the viewer at infinity `V` is constant
+/// and `V·N` is linear. Otherwise `V ∝ eye − P` (the sign needs no normalising), and the
+/// world point `P` seen at a screen position of the triangle is `P̃.xyz / P̃.w` with `P̃`
+/// linear in screen `(x, y)` (the inverse viewport-projection applied to `(x, y, depth,
+/// 1)`, the depth plane being linear): so `(eye·P̃.w − P̃.xyz)·N`, a product of two linear
+/// functions, is `V·N` times `P̃.w`, whose sign is the same over a clipped triangle. The
+/// series is scaled to unit size at the expansion point so that quantising keeps its sign.
+fn facing_series(
+    ctx: &ShadingContext,
+    object: &ObjectSetup,
+    (x, y): (f64, f64),
+    [n0, nu, nv]: [DVec3; 3],
+) -> Taylor2 {
+    let (e0, eu, ev) = match ctx.view_dir {
+        Some(v) => (v.as_dvec3(), DVec3::ZERO, DVec3::ZERO),
+        None => {
+            let m = ctx.screen_to_world;
+            let d = &object.depth;
+            let p0 = m * DVec4::new(x, y, eval64(d, x, y), 1.0);
+            let pu = m * DVec4::new(1.0, 0.0, d.dx as f64, 0.0);
+            let pv = m * DVec4::new(0.0, 1.0, d.dy as f64, 0.0);
+            let eye = ctx.eye.as_dvec3();
+            let sign = if p0.w < 0.0 { -1.0 } else { 1.0 };
+            let e = |p: DVec4| (eye * p.w - p.truncate()) * sign;
+            (e(p0), e(pu), e(pv))
+        }
+    };
+    let scale = e0.length() * n0.length();
+    let k = if scale > 0.0 && scale.is_finite() {
+        1.0 / scale
+    } else {
+        1.0
+    };
+    Taylor2 {
+        f: k * e0.dot(n0),
+        fu: k * (eu.dot(n0) + e0.dot(nu)),
+        fv: k * (ev.dot(n0) + e0.dot(nv)),
+        fuu: k * 2.0 * eu.dot(nu),
+        fuv: k * (eu.dot(nv) + ev.dot(nu)),
+        fvv: k * 2.0 * ev.dot(nv),
     }
 }
 

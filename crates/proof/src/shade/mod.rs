@@ -103,7 +103,13 @@ pub fn light_source_processor(
     m: f32,
     power: &Power,
 ) -> Vec3 {
-    k_times_intensity * power.pow(n_dot_b.max(0.0), m) + acc
+    let x = n_dot_b.max(0.0);
+    // 0^m = 0 for m > 0 and k·0 + I = I (all terms are finite and non-negative), so a
+    // surface turned away needs no power at all.
+    if x == 0.0 && m > 0.0 {
+        return acc;
+    }
+    k_times_intensity * power.pow(x, m) + acc
 }
 
 /// The illumination model at world point `p` with normal `n` (used as given: the caller
@@ -160,7 +166,11 @@ pub fn shade_visible(
     let object = &setup.objects[entry.object.0 as usize];
     let at_centroid = Entry {
         depth: object.depth.eval(x, y),
-        attr: object.attr.map(|p| p.eval(x, y)),
+        // A fast-Phong object's attribute is its colour, from its own quadratics.
+        attr: match &object.fast_phong {
+            Some(f) => f.colour_at_point(x, y),
+            None => object.attr.map(|p| p.eval(x, y)),
+        },
         ..*entry
     };
     shade_at(&setup.shading, &setup.luts, &at_centroid, x, y)

@@ -1,0 +1,90 @@
+//! Criterion benchmarks: one group per stage, plus a whole frame, on the fine teapot
+//! (subdivisions 16) at 512×512 with the tent filter — the scene of the llvmpipe comparison.
+//! See `benches/README.md` for the command and the figures.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use proof::filter::{visible_entries, Resolver};
+use proof::geometry::geometry_processor;
+use proof::render::{opp_lists, Renderer};
+use proof::scene::{builtin, default_scene, Scene};
+use proof::shade::shade_visible;
+
+fn fine_teapot() -> Scene {
+    let mut scene = default_scene();
+    scene.models[0].mesh = builtin::builtin_mesh("teapot", Some(16)).expect("built-in teapot");
+    scene
+}
+
+fn stages(c: &mut Criterion) {
+    let scene = fine_teapot();
+    let setup = geometry_processor(&scene);
+    let lists = opp_lists(&setup);
+    let w = setup.width as i32;
+    // The filter stage's visibility pass and the shading stage's inputs, computed once.
+    let mut visible: Vec<Vec<_>> = Vec::with_capacity(lists.len());
+    for list in &lists {
+        let mut v = Vec::new();
+        visible_entries(&setup, list, &mut v);
+        visible.push(v);
+    }
+    let colours: Vec<Vec<_>> = visible
+        .iter()
+        .enumerate()
+        .map(|(p, v)| {
+            v.iter()
+                .map(|(e, m)| shade_visible(&setup, e, *m, p as i32 % w, p as i32 / w))
+                .collect()
+        })
+        .collect();
+
+    c.bench_function("geometry_processor", |b| {
+        b.iter(|| geometry_processor(black_box(&scene)))
+    });
+    c.bench_function("object_processor_pipeline", |b| {
+        b.iter(|| opp_lists(black_box(&setup)))
+    });
+    c.bench_function("shading_stage", |b| {
+        b.iter(|| {
+            let mut n = 0.0f32;
+            for (p, v) in visible.iter().enumerate() {
+                for (e, m) in v {
+                    n += shade_visible(&setup, e, *m, p as i32 % w, p as i32 / w).x;
+                }
+            }
+            n
+        })
+    });
+    c.bench_function("filter_stage_visibility", |b| {
+        b.iter(|| {
+            let mut out = Vec::new();
+            let mut n = 0;
+            for list in &lists {
+                out.clear();
+                n += visible_entries(&setup, black_box(list), &mut out);
+            }
+            n
+        })
+    });
+    c.bench_function("filter_stage_resolve_box", |b| {
+        let mut resolver = Resolver::new();
+        b.iter(|| {
+            let mut sum = 0.0f32;
+            for (p, (v, c)) in visible.iter().zip(&colours).enumerate() {
+                let fragments = resolver.resolve(&setup, p as i32 % w, p as i32 / w, v, c);
+                sum += proof::filter::box_filter(fragments).x;
+            }
+            sum
+        })
+    });
+    let renderer = Renderer::new(0);
+    c.bench_function("frame", |b| b.iter(|| renderer.render(black_box(&scene))));
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20);
+    targets = stages
+}
+criterion_main!(benches);
