@@ -30,6 +30,10 @@ enum Command {
     View(cmd::view::Args),
     /// Simulate the PROOF hardware cycle by cycle: cycles, stalls, processors needed; sweeps.
     Simulate(cmd::simulate::Args),
+    /// Compare an image with a reference: RMSE, PSNR, SSIM, pixels off by more than N levels.
+    Compare(cmd::compare::Args),
+    /// Reproduce the paper's appendix (coarse and fine teapot, normalised or not) and more.
+    Figures(cmd::figures::Args),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +43,8 @@ fn main() -> ExitCode {
         Command::Bench(args) => cmd::bench::run(args),
         Command::View(args) => cmd::view::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Compare(args) => cmd::compare::run(args),
+        Command::Figures(args) => cmd::figures::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

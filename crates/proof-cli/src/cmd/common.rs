@@ -114,6 +114,7 @@ pub enum ShadingArg {
     Flat,
     Gouraud,
     Phong,
+    FastPhong,
 }
 
 impl From<ShadingArg> for ShadingModel {
@@ -123,6 +124,7 @@ impl From<ShadingArg> for ShadingModel {
             ShadingArg::Flat => ShadingModel::Flat,
             ShadingArg::Gouraud => ShadingModel::Gouraud,
             ShadingArg::Phong => ShadingModel::Phong,
+            ShadingArg::FastPhong => ShadingModel::FastPhong,
         }
     }
 }

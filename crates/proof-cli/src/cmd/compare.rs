@@ -45,7 +45,8 @@ pub struct Rgb8 {
 
 impl Rgb8 {
     pub fn read(path: &Path) -> Result<Rgb8> {
-        let (width, height, data) = proof::frame::read_png_rgb8(path).map_err(anyhow::Error::msg)?;
+        let (width, height, data) =
+            proof::frame::read_png_rgb8(path).map_err(anyhow::Error::msg)?;
         Ok(Rgb8 {
             width,
             height,
@@ -82,7 +83,11 @@ pub fn run(args: Args) -> Result<()> {
         )
     })?;
     if let Some(path) = diff_path {
-        let png = proof::frame::encode_png(reference.width, reference.height, &diff_rgb(&reference, &image))?;
+        let png = proof::frame::encode_png(
+            reference.width,
+            reference.height,
+            &diff_rgb(&reference, &image),
+        )?;
         proof::frame::write_atomically(&path, &png)
             .with_context(|| format!("{}: cannot write PNG", path.display()))?;
     }
@@ -158,7 +163,12 @@ pub fn diff_rgb(reference: &Rgb8, image: &Rgb8) -> Vec<u8> {
         .chunks(3)
         .zip(image.data.chunks(3))
         .flat_map(|(a, b)| {
-            let d = a.iter().zip(b).map(|(x, y)| x.abs_diff(*y)).max().unwrap_or(0);
+            let d = a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| x.abs_diff(*y))
+                .max()
+                .unwrap_or(0);
             [d.saturating_mul(4); 3]
         })
         .collect()
@@ -171,8 +181,20 @@ pub fn ssim(a: &Rgb8, b: &Rgb8) -> f64 {
     let window = gaussian(radius, 1.5);
     let total: f64 = (0..3)
         .map(|c| {
-            let x: Vec<f64> = a.data.iter().skip(c).step_by(3).map(|&v| v as f64).collect();
-            let y: Vec<f64> = b.data.iter().skip(c).step_by(3).map(|&v| v as f64).collect();
+            let x: Vec<f64> = a
+                .data
+                .iter()
+                .skip(c)
+                .step_by(3)
+                .map(|&v| v as f64)
+                .collect();
+            let y: Vec<f64> = b
+                .data
+                .iter()
+                .skip(c)
+                .step_by(3)
+                .map(|&v| v as f64)
+                .collect();
             channel_ssim(&x, &y, w, h, &window)
         })
         .sum();
@@ -260,7 +282,9 @@ mod tests {
 
     #[test]
     fn identical_images() {
-        let a = image(40, 30, |x, y, c| ((x * 7 + y * 13) as usize * (c + 1) % 256) as u8);
+        let a = image(40, 30, |x, y, c| {
+            ((x * 7 + y * 13) as usize * (c + 1) % 256) as u8
+        });
         let m = metrics(&a, &a).unwrap();
         assert_eq!((m.mean_abs, m.rmse, m.max, m.px_over_1), (0.0, 0.0, 0, 0));
         assert_eq!(m.psnr_db, None);
@@ -279,7 +303,10 @@ mod tests {
         });
         let m = metrics(&a, &b).unwrap();
         assert_eq!(m.max, 40);
-        assert_eq!((m.px_over_1, m.px_over_2, m.px_over_8, m.px_over_32), (2, 1, 1, 1));
+        assert_eq!(
+            (m.px_over_1, m.px_over_2, m.px_over_8, m.px_over_32),
+            (2, 1, 1, 1)
+        );
         let mse = (40.0 * 40.0 + 3.0 * 4.0) / 300.0;
         assert!((m.rmse - f64::sqrt(mse)).abs() < 1e-12);
         assert!((m.mean_abs - 46.0 / 300.0).abs() < 1e-12);
@@ -298,13 +325,19 @@ mod tests {
 
     #[test]
     fn ssim_is_symmetric_and_falls_with_noise() {
-        let base = |x: u32, y: u32| ((x as f64 * 0.3).sin() * 60.0 + (y as f64 * 0.2).cos() * 50.0 + 128.0) as u8;
+        let base = |x: u32, y: u32| {
+            ((x as f64 * 0.3).sin() * 60.0 + (y as f64 * 0.2).cos() * 50.0 + 128.0) as u8
+        };
         let a = image(48, 40, |x, y, _| base(x, y));
         let noise = |x: u32, y: u32, k: u32| {
             ((x.wrapping_mul(2654435761) ^ y.wrapping_mul(40503)).wrapping_mul(k) >> 28) as i32 - 8
         };
-        let b1 = image(48, 40, |x, y, _| (base(x, y) as i32 + noise(x, y, 7) / 4).clamp(0, 255) as u8);
-        let b2 = image(48, 40, |x, y, _| (base(x, y) as i32 + noise(x, y, 7) * 3).clamp(0, 255) as u8);
+        let b1 = image(48, 40, |x, y, _| {
+            (base(x, y) as i32 + noise(x, y, 7) / 4).clamp(0, 255) as u8
+        });
+        let b2 = image(48, 40, |x, y, _| {
+            (base(x, y) as i32 + noise(x, y, 7) * 3).clamp(0, 255) as u8
+        });
         let (s1, s2) = (ssim(&a, &b1), ssim(&a, &b2));
         assert!((ssim(&b1, &a) - s1).abs() < 1e-12);
         assert!(1.0 > s1 && s1 > s2 && s2 > 0.0, "{s1} {s2}");
@@ -313,7 +346,10 @@ mod tests {
     #[test]
     fn sizes_must_match() {
         let err = metrics(&image(4, 4, |_, _, _| 0), &image(4, 5, |_, _, _| 0)).unwrap_err();
-        assert!(err.to_string().contains("4x4") && err.to_string().contains("4x5"), "{err}");
+        assert!(
+            err.to_string().contains("4x4") && err.to_string().contains("4x5"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -2,6 +2,8 @@
 
 pub mod bench;
 pub mod common;
+pub mod compare;
+pub mod figures;
 pub mod pick;
 pub mod render;
 pub mod simulate;

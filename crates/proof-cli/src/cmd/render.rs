@@ -52,7 +52,12 @@ pub fn run(args: Args) -> Result<()> {
         super::pick::print_pixel(&scene, &rendered.frame, xy)?;
     }
     if let Some(path) = stats_path {
-        let json = serde_json::to_string_pretty(&rendered.stats)?;
+        // Plus what each coverage classifier would cost on this frame (§4.5): a separate pass.
+        let mut json = serde_json::to_value(&rendered.stats)?;
+        let setup = proof::geometry::geometry_processor(&scene);
+        json["classifiers"] =
+            serde_json::to_value(proof::opp::classifier_stats::classifier_stats(&setup))?;
+        let json = serde_json::to_string_pretty(&json)?;
         proof::frame::write_atomically(&path, json.as_bytes())
             .with_context(|| format!("{}: cannot write statistics", path.display()))?;
     }

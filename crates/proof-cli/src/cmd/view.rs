@@ -31,7 +31,7 @@ use proof::frame::FrameBuffer;
 use proof::geometry::{geometry_processor, FrameSetup};
 use proof::render::{pixel_list, Renderer};
 use proof::scene::{
-    ClassifierKind, FilterKind, Material, Mesh, Model, Projection, Scene, ShadingModel,
+    ClassifierKind, FilterKind, Material, Mesh, Model, Projection, Scene, ShadingModel, ShadingPosition,
 };
 use proof::stats::FrameStats;
 use winit::application::ApplicationHandler;
@@ -58,10 +58,11 @@ Controls of the viewer window:
   T                   transparency (opacity 0.5) of the model under the cursor on/off
   A                   transparency of all models on/off
   W                   wireframe vectors over the meshes on/off
+  I                   intersection anti-aliasing (per-subpixel visibility) on/off
+  P                   shade partial entries at the pixel centre or the centroid
   H                   print these controls again
   Q, Esc              quit (as does closing the window)
 Title bar: frames per second, triangles, mean list length, current options.
-Intersection anti-aliasing is not in the renderer yet, so it has no key.
 ";
 
 #[derive(clap::Args)]
@@ -268,6 +269,22 @@ impl View {
         )
     }
 
+    /// I.
+    pub fn toggle_intersection_aa(&mut self) -> String {
+        self.scene.intersection_aa = !self.scene.intersection_aa;
+        format!("intersection anti-aliasing {}", if self.scene.intersection_aa { "on" } else { "off" })
+    }
+
+    /// P.
+    pub fn toggle_shading_position(&mut self) -> String {
+        let s = &mut self.scene.shading;
+        s.position = match s.position {
+            ShadingPosition::Centre => ShadingPosition::Centroid,
+            ShadingPosition::Centroid => ShadingPosition::Centre,
+        };
+        format!("partial entries shaded at the {}", s.position.name())
+    }
+
     /// F.
     pub fn next_filter(&mut self) -> String {
         self.scene.filter = next(&FilterKind::ALL, self.scene.filter);
@@ -345,6 +362,12 @@ impl View {
             s.filter.name(),
             s.classifier.name()
         );
+        if s.intersection_aa {
+            out.push_str(", intersection-aa");
+        }
+        if s.shading.position == ShadingPosition::Centroid {
+            out.push_str(", centroid");
+        }
         if self.see_through.iter().any(|&t| t) {
             out.push_str(", see-through");
         }
@@ -579,6 +602,8 @@ impl App {
             },
             "a" => self.view.toggle_all_see_through(),
             "w" => self.view.toggle_wireframe(),
+            "i" => self.view.toggle_intersection_aa(),
+            "p" => self.view.toggle_shading_position(),
             _ => return,
         };
         eprintln!("proof view: {message}");
