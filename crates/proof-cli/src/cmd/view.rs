@@ -15,9 +15,8 @@
 //! input that arrives meanwhile is handled between frames. The [`View`] owns the scene being
 //! shown and changes it in place (camera, size, options, opacities, wireframe models), so a
 //! frame costs no copy of the meshes; it has no window in it and is tested on its own.
-//!
-//! Not here yet: intersection anti-aliasing (the renderer does not implement it, so there
-//! is no key for it); the `fast-phong` algorithm (not in the library's `ShadingModel` yet).
+//! `S` cycles through `ShadingModel::ALL`, so every shading algorithm the library has is
+//! one key away.
 
 use std::num::NonZeroU32;
 use std::path::PathBuf;
