@@ -211,14 +211,17 @@ fn fast_phong_matches_phong_on_a_smooth_sphere() {
     // `--nocapture` prints them). With the viewer at infinity the only approximation is the
     // Taylor series: inside the silhouette at most 1 level. With a perspective viewer, V (and
     // the point light's L) are held at each triangle's centroid, and the highlight's power
-    // m = 40 amplifies that: up to 4 levels at 32 rings, 2 at 64. On the silhouette a partial
-    // entry's pixel centre can lie well outside a sliver triangle, where the quadratic
-    // extrapolates worse than Phong's renormalised plane: up to 8 levels in a few pixels.
+    // m = 40 amplifies that: up to 4 levels at 32 rings, 2 at 64. On the silhouette the
+    // triangles are slivers across which the interpolated normal turns by a large angle
+    // within a pixel or two, where a second-order series about the centroid is poor (and
+    // a partial entry's pixel centre may lie outside the sliver, where it extrapolates):
+    // up to 7 levels in a few pixels, partly covered ones, with either shading position.
     let cases = [
         // rings, shading option, mean, interior max, max
         (32, "", 0.2, 4, 8),                          // 0.149, 4, 7
         (32, "viewer_at_infinity = true", 0.1, 1, 8), // 0.051, 1, 7
         (64, "", 0.1, 2, 8),                          // 0.059, 2, 2
+        (32, "position = \"centroid\"", 0.2, 4, 8),   // 0.147, 4, 7
     ];
     let measured: Vec<_> = cases
         .iter()
@@ -419,18 +422,23 @@ fn every_classifier_is_good_natured_on_random_vectors() {
 #[test]
 fn classifier_statistics_agree_with_the_renderer_and_order_the_classifiers() {
     let s = scene("[image]\nwidth = 96\nheight = 80\n[camera]\neye = [6.3, -13.0, 8.6]\ntarget = [0.45, 0.0, 1.4]\nup = [0.0, 0.0, 1.0]\nfov_y_deg = 30.0\n[[objects]]\nmesh = \"builtin:teapot\"\nsubdivisions = 4\n[[objects]]\nmesh = \"builtin:sphere\"\nsubdivisions = 8\ntransform = { translate = [0.0, -2.5, 2.0], scale = 0.8 }\nmaterial = { opacity = 0.5 }\n");
-    let setup = geometry_processor(&s);
-    let stats = classifier_stats(&setup);
-    assert_eq!(stats.len(), ClassifierKind::ALL.len());
-    for (kind, cs) in ClassifierKind::ALL.iter().zip(&stats) {
-        let mut k = s.clone();
-        k.classifier = *kind;
-        let r = Renderer::new(2).render(&k).stats;
-        assert_eq!(cs.classifier, kind.name());
-        assert_eq!(cs.coverage, r.coverage, "{kind:?}");
-        assert_eq!(cs.list_entries, r.list_entries, "{kind:?}");
-        assert_eq!(cs.mean_list_length, r.mean_list_length, "{kind:?}");
+    for intersection_aa in [true, false] {
+        let mut s = s.clone();
+        s.intersection_aa = intersection_aa;
+        let stats = classifier_stats(&geometry_processor(&s));
+        assert_eq!(stats.len(), ClassifierKind::ALL.len());
+        for (kind, cs) in ClassifierKind::ALL.iter().zip(&stats) {
+            let mut k = s.clone();
+            k.classifier = *kind;
+            let r = Renderer::new(2).render(&k).stats;
+            let what = format!("{kind:?}, intersection AA {intersection_aa}");
+            assert_eq!(cs.classifier, kind.name());
+            assert_eq!(cs.coverage, r.coverage, "{what}");
+            assert_eq!(cs.list_entries, r.list_entries, "{what}");
+            assert_eq!(cs.mean_list_length, r.mean_list_length, "{what}");
+        }
     }
+    let stats = classifier_stats(&geometry_processor(&s));
     let [grown, refined, exact] = [&stats[0], &stats[1], &stats[2]];
     assert_eq!(exact.false_partial, 0);
     assert!(grown.false_partial >= refined.false_partial && refined.false_partial > 0);
