@@ -30,7 +30,8 @@ use proof::frame::FrameBuffer;
 use proof::geometry::{geometry_processor, FrameSetup};
 use proof::render::{pixel_list, Renderer};
 use proof::scene::{
-    ClassifierKind, FilterKind, Material, Mesh, Model, Projection, Scene, ShadingModel, ShadingPosition,
+    ClassifierKind, FilterKind, Material, Mesh, Model, Projection, Scene, ShadingModel,
+    ShadingPosition,
 };
 use proof::stats::FrameStats;
 use winit::application::ApplicationHandler;
@@ -271,7 +272,14 @@ impl View {
     /// I.
     pub fn toggle_intersection_aa(&mut self) -> String {
         self.scene.intersection_aa = !self.scene.intersection_aa;
-        format!("intersection anti-aliasing {}", if self.scene.intersection_aa { "on" } else { "off" })
+        format!(
+            "intersection anti-aliasing {}",
+            if self.scene.intersection_aa {
+                "on"
+            } else {
+                "off"
+            }
+        )
     }
 
     /// P.
