@@ -336,6 +336,8 @@ pub struct TentGrid {
     flat: Vec3,
     flat_bits: Vec<u64>,
     words_per_row: usize,
+    /// Column and row (within the rectangle) of the next pixel pushed.
+    next: (usize, usize),
 }
 
 const UNIFORM: u32 = u32::MAX;
@@ -347,6 +349,7 @@ impl TentGrid {
         self.cells.clear();
         self.mixed.clear();
         self.flat = flat;
+        self.next = (0, 0);
         self.words_per_row = ((rect.x1 - rect.x0).max(0) as usize).div_ceil(64) + 1;
         self.flat_bits.clear();
         self.flat_bits
@@ -359,8 +362,7 @@ impl TentGrid {
         match fragments {
             [f] if f.mask.is_full() => {
                 if f.colour.to_array().map(f32::to_bits) == self.flat.to_array().map(f32::to_bits) {
-                    let width = (self.rect.x1 - self.rect.x0) as usize;
-                    let (y, x) = (self.cells.len() / width, self.cells.len() % width);
+                    let (x, y) = self.next;
                     self.flat_bits[y * self.words_per_row + x / 64] |= 1 << (x % 64);
                 }
                 self.cells.push((f.colour, UNIFORM));
@@ -369,6 +371,11 @@ impl TentGrid {
                 self.cells.push((Vec3::ZERO, self.mixed.len() as u32));
                 self.mixed.push(tent_contributions(fragments));
             }
+        }
+        // Keep the next pixel's column and row without dividing per pixel.
+        self.next.0 += 1;
+        if self.next.0 == (self.rect.x1 - self.rect.x0) as usize {
+            self.next = (0, self.next.1 + 1);
         }
     }
 

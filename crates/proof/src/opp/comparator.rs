@@ -118,6 +118,11 @@ pub fn build_list_subpixel(
 
 /// The list rule the frame asks for: the paper's, or the per-subpixel one.
 pub fn apply_list_rule(setup: &FrameSetup, entries: &mut Vec<Entry>) {
+    // One entry or none: nothing to sort or cut (the OPs emit no `None` entries, and
+    // `build_list` would keep a lone entry).
+    if entries.len() <= 1 && entries.iter().all(|e| e.coverage != Coverage::None) {
+        return;
+    }
     if setup.intersection_aa {
         build_list_subpixel(
             entries,

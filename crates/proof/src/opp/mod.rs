@@ -49,16 +49,29 @@ pub fn object_processor(
     if coverage == Coverage::None {
         return None;
     }
+    Some(emit_entry(object, setup, coverage, i, j, d))
+}
+
+/// The depth of the object's plane at the centre of pixel `(i, j)`.
+#[inline(always)]
+pub fn entry_depth(setup: &ObjectSetup, i: i32, j: i32) -> f32 {
+    setup.depth.eval(i as f32 + 0.5, j as f32 + 0.5)
+}
+
+/// The entry of a covered pixel: the second half of [`object_processor`], for schedulers
+/// that classify first and may discard the entry on its depth before interpolating the rest.
+#[inline(always)]
+pub fn emit_entry(object: ObjectId, setup: &ObjectSetup, coverage: Coverage, i: i32, j: i32, d: &[i64; MAX_EDGES]) -> Entry {
     let (x, y) = (i as f32 + 0.5, j as f32 + 0.5);
-    Some(Entry {
+    Entry {
         object,
         coverage,
-        depth: setup.depth.eval(x, y),
+        depth: entry_depth(setup, i, j),
         // Fast Phong (§5.1): the OP evaluates the illumination model itself.
         attr: match &setup.fast_phong {
             Some(f) => f.colour_at_pixel(i, j),
             None => setup.attr.map(|p| p.eval(x, y)),
         },
         distances: *d,
-    })
+    }
 }

@@ -25,10 +25,11 @@ use rayon::prelude::*;
 use crate::filter::{box_filter, needs_neighbours, visible_entries, Fragment, Resolver, TentGrid};
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor, FrameSetup};
-use crate::opp::comparator::{apply_list_rule, behind_everywhere, cuts_list, depth_reach};
+use crate::opp::comparator::{apply_list_rule, behind_everywhere, depth_reach};
+use crate::opp::coverage::classify;
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::{
-    distances_at, object_processor, step_right, Coverage, Entry, ObjectId, PixelRect, SubpixelMask,
+    distances_at, emit_entry, entry_depth, object_processor, step_right, Coverage, Entry, ObjectId, PixelRect, SubpixelMask,
 };
 use crate::opp::{ObjectSetup, MAX_EDGES};
 use crate::scene::{ClassifierKind, Scene};
@@ -204,19 +205,21 @@ fn tile_lists(
             if lo < hi {
                 let mut d = distances_at(object, lo, j);
                 for i in lo..hi {
-                    if let Some(entry) =
-                        object_processor(ObjectId(id), object, setup.classifier, i, j, &d)
-                    {
+                    let coverage = classify(setup.classifier, object, i, j, &d);
+                    if coverage != Coverage::None {
                         if in_tile(i, j) {
                             covered_in_tile += 1;
-                            match entry.coverage {
+                            match coverage {
                                 Coverage::Full => stats.coverage.full += 1,
                                 _ => stats.coverage.partial += 1,
                             }
                         }
                         let p = index(i, j);
-                        if keep_entry(&mut s.cut[p], &entry, id, opaque, reach) {
-                            s.lists[p].push(entry);
+                        // The comparator's early cut looks at the depth alone: interpolate
+                        // the rest only for entries that stay.
+                        let depth = entry_depth(object, i, j);
+                        if keep_entry(&mut s.cut[p], depth, coverage, id, opaque, reach) {
+                            s.lists[p].push(emit_entry(ObjectId(id), object, coverage, i, j, &d));
                         }
                     }
                     step_right(object, &mut d);
@@ -447,29 +450,25 @@ fn row_span(
 /// as (depth, id) — or, with intersection anti-aliasing (`reach` given), as (farthest depth
 /// over the pixel, id). Returns whether `entry` can still be on the list, and updates the cut.
 #[inline]
-fn keep_entry(
-    cut: &mut (f32, u32),
-    entry: &Entry,
-    id: u32,
-    opaque: bool,
-    reach: Option<f32>,
-) -> bool {
+fn keep_entry(cut: &mut (f32, u32), depth: f32, coverage: Coverage, id: u32, opaque: bool, reach: Option<f32>) -> bool {
+    // What `cuts_list` decides: an opaque entry covering the whole pixel.
+    let cuts = opaque && coverage == Coverage::Full;
     match reach {
         None => {
-            let key = (entry.depth, id);
+            let key = (depth, id);
             if behind(key, *cut) {
                 return false;
             }
-            if cuts_list(entry, opaque) {
+            if cuts {
                 *cut = key;
             }
         }
         Some(reach) => {
-            if behind_everywhere(entry.depth, reach, cut.0) {
+            if behind_everywhere(depth, reach, cut.0) {
                 return false;
             }
-            if cuts_list(entry, opaque) && entry.depth + reach < cut.0 {
-                *cut = (entry.depth + reach, id);
+            if cuts && depth + reach < cut.0 {
+                *cut = (depth + reach, id);
             }
         }
     }
