@@ -61,7 +61,14 @@ pub fn entry_depth(setup: &ObjectSetup, i: i32, j: i32) -> f32 {
 /// The entry of a covered pixel: the second half of [`object_processor`], for schedulers
 /// that classify first and may discard the entry on its depth before interpolating the rest.
 #[inline(always)]
-pub fn emit_entry(object: ObjectId, setup: &ObjectSetup, coverage: Coverage, i: i32, j: i32, d: &[i64; MAX_EDGES]) -> Entry {
+pub fn emit_entry(
+    object: ObjectId,
+    setup: &ObjectSetup,
+    coverage: Coverage,
+    i: i32,
+    j: i32,
+    d: &[i64; MAX_EDGES],
+) -> Entry {
     let (x, y) = (i as f32 + 0.5, j as f32 + 0.5);
     Entry {
         object,

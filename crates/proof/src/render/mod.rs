@@ -29,7 +29,8 @@ use crate::opp::comparator::{apply_list_rule, behind_everywhere, depth_reach};
 use crate::opp::coverage::classify;
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::{
-    distances_at, emit_entry, entry_depth, object_processor, step_right, Coverage, Entry, ObjectId, PixelRect, SubpixelMask,
+    distances_at, emit_entry, entry_depth, object_processor, step_right, Coverage, Entry, ObjectId,
+    PixelRect, SubpixelMask,
 };
 use crate::opp::{ObjectSetup, MAX_EDGES};
 use crate::scene::{ClassifierKind, Scene};
@@ -450,7 +451,14 @@ fn row_span(
 /// as (depth, id) — or, with intersection anti-aliasing (`reach` given), as (farthest depth
 /// over the pixel, id). Returns whether `entry` can still be on the list, and updates the cut.
 #[inline]
-fn keep_entry(cut: &mut (f32, u32), depth: f32, coverage: Coverage, id: u32, opaque: bool, reach: Option<f32>) -> bool {
+fn keep_entry(
+    cut: &mut (f32, u32),
+    depth: f32,
+    coverage: Coverage,
+    id: u32,
+    opaque: bool,
+    reach: Option<f32>,
+) -> bool {
     // What `cuts_list` decides: an opaque entry covering the whole pixel.
     let cuts = opaque && coverage == Coverage::Full;
     match reach {

@@ -40,7 +40,7 @@ use std::sync::Arc;
 use glam::{DVec3, DVec4, Vec3};
 
 use super::power::Power;
-use super::{light_source_processor, PreparedLight, ShadingContext};
+use super::{light_source_processor, ShadingContext};
 use crate::opp::fixed::PIXEL;
 use crate::opp::primitive::{ObjectSetup, Plane};
 use crate::scene::Material;
@@ -347,14 +347,7 @@ pub fn setup(
         .lights
         .iter()
         .map(|light| {
-            let (l, intensity) = match *light {
-                PreparedLight::Directional { l, intensity } => (l, intensity),
-                PreparedLight::Point {
-                    position,
-                    intensity,
-                } => ((position - p).normalize_or_zero(), intensity),
-            };
-            let h = (l + v).normalize_or_zero();
+            let (l, h, intensity) = light.at(p, v);
             FastPhongLight {
                 diffuse: series(l),
                 specular: series(h),

@@ -36,6 +36,22 @@ pub enum PreparedLight {
     },
 }
 
+impl PreparedLight {
+    /// At world point `p`, seen from direction `v`: the unit vector towards the light, the
+    /// highlight vector `H = normalize(L + V)`, and the intensity.
+    #[inline]
+    pub fn at(&self, p: Vec3, v: Vec3) -> (Vec3, Vec3, Vec3) {
+        let (l, intensity) = match *self {
+            PreparedLight::Directional { l, intensity } => (l, intensity),
+            PreparedLight::Point {
+                position,
+                intensity,
+            } => ((position - p).normalize_or_zero(), intensity),
+        };
+        (l, (l + v).normalize_or_zero(), intensity)
+    }
+}
+
 /// Everything the shading stage needs besides the entry and its LUT row.
 #[derive(Clone, Debug)]
 pub struct ShadingContext {
@@ -132,14 +148,7 @@ pub fn illuminate(
     // Ambient processor: k_d · I_a + 0.
     let mut i = material.kd * ctx.settings.ambient;
     for light in &ctx.lights {
-        let (l, intensity) = match *light {
-            PreparedLight::Directional { l, intensity } => (l, intensity),
-            PreparedLight::Point {
-                position,
-                intensity,
-            } => ((position - p).normalize_or_zero(), intensity),
-        };
-        let h = (l + v).normalize_or_zero();
+        let (l, h, intensity) = light.at(p, v);
         i = light_source_processor(i, material.kd * intensity, n.dot(l), 1.0, &Power::Exact);
         i = light_source_processor(i, material.ks * intensity, n.dot(h), material.m, power);
     }
