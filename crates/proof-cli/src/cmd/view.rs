@@ -51,7 +51,7 @@ Controls of the viewer window:
   wheel               zoom
   left click          print the pixel's list (pick) to stdout
   R                   reset the camera to the scene's
-  S                   next shading algorithm (unlit, flat, gouraud, phong)
+  S                   next shading algorithm (unlit, flat, gouraud, phong, fast-phong)
   N                   renormalise interpolated normals on/off
   F                   next filter (box, tent, center)
   C                   next coverage classifier (grown, refined, exact)
