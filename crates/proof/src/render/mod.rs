@@ -4,7 +4,7 @@
 //! [`FrameBuffer`] and [`FrameStats`]. This module only schedules; every piece of math is a
 //! stage function ([`crate::opp`], [`crate::shade`], [`crate::filter`]).
 //!
-//! Objects are binned to 64×64-pixel tiles by their bounding boxes; each tile builds its
+//! Objects are binned to 32×32-pixel tiles by their bounding boxes; each tile builds its
 //! pixels' lists object by object (stepping the edge distances incrementally along each
 //! scanline), then runs the filter stage's visibility pass, the shading stage on the entries
 //! that are still visible, and the filter. The tent filter reaches one pixel into the
@@ -37,8 +37,9 @@ use crate::scene::{ClassifierKind, Scene};
 use crate::shade::shade_visible;
 use crate::stats::FrameStats;
 
-/// Tile side in pixels.
-pub const TILE: i32 = 64;
+/// Tile side in pixels. 32 beat 64 by 5–9 % on two threads (finer work for stealing; the
+/// one-pixel tent apron costs 13 % more pixels instead of 6 %), measured with `proof bench`.
+pub const TILE: i32 = 32;
 
 /// A renderer with its own thread pool.
 pub struct Renderer {
