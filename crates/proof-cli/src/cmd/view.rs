@@ -27,7 +27,7 @@ use anyhow::{anyhow, Context, Result};
 use glam::{Quat, Vec3};
 use proof::filter::entry_mask;
 use proof::frame::FrameBuffer;
-use proof::geometry::{geometry_processor, FrameSetup};
+use proof::geometry::FrameSetup;
 use proof::render::{pixel_list, Renderer};
 use proof::scene::{
     ClassifierKind, FilterKind, Material, Mesh, Model, Projection, Scene, ShadingModel,
@@ -529,8 +529,8 @@ impl App {
             return Ok(()); // minimised
         };
         self.view.set_size(size.width, size.height);
-        let setup = geometry_processor(&self.view.scene);
-        let rendered = self.renderer.render_setup(&setup);
+        // The geometry processor runs in the renderer's pool too, so --threads holds.
+        let (rendered, setup) = self.renderer.render_with_setup(&self.view.scene);
         if self.frames == 0 {
             common::warn_skipped(&rendered.stats.geometry);
         }

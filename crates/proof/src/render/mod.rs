@@ -70,13 +70,18 @@ impl Renderer {
 
     /// Geometry processor, then the pixel stages.
     pub fn render(&self, scene: &Scene) -> Rendered {
+        self.render_with_setup(scene).0
+    }
+
+    /// [`Renderer::render`], also handing back the frame's setup (for picking, statistics).
+    pub fn render_with_setup(&self, scene: &Scene) -> (Rendered, FrameSetup) {
         let start = Instant::now();
         let setup = self.pool.install(|| geometry_processor(scene));
         let geometry_ms = ms(start);
         let mut out = self.render_setup(&setup);
         out.stats.time_ms.geometry = geometry_ms;
         out.stats.time_ms.total = ms(start);
-        out
+        (out, setup)
     }
 
     /// The pixel stages for a frame the geometry processor has set up.
