@@ -1,6 +1,10 @@
 //! Coverage properties of the object processors and the filter stage's masks (§4.5, §6.1):
 //! watertight tiling under the fill rule, and good-natured classification.
 
+mod common;
+
+use common::Lcg;
+
 use std::path::Path;
 
 use proof::filter::mask::object_mask;
@@ -30,19 +34,6 @@ fn pixel_scene(width: u32, height: u32, triangles: &[[[f64; 3]; 3]]) -> FrameSet
     );
     let scene = parse_scene(&text, Path::new("test.toml")).expect("valid test scene");
     geometry_processor(&scene)
-}
-
-/// A simple deterministic generator, so the tests need no seed handling.
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
 }
 
 /// A grid of `n × n` cells over `[x0, x0 + n·cell]²`, each split into two triangles, with the

@@ -11,6 +11,10 @@
 //! * every classifier is good-natured on vectors too (triangles: `coverage.rs`), and the
 //!   classifier statistics agree with the renderer's own counts.
 
+mod common;
+
+use common::Lcg;
+
 use std::path::Path;
 
 use glam::Vec3;
@@ -29,19 +33,6 @@ fn scene(text: &str) -> Scene {
 
 fn render(scene: &Scene) -> FrameBuffer {
     Renderer::new(2).render(scene).frame
-}
-
-/// A simple deterministic generator, so the tests need no seed handling.
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
 }
 
 // --- vectors ---------------------------------------------------------------------------------

@@ -180,12 +180,9 @@ pub fn framing_camera(scene: &Scene, up: Vec3) -> Camera {
     let radius = ((hi - lo).length() * 0.5).max(1e-6);
     let fov_y_deg = 35.0_f32;
     let aspect = scene.image.width as f32 / scene.image.height as f32;
-    let half = (fov_y_deg.to_radians() * 0.5).tan().atan().min(
-        (fov_y_deg.to_radians() * 0.5)
-            .tan()
-            .mul_add(aspect, 0.0)
-            .atan(),
-    );
+    // The narrower of the vertical and horizontal half-angles must hold the bounding sphere.
+    let half_vertical = fov_y_deg.to_radians() * 0.5;
+    let half = half_vertical.min((half_vertical.tan() * aspect).atan());
     let distance = radius / half.sin() * 1.05;
     let side = if up.abs_diff_eq(Vec3::Z, 1e-6) {
         Vec3::new(0.35, -1.0, 0.45)
@@ -751,12 +748,11 @@ impl Checker<'_> {
                 ));
             }
             let mut mesh = Mesh::default();
-            for (t, tri) in raw.triangles.iter().flatten().enumerate() {
+            for tri in raw.triangles.iter().flatten() {
                 let base = mesh.positions.len() as u32;
                 mesh.positions
                     .extend(tri.iter().map(|p| Vec3::from(p.map(|x| x as f32))));
                 mesh.triangles.push([base, base + 1, base + 2]);
-                let _ = t;
             }
             for seg in raw.lines.iter().flatten() {
                 let base = mesh.positions.len() as u32;
