@@ -181,20 +181,7 @@ pub fn ssim(a: &Rgb8, b: &Rgb8) -> f64 {
     let window = gaussian(radius, 1.5);
     let total: f64 = (0..3)
         .map(|c| {
-            let x: Vec<f64> = a
-                .data
-                .iter()
-                .skip(c)
-                .step_by(3)
-                .map(|&v| v as f64)
-                .collect();
-            let y: Vec<f64> = b
-                .data
-                .iter()
-                .skip(c)
-                .step_by(3)
-                .map(|&v| v as f64)
-                .collect();
+            let (x, y) = (channel(a, c), channel(b, c));
             channel_ssim(&x, &y, w, h, &window)
         })
         .sum();
@@ -215,6 +202,17 @@ fn gaussian(radius: usize, sigma: f64) -> Vec<f64> {
 }
 
 /// Mean SSIM of one channel over the pixels whose window fits inside the image.
+/// One colour channel of an image, as numbers.
+fn channel(image: &Rgb8, c: usize) -> Vec<f64> {
+    image
+        .data
+        .iter()
+        .skip(c)
+        .step_by(3)
+        .map(|&v| v as f64)
+        .collect()
+}
+
 fn channel_ssim(x: &[f64], y: &[f64], w: usize, h: usize, window: &[f64]) -> f64 {
     const C1: f64 = (0.01 * 255.0) * (0.01 * 255.0);
     const C2: f64 = (0.03 * 255.0) * (0.03 * 255.0);

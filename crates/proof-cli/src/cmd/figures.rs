@@ -457,24 +457,32 @@ fn markdown(pots: &[PotResult]) -> String {
 }
 
 /// The classifier statistics of every pot as one markdown table.
+/// One classifier's row, as the Markdown and HTML tables show it.
+fn classifier_cells(pot: &str, c: &ClassifierStats) -> [String; 9] {
+    [
+        pot.to_string(),
+        c.classifier.to_string(),
+        c.coverage.partial.to_string(),
+        c.false_partial.to_string(),
+        c.false_partial_empty.to_string(),
+        c.false_partial_full.to_string(),
+        format!("{:.1} %", 100.0 * c.false_partial_rate),
+        format!("{:.4}", c.mean_list_length),
+        format!("{:.3}", c.mean_list_length_covered),
+    ]
+}
+
 fn classifier_table_md(pots: &[PotResult]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "| pot | classifier | partial outputs | false partials (empty + full) | false-partial rate | mean list length | per covered pixel |");
     let _ = writeln!(s, "|---|---|---:|---:|---:|---:|---:|");
     for pot in pots {
         for c in &pot.classifiers {
+            let [pot_name, classifier, partial, false_partial, empty, full, rate, mean, covered] =
+                classifier_cells(&pot.pot, c);
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} ({} + {}) | {:.1} % | {:.4} | {:.3} |",
-                pot.pot,
-                c.classifier,
-                c.coverage.partial,
-                c.false_partial,
-                c.false_partial_empty,
-                c.false_partial_full,
-                100.0 * c.false_partial_rate,
-                c.mean_list_length,
-                c.mean_list_length_covered
+                "| {pot_name} | {classifier} | {partial} | {false_partial} ({empty} + {full}) | {rate} | {mean} | {covered} |"
             );
         }
     }
@@ -514,18 +522,19 @@ fn html(pots: &[PotResult]) -> String {
     s.push_str("<table><tr><th>pot</th><th>classifier</th><th>partial outputs</th><th>false partials</th><th>of them empty</th><th>of them full</th><th>false-partial rate</th><th>mean list length</th><th>per covered pixel</th></tr>\n");
     for pot in pots {
         for c in &pot.classifiers {
+            let cells = classifier_cells(&pot.pot, c);
+            let (names, numbers) = cells.split_at(2);
             let _ = writeln!(
                 s,
-                "<tr><td>{}</td><td>{}</td><td class=num>{}</td><td class=num>{}</td><td class=num>{}</td><td class=num>{}</td><td class=num>{:.1} %</td><td class=num>{:.4}</td><td class=num>{:.3}</td></tr>",
-                pot.pot,
-                c.classifier,
-                c.coverage.partial,
-                c.false_partial,
-                c.false_partial_empty,
-                c.false_partial_full,
-                100.0 * c.false_partial_rate,
-                c.mean_list_length,
-                c.mean_list_length_covered
+                "<tr>{}{}</tr>",
+                names
+                    .iter()
+                    .map(|v| format!("<td>{v}</td>"))
+                    .collect::<String>(),
+                numbers
+                    .iter()
+                    .map(|v| format!("<td class=num>{v}</td>"))
+                    .collect::<String>()
             );
         }
     }
