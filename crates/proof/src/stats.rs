@@ -31,6 +31,24 @@ pub struct StageTimes {
     pub total: f64,
 }
 
+/// What the memory budget did to the frame (see `render::budget`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct BudgetStats {
+    pub budget_mib: f64,
+    /// Entries a pixel's list could keep at most.
+    pub list_cap: usize,
+    /// Binning passes over the tiles.
+    pub passes: usize,
+    /// The budget was too small for the minimum cap and bins; the frame went over it.
+    pub over_budget: bool,
+    /// Entries left off lists for the cap: the farthest of lists longer than it (some of
+    /// them the list rule might have cut later anyway).
+    pub entries_dropped: u64,
+    /// Pixels whose list lost entries for the cap: the only pixels that may differ from
+    /// an exact frame (not all of them do).
+    pub pixels_truncated: u64,
+}
+
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct FrameStats {
     pub width: u32,
@@ -48,6 +66,7 @@ pub struct FrameStats {
     /// Entries cut from the paper's lists because opaque entries in front already cover all
     /// 64 subpixels (they cannot change the pixel).
     pub entries_hidden: u64,
+    pub budget: BudgetStats,
     pub time_ms: StageTimes,
 }
 
@@ -71,6 +90,8 @@ impl FrameStats {
         self.list_entries += o.list_entries;
         self.entries_shaded += o.entries_shaded;
         self.entries_hidden += o.entries_hidden;
+        self.budget.entries_dropped += o.budget.entries_dropped;
+        self.budget.pixels_truncated += o.budget.pixels_truncated;
         self.time_ms.opp += o.time_ms.opp;
         self.time_ms.shading += o.time_ms.shading;
         self.time_ms.filter += o.time_ms.filter;

@@ -32,6 +32,8 @@ pub struct Args {
     /// Overrides applied to every scene (size, filter, classifier, shading...).
     #[command(flatten)]
     pub overrides: Overrides,
+    #[command(flatten)]
+    pub budget: common::BudgetArgs,
     /// Also write the table as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -62,7 +64,10 @@ pub struct BenchRow {
 pub fn run(args: Args) -> Result<()> {
     let json = args.json.clone().map(common::output_path).transpose()?;
     let scenes = bench_scenes(&args)?;
-    let renderer = Renderer::new(args.threads);
+    let renderer = args.budget.renderer(args.threads);
+    for (name, scene) in &scenes {
+        args.budget.check(&renderer, scene, name)?;
+    }
     let mut rows = Vec::new();
     println!("{}", header());
     for (name, scene) in &scenes {
@@ -89,7 +94,10 @@ fn bench_scenes(args: &Args) -> Result<Vec<(String, Scene)>> {
         out.push(("teapot-field-1M".to_string(), teapot_field(8, 16)?));
     }
     for path in &args.scenes {
-        out.push((path.display().to_string(), scene::load_scene(path)?));
+        out.push((
+            path.display().to_string(),
+            common::load_scene(path, &args.overrides)?,
+        ));
     }
     for (_, s) in &mut out {
         args.overrides.apply(s)?;
@@ -175,16 +183,8 @@ fn measure(
         shading_ms: median(&|t| t.shading),
         filter_ms: median(&|t| t.filter),
         mean_list_length: stats.mean_list_length,
-        peak_memory_mib: peak_memory_mib(),
+        peak_memory_mib: common::peak_memory_mib(),
     }
-}
-
-/// Peak resident set size of this process, from `/proc/self/status` (Linux).
-pub fn peak_memory_mib() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib / 1024.0)
 }
 
 fn header() -> String {

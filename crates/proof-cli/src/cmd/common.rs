@@ -1,13 +1,18 @@
 //! Options and helpers several subcommands share: loading the scene, the size and filter
-//! overrides, warnings about skipped geometry.
+//! overrides, the memory budget, warnings about skipped geometry and dropped entries.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::ValueEnum;
+use proof::render::budget::{mib, DEFAULT_BUDGET_MIB};
+use proof::render::Renderer;
 use proof::scene::{
     self, ClassifierKind, FilterKind, PowerMode, Scene, ShadingModel, ShadingPosition,
 };
+use proof::stats::BudgetStats;
+
+use super::stress;
 
 /// `--filter`.
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -48,7 +53,8 @@ impl From<ClassifierArg> for ClassifierKind {
 /// The scene and the overrides every subcommand that renders one scene accepts.
 #[derive(clap::Args, Clone, Debug, Default)]
 pub struct SceneArgs {
-    /// Scene file (.toml) or mesh file (.obj, .ply, .gltf, .glb); default: the built-in teapot.
+    /// Scene file (.toml) or mesh file (.obj, .ply, .gltf, .glb), or a stress scene
+    /// (`stress:layers[:N]`, `stress:slivers[:N]`); default: the built-in teapot.
     pub scene: Option<PathBuf>,
     #[command(flatten)]
     pub overrides: Overrides,
@@ -58,11 +64,35 @@ impl SceneArgs {
     /// The scene named on the command line (or the built-in teapot), with the overrides.
     pub fn load(&self) -> Result<Scene> {
         let mut scene = match &self.scene {
-            Some(p) => scene::load_scene(p)?,
+            Some(p) => load_scene(p, &self.overrides)?,
             None => scene::default_scene(),
         };
         self.overrides.apply(&mut scene)?;
         Ok(scene)
+    }
+
+    /// The scene's name for messages: its path, or the built-in teapot.
+    pub fn name(&self) -> String {
+        match &self.scene {
+            Some(p) => p.display().to_string(),
+            None => "built-in teapot".to_string(),
+        }
+    }
+}
+
+/// A scene file, or a stress scene built at the size `overrides` ask for (the built-in
+/// scene's otherwise).
+pub fn load_scene(path: &Path, overrides: &Overrides) -> Result<Scene> {
+    match path.to_str().and_then(|p| p.strip_prefix(stress::PREFIX)) {
+        Some(name) => {
+            let default = scene::default_scene().image;
+            let (w, h) = match &overrides.size {
+                Some(size) => parse_size(size)?,
+                None => (default.width, default.height),
+            };
+            stress::scene(name, w, h)
+        }
+        None => Ok(scene::load_scene(path)?),
     }
 }
 
@@ -206,6 +236,62 @@ pub fn warn_skipped(stats: &proof::geometry::GeometryStats) {
             stats.degenerate
         );
     }
+}
+
+/// `--memory-budget`: what the renderer may use for the frame.
+#[derive(clap::Args, Clone, Copy, Debug)]
+pub struct BudgetArgs {
+    /// Memory budget in MiB. Lists too long for it keep their closest entries (a warning
+    /// counts what was dropped); a scene too big for it is refused before any work.
+    #[arg(long, value_name = "MIB", default_value_t = DEFAULT_BUDGET_MIB,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub memory_budget: u64,
+}
+
+impl BudgetArgs {
+    /// A renderer with `threads` threads and this budget.
+    pub fn renderer(&self, threads: usize) -> Renderer {
+        Renderer::new(threads).with_memory_budget(self.memory_budget << 20)
+    }
+
+    /// Refuses a scene whose meshes and setup alone exceed the budget.
+    pub fn check(&self, renderer: &Renderer, scene: &Scene, name: &str) -> Result<()> {
+        if let Err(need) = renderer.check_budget(scene) {
+            bail!(
+                "{name}: the scene needs about {:.0} MiB for its meshes and object set-up, \
+                 over the memory budget of {} MiB (raise it with --memory-budget)",
+                mib(need),
+                self.memory_budget
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Says so when the memory budget cut lists short or could not be kept.
+pub fn warn_budget(stats: &BudgetStats) {
+    if stats.entries_dropped > 0 {
+        eprintln!(
+            "proof: warning: memory budget of {:.0} MiB: lists kept at most {} entries; \
+             dropped the farthest {} entries at {} pixels",
+            stats.budget_mib, stats.list_cap, stats.entries_dropped, stats.pixels_truncated
+        );
+    }
+    if stats.over_budget {
+        eprintln!(
+            "proof: warning: the frame needs more than the memory budget of {:.0} MiB even \
+             with {}-entry lists and {} binning passes",
+            stats.budget_mib, stats.list_cap, stats.passes
+        );
+    }
+}
+
+/// Peak resident set size of this process, from `/proc/self/status` (Linux).
+pub fn peak_memory_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
 }
 
 /// The output path, checked for writability before any work is done.

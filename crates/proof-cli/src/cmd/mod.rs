@@ -7,5 +7,6 @@ pub mod figures;
 pub mod pick;
 pub mod render;
 pub mod simulate;
+pub mod stress;
 pub mod turntable;
 pub mod view;

@@ -3,7 +3,6 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use proof::render::Renderer;
 
 use super::common::{self, SceneArgs};
 
@@ -17,6 +16,8 @@ pub struct Args {
     /// Worker threads (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    #[command(flatten)]
+    pub budget: common::BudgetArgs,
     /// Write per-frame statistics as JSON.
     #[arg(long)]
     pub stats: Option<PathBuf>,
@@ -32,7 +33,8 @@ pub fn run(args: Args) -> Result<()> {
     let scene = args.scene.load()?;
     let pixel = args.pick.resolve(&scene)?;
 
-    let renderer = Renderer::new(args.threads);
+    let renderer = args.budget.renderer(args.threads);
+    args.budget.check(&renderer, &scene, &args.scene.name())?;
     if args.animation.turntable.is_some() {
         return super::turntable::run(
             &args.animation,
@@ -44,6 +46,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let rendered = renderer.render(&scene);
     common::warn_skipped(&rendered.stats.geometry);
+    common::warn_budget(&rendered.stats.budget);
     rendered
         .frame
         .write_png(&output, scene.image.encoding)
@@ -54,6 +57,7 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(path) = stats_path {
         // Plus what each coverage classifier would cost on this frame (§4.5): a separate pass.
         let mut json = serde_json::to_value(&rendered.stats)?;
+        json["peak_memory_mib"] = serde_json::to_value(common::peak_memory_mib())?;
         let setup = proof::geometry::geometry_processor(&scene);
         json["classifiers"] =
             serde_json::to_value(proof::opp::classifier_stats::classifier_stats(&setup))?;

@@ -73,6 +73,8 @@ pub struct Args {
     /// Worker threads (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    #[command(flatten)]
+    pub budget: common::BudgetArgs,
     /// Exit after showing N frames.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     pub frames: Option<u64>,
@@ -88,7 +90,9 @@ pub fn run(args: Args) -> Result<()> {
     let event_loop =
         EventLoop::new().context("cannot open a window (no X display? set DISPLAY)")?;
     eprint!("{CONTROLS}");
-    let mut app = App::new(View::new(scene), Renderer::new(args.threads));
+    let renderer = args.budget.renderer(args.threads);
+    args.budget.check(&renderer, &scene, &args.scene.name())?;
+    let mut app = App::new(View::new(scene), renderer);
     app.frame_limit = args.frames;
     app.screenshot = screenshot;
     event_loop
@@ -533,6 +537,7 @@ impl App {
         let (rendered, setup) = self.renderer.render_with_setup(&self.view.scene);
         if self.frames == 0 {
             common::warn_skipped(&rendered.stats.geometry);
+            common::warn_budget(&rendered.stats.budget);
         }
         let rgb = rendered.frame.to_rgb8(self.view.scene.image.encoding);
         present(&mut graphics.surface, w, h, &rgb)?;

@@ -72,7 +72,7 @@ pub fn classifier_stats(setup: &FrameSetup) -> Vec<ClassifierStats> {
     classifier_stats_for(setup, &ClassifierKind::ALL)
 }
 
-/// A list entry reduced to what the list rule needs: pixel, depth (and how far it can
+/// One OP output as the list rule needs it: pixel (row-major), depth (and how far it can
 /// move within the pixel, for the subpixel rule), object id, and whether it cuts the list
 /// (opaque and `Full`).
 #[derive(Clone, Copy)]
@@ -99,41 +99,73 @@ pub fn classifier_stats_for(setup: &FrameSetup, kinds: &[ClassifierKind]) -> Vec
             ..ClassifierStats::default()
         })
         .collect();
-    let mut candidates: Vec<Vec<Candidate>> = vec![Vec::new(); kinds.len()];
-    classify_all(setup, kinds, &mut stats, &mut candidates);
+    // The outputs are counted as they are produced; the lists need a second pass.
+    classify_all(setup, kinds, |k, class, exact, _| {
+        stats[k].count_output(class, exact)
+    });
     let pixels = setup.width as u64 * setup.height as u64;
-    for (s, c) in stats.iter_mut().zip(&candidates) {
-        s.count(&list_lengths_of(setup, c));
+    for (k, s) in stats.iter_mut().enumerate() {
+        s.count(&list_lengths(setup, kinds[k]));
         s.finish(pixels);
     }
     stats
 }
 
-/// The length of every pixel's list (row-major) under one classifier: for pictures of
-/// where the lists are long.
+/// The length of every pixel's list (row-major) under one classifier, by the frame's list
+/// rule. Two passes over the OP outputs — the cut of each pixel, then what lies before it
+/// — so memory is two words per pixel, however deep the scene.
 pub fn list_lengths(setup: &FrameSetup, kind: ClassifierKind) -> Vec<u32> {
-    let mut stats = [ClassifierStats::default()];
-    let mut candidates = [Vec::new()];
-    classify_all(setup, &[kind], &mut stats, &mut candidates);
-    list_lengths_of(setup, &candidates[0])
-}
-
-fn list_lengths_of(setup: &FrameSetup, candidates: &[Candidate]) -> Vec<u32> {
     let pixels = setup.width as usize * setup.height as usize;
+    // The outputs on a list: those not `None`.
+    let entries = |mut f: Box<dyn FnMut(&Candidate) + '_>| {
+        classify_all(setup, &[kind], |_, class, _, c| {
+            if class != Coverage::None {
+                f(c)
+            }
+        })
+    };
+    let mut length = vec![0u32; pixels];
     if setup.intersection_aa {
-        lengths_subpixel(candidates, pixels)
+        // Per pixel, the nearest opaque `Full` entry's farthest depth over the pixel; an
+        // entry counts unless it is behind that plane at every subpixel.
+        let mut far = vec![f32::INFINITY; pixels];
+        entries(Box::new(|c| {
+            if c.cuts {
+                let slot = &mut far[c.pixel as usize];
+                *slot = slot.min(c.depth + c.reach);
+            }
+        }));
+        entries(Box::new(|c| {
+            if !behind_everywhere(c.depth, c.reach, far[c.pixel as usize]) {
+                length[c.pixel as usize] += 1;
+            }
+        }));
     } else {
-        lengths_paper(candidates, pixels)
+        // The paper's rule: the entries up to and including the closest (by depth, then
+        // object id, as the comparator orders) opaque `Full` one.
+        let mut cut = vec![(f32::INFINITY, u32::MAX); pixels];
+        entries(Box::new(|c| {
+            let slot = &mut cut[c.pixel as usize];
+            if c.cuts && before_or_at((c.depth, c.object), *slot) {
+                *slot = (c.depth, c.object);
+            }
+        }));
+        entries(Box::new(|c| {
+            if before_or_at((c.depth, c.object), cut[c.pixel as usize]) {
+                length[c.pixel as usize] += 1;
+            }
+        }));
     }
+    length
 }
 
-/// Asks every object about every pixel of its bounding box, under every classifier, and
-/// keeps the outputs that are not `None`.
+/// Asks every object about every pixel of its bounding box, under every classifier:
+/// `visit(k, class, exact, candidate)` for each output of classifier `kinds[k]`, `None`
+/// ones included (their candidate is on no list).
 fn classify_all(
     setup: &FrameSetup,
     kinds: &[ClassifierKind],
-    stats: &mut [ClassifierStats],
-    candidates: &mut [Vec<Candidate>],
+    mut visit: impl FnMut(usize, Coverage, Coverage, &Candidate),
 ) {
     let screen = setup.screen();
     for (id, object) in setup.objects.iter().enumerate() {
@@ -151,35 +183,20 @@ fn classify_all(
             let mut d = distances_at(object, r.x0, j);
             for i in r.x0..r.x1 {
                 let exact = Coverage::of_mask(object_mask(object, &d));
-                let depth = object.depth.eval(i as f32 + 0.5, j as f32 + 0.5);
-                let pixel = (j as u32) * setup.width + i as u32;
+                let mut candidate = Candidate {
+                    pixel: (j as u32) * setup.width + i as u32,
+                    depth: object.depth.eval(i as f32 + 0.5, j as f32 + 0.5),
+                    reach,
+                    object: id as u32,
+                    cuts: false,
+                };
                 for (k, &kind) in kinds.iter().enumerate() {
                     let class = match kind {
                         ClassifierKind::Exact => exact,
                         _ => classify(kind, object, i, j, &d),
                     };
-                    let s = &mut stats[k];
-                    match class {
-                        Coverage::None => s.coverage.none += 1,
-                        Coverage::Partial => {
-                            s.coverage.partial += 1;
-                            match exact {
-                                Coverage::None => s.false_partial_empty += 1,
-                                Coverage::Full => s.false_partial_full += 1,
-                                Coverage::Partial => {}
-                            }
-                        }
-                        Coverage::Full => s.coverage.full += 1,
-                    }
-                    if class != Coverage::None {
-                        candidates[k].push(Candidate {
-                            pixel,
-                            depth,
-                            reach,
-                            object: id as u32,
-                            cuts: opaque && class == Coverage::Full,
-                        });
-                    }
+                    candidate.cuts = opaque && class == Coverage::Full;
+                    visit(k, class, exact, &candidate);
                 }
                 step_right(object, &mut d);
             }
@@ -187,43 +204,22 @@ fn classify_all(
     }
 }
 
-/// The paper's list rule, counted: per pixel, the entries up to and including the closest
-/// (by depth, then object id, as the comparator orders) opaque `Full` one.
-fn lengths_paper(candidates: &[Candidate], pixels: usize) -> Vec<u32> {
-    let mut cut = vec![(f32::INFINITY, u32::MAX); pixels];
-    for c in candidates.iter().filter(|c| c.cuts) {
-        let slot = &mut cut[c.pixel as usize];
-        if before_or_at((c.depth, c.object), *slot) {
-            *slot = (c.depth, c.object);
-        }
-    }
-    let mut length = vec![0u32; pixels];
-    for c in candidates {
-        if before_or_at((c.depth, c.object), cut[c.pixel as usize]) {
-            length[c.pixel as usize] += 1;
-        }
-    }
-    length
-}
-
-/// The intersection anti-aliasing rule, counted: per pixel, the entries that are not behind
-/// the nearest opaque `Full` entry's plane at every subpixel.
-fn lengths_subpixel(candidates: &[Candidate], pixels: usize) -> Vec<u32> {
-    let mut far = vec![f32::INFINITY; pixels];
-    for c in candidates.iter().filter(|c| c.cuts) {
-        let slot = &mut far[c.pixel as usize];
-        *slot = slot.min(c.depth + c.reach);
-    }
-    let mut length = vec![0u32; pixels];
-    for c in candidates {
-        if !behind_everywhere(c.depth, c.reach, far[c.pixel as usize]) {
-            length[c.pixel as usize] += 1;
-        }
-    }
-    length
-}
-
 impl ClassifierStats {
+    fn count_output(&mut self, class: Coverage, exact: Coverage) {
+        match class {
+            Coverage::None => self.coverage.none += 1,
+            Coverage::Partial => {
+                self.coverage.partial += 1;
+                match exact {
+                    Coverage::None => self.false_partial_empty += 1,
+                    Coverage::Full => self.false_partial_full += 1,
+                    Coverage::Partial => {}
+                }
+            }
+            Coverage::Full => self.coverage.full += 1,
+        }
+    }
+
     fn count(&mut self, lengths: &[u32]) {
         self.list_entries = lengths.iter().map(|&n| n as u64).sum();
         self.covered_pixels = lengths.iter().filter(|&&n| n > 0).count() as u64;

@@ -116,6 +116,23 @@ pub fn build_list_subpixel(
     entries.retain(|e| !behind_everywhere(e.depth, reach(e.object), far));
 }
 
+/// Cuts a list being gathered to its `cap` closest entries by (depth, id), in no particular
+/// order; returns how many it dropped. Linear time, so a list that is cut every `cap`
+/// insertions costs O(1) per entry.
+pub fn keep_closest(list: &mut Vec<Entry>, cap: usize) -> usize {
+    if list.len() <= cap {
+        return 0;
+    }
+    let dropped = list.len() - cap;
+    if cap == 0 {
+        list.clear();
+        return dropped;
+    }
+    list.select_nth_unstable_by(cap - 1, order);
+    list.truncate(cap);
+    dropped
+}
+
 /// The list rule the frame asks for: the paper's, or the per-subpixel one.
 pub fn apply_list_rule(setup: &FrameSetup, entries: &mut Vec<Entry>) {
     // One entry or none: nothing to sort or cut (the OPs emit no `None` entries, and

@@ -104,6 +104,11 @@ impl PixelRect {
         }
     }
 
+    /// Whether pixel `(i, j)` lies in the rectangle.
+    pub fn contains(&self, i: i32, j: i32) -> bool {
+        i >= self.x0 && i < self.x1 && j >= self.y0 && j < self.y1
+    }
+
     pub fn area(&self) -> u64 {
         if self.is_empty() {
             0

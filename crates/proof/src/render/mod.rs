@@ -16,6 +16,13 @@
 //! Beyond the paper's list rule, the renderer stops walking a list once opaque entries in
 //! front cover all 64 subpixels: what lies behind cannot change the pixel, and is neither
 //! shaded nor filtered (counted as `entries_hidden`).
+//!
+//! Memory is bounded by a budget ([`budget`]): it sets how many entries a pixel's list may
+//! keep and, if the tiles' bins would not fit at once, bins and renders the tiles in several
+//! passes. A frame within the budget is exact; beyond it the farthest entries of the
+//! longest lists are dropped, and counted (`budget.entries_dropped`).
+
+pub mod budget;
 
 use std::time::Instant;
 
@@ -25,7 +32,7 @@ use rayon::prelude::*;
 use crate::filter::{box_filter, needs_neighbours, visible_entries, Fragment, Resolver, TentGrid};
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor, FrameSetup};
-use crate::opp::comparator::{apply_list_rule, behind_everywhere, depth_reach};
+use crate::opp::comparator::{apply_list_rule, behind_everywhere, depth_reach, keep_closest};
 use crate::opp::coverage::classify;
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::{
@@ -35,7 +42,8 @@ use crate::opp::{
 use crate::opp::{ObjectSetup, MAX_EDGES};
 use crate::scene::{ClassifierKind, Scene};
 use crate::shade::shade_visible;
-use crate::stats::FrameStats;
+use crate::stats::{BudgetStats, FrameStats};
+use budget::Plan;
 
 /// Tile side in pixels. 32 beat 64 by 5–9 % on two threads (finer work for stealing; the
 /// one-pixel tent apron costs 13 % more pixels instead of 6 %), measured with `proof bench`.
@@ -45,6 +53,8 @@ pub const TILE: i32 = 32;
 pub struct Renderer {
     pool: rayon::ThreadPool,
     threads: usize,
+    /// Memory budget in bytes (see [`budget`]).
+    budget: u64,
 }
 
 /// A rendered frame.
@@ -61,11 +71,37 @@ impl Renderer {
             .build()
             .expect("a thread pool can be built");
         let threads = pool.current_num_threads();
-        Renderer { pool, threads }
+        Renderer {
+            pool,
+            threads,
+            budget: budget::DEFAULT_BUDGET_MIB << 20,
+        }
+    }
+
+    /// The same renderer with a memory budget of `bytes` (default
+    /// [`budget::DEFAULT_BUDGET_MIB`] MiB).
+    pub fn with_memory_budget(mut self, bytes: u64) -> Renderer {
+        self.budget = bytes;
+        self
     }
 
     pub fn threads(&self) -> usize {
         self.threads
+    }
+
+    pub fn memory_budget(&self) -> u64 {
+        self.budget
+    }
+
+    /// Whether the scene's meshes and setup alone (an upper estimate, before any work) fit
+    /// in the memory budget; if not, how many bytes they need.
+    pub fn check_budget(&self, scene: &Scene) -> Result<(), u64> {
+        let need = budget::scene_bytes(scene);
+        if need > self.budget {
+            Err(need)
+        } else {
+            Ok(())
+        }
     }
 
     /// Geometry processor, then the pixel stages.
@@ -88,16 +124,8 @@ impl Renderer {
     pub fn render_setup(&self, setup: &FrameSetup) -> Rendered {
         let start = Instant::now();
         let tiles = tiles(setup);
-        let bins = bin_objects(setup, &tiles, apron(setup));
-        let results: Vec<(Vec<Vec3>, FrameStats)> = self.pool.install(|| {
-            tiles
-                .par_iter()
-                .zip(bins.par_iter())
-                .map_init(TileScratch::default, |scratch, (tile, bin)| {
-                    render_tile(setup, *tile, bin, scratch)
-                })
-                .collect()
-        });
+        let a = apron(setup);
+        let plan = budget::plan(self.budget, setup, self.threads, bin_entries(setup, a));
         let mut frame = FrameBuffer::new(setup.width, setup.height, setup.background);
         let mut stats = FrameStats {
             width: setup.width,
@@ -106,14 +134,35 @@ impl Renderer {
             geometry: setup.stats.clone(),
             ..FrameStats::default()
         };
-        for (tile, (pixels, tile_stats)) in tiles.iter().zip(&results) {
-            let w = (tile.x1 - tile.x0) as usize;
-            for (row, y) in (tile.y0..tile.y1).enumerate() {
-                let dst = y as usize * setup.width as usize + tile.x0 as usize;
-                frame.pixels[dst..dst + w].copy_from_slice(&pixels[row * w..(row + 1) * w]);
+        let per_pass = tiles.len().div_ceil(plan.passes).max(1);
+        for first in (0..tiles.len()).step_by(per_pass) {
+            let pass = first..(first + per_pass).min(tiles.len());
+            let bins = bin_objects(setup, pass.clone(), a);
+            let results: Vec<(Vec<Vec3>, FrameStats)> = self.pool.install(|| {
+                tiles[pass.clone()]
+                    .par_iter()
+                    .zip(bins.par_iter())
+                    .map_init(TileScratch::default, |scratch, (tile, bin)| {
+                        render_tile(setup, plan, *tile, bin, scratch)
+                    })
+                    .collect()
+            });
+            for (tile, (pixels, tile_stats)) in tiles[pass].iter().zip(&results) {
+                let w = (tile.x1 - tile.x0) as usize;
+                for (row, y) in (tile.y0..tile.y1).enumerate() {
+                    let dst = y as usize * setup.width as usize + tile.x0 as usize;
+                    frame.pixels[dst..dst + w].copy_from_slice(&pixels[row * w..(row + 1) * w]);
+                }
+                stats.add_counts(tile_stats);
             }
-            stats.add_counts(tile_stats);
         }
+        stats.budget = BudgetStats {
+            budget_mib: budget::mib(self.budget),
+            list_cap: plan.list_cap,
+            passes: plan.passes,
+            over_budget: plan.over_budget,
+            ..stats.budget
+        };
         stats.finish();
         stats.time_ms.total = ms(start);
         Rendered { frame, stats }
@@ -149,21 +198,64 @@ fn apron(setup: &FrameSetup) -> i32 {
     i32::from(needs_neighbours(setup.filter))
 }
 
-/// Object ids per tile, in id order, for every object whose bounding box meets the tile or
-/// its apron.
-fn bin_objects(setup: &FrameSetup, tiles: &[PixelRect], a: i32) -> Vec<Vec<u32>> {
+/// Tiles across and down.
+fn tile_grid(setup: &FrameSetup) -> (i32, i32) {
     let columns = (setup.width as i32 + TILE - 1) / TILE;
     let rows = (setup.height as i32 + TILE - 1) / TILE;
-    let mut bins = vec![Vec::new(); tiles.len()];
+    (columns, rows)
+}
+
+/// The tiles `(tx0, ty0, tx1, ty1)` (exclusive ends) that an object's bounding box, grown by
+/// the apron `a`, meets.
+fn object_tiles(object: &ObjectSetup, a: i32, (columns, rows): (i32, i32)) -> [i32; 4] {
+    let r = object.pixels;
+    [
+        ((r.x0 - a).max(0) / TILE).min(columns),
+        ((r.y0 - a).max(0) / TILE).min(rows),
+        ((r.x1 + a - 1).max(0) / TILE + 1).min(columns),
+        ((r.y1 + a - 1).max(0) / TILE + 1).min(rows),
+    ]
+}
+
+/// Entries all tiles' bins would hold at once: what the budget plans the passes by.
+fn bin_entries(setup: &FrameSetup, a: i32) -> u64 {
+    let grid = tile_grid(setup);
+    setup
+        .objects
+        .iter()
+        .map(|o| {
+            let [tx0, ty0, tx1, ty1] = object_tiles(o, a, grid);
+            ((tx1 - tx0).max(0) as u64) * ((ty1 - ty0).max(0) as u64)
+        })
+        .sum()
+}
+
+/// Object ids per tile, in id order, for every object whose bounding box meets the tile or
+/// its apron; for the tiles `pass` (indices in row-major order) only.
+fn bin_objects(setup: &FrameSetup, pass: std::ops::Range<usize>, a: i32) -> Vec<Vec<u32>> {
+    let grid @ (columns, _) = tile_grid(setup);
+    let mut bins = vec![Vec::new(); pass.len()];
+    if pass.is_empty() {
+        return bins;
+    }
+    let (first, last) = (pass.start as i32, pass.end as i32 - 1);
+    let (first_row, last_row) = (first / columns, last / columns);
     for (id, object) in setup.objects.iter().enumerate() {
-        let r = object.pixels;
-        let tx0 = ((r.x0 - a).max(0) / TILE).min(columns);
-        let ty0 = ((r.y0 - a).max(0) / TILE).min(rows);
-        let tx1 = ((r.x1 + a - 1).max(0) / TILE + 1).min(columns);
-        let ty1 = ((r.y1 + a - 1).max(0) / TILE + 1).min(rows);
-        for ty in ty0..ty1 {
-            for tx in tx0..tx1 {
-                bins[(ty * columns + tx) as usize].push(id as u32);
+        let [tx0, ty0, tx1, ty1] = object_tiles(object, a, grid);
+        for ty in ty0.max(first_row)..ty1.min(last_row + 1) {
+            // The pass may start and end part-way along a row of tiles.
+            let lo = if ty == first_row {
+                tx0.max(first % columns)
+            } else {
+                tx0
+            };
+            let hi = if ty == last_row {
+                tx1.min(last % columns + 1)
+            } else {
+                tx1
+            };
+            for tx in lo..hi {
+                bins[(ty * columns + tx - first) as usize].push(id as u32);
             }
         }
     }
@@ -171,10 +263,12 @@ fn bin_objects(setup: &FrameSetup, tiles: &[PixelRect], a: i32) -> Vec<Vec<u32>>
 }
 
 /// The object processor pipeline over one tile: fills `s.lists` (row-major over `ext`, the
-/// tile and its apron) with each pixel's list under the frame's list rule, and counts the
-/// coverage classes and list lengths of the tile's own pixels into `stats`.
+/// tile and its apron) with each pixel's list under the frame's list rule, at most `cap`
+/// entries each, and counts the coverage classes, list lengths and dropped entries of the
+/// tile's own pixels into `stats`.
 fn tile_lists(
     setup: &FrameSetup,
+    cap: usize,
     tile: PixelRect,
     ext: PixelRect,
     bin: &[u32],
@@ -186,11 +280,9 @@ fn tile_lists(
     let index = |i: i32, j: i32| (j - ext.y0) as usize * ew + (i - ext.x0) as usize;
     let in_tile = |i: i32, j: i32| i >= tile.x0 && i < tile.x1 && j >= tile.y0 && j < tile.y1;
     if s.lists.len() < n {
-        s.lists.resize_with(n, Vec::new);
+        s.lists.resize_with(n, PixelList::default);
     }
-    s.lists[..n].iter_mut().for_each(Vec::clear);
-    s.cut.clear();
-    s.cut.resize(n, (f32::INFINITY, u32::MAX));
+    s.lists[..n].iter_mut().for_each(PixelList::clear);
     for &id in bin {
         let object = &setup.objects[id as usize];
         let r = object.pixels.intersect(&ext);
@@ -222,12 +314,14 @@ fn tile_lists(
                             }
                         }
                         let p = index(i, j);
-                        // The comparator's early cut looks at the depth alone: interpolate
-                        // the rest only for entries that stay.
-                        let depth = entry_depth(object, i, j);
-                        if keep_entry(&mut s.cut[p], depth, coverage, id, opaque, reach) {
-                            s.lists[p].push(emit_entry(ObjectId(id), object, coverage, i, j, &d));
-                        }
+                        let offer = Offer {
+                            id,
+                            object,
+                            coverage,
+                            opaque,
+                            reach,
+                        };
+                        offer.gather(setup, cap, &mut s.lists[p], i, j, &d);
                     }
                     step_right(object, &mut d);
                 }
@@ -238,28 +332,175 @@ fn tile_lists(
     }
     for j in ext.y0..ext.y1 {
         for i in ext.x0..ext.x1 {
-            let list = &mut s.lists[index(i, j)];
-            apply_list_rule(setup, list);
+            let p = index(i, j);
+            let list = &mut s.lists[p];
+            list.finish(setup, cap);
             if in_tile(i, j) {
-                stats.count_list(list.len());
+                stats.count_list(list.entries.len());
+                stats.budget.entries_dropped += list.dropped;
+                stats.budget.pixels_truncated += u64::from(list.dropped > 0);
             }
         }
     }
 }
 
+/// One pixel's list while it is gathered, with what its comparator knows beyond it.
+#[derive(Clone, Debug)]
+struct PixelList {
+    entries: Vec<Entry>,
+    /// The comparator's early cut: the closest opaque `Full` entry so far, as (depth, id) —
+    /// or, with intersection anti-aliasing, as (its farthest depth over the pixel, id).
+    cut: (f32, u32),
+    /// Under the paper's rule: an entry behind this (depth, id) cannot be on the list. It
+    /// is the cut, or, once the list has been cut to its cap, the farthest entry kept if
+    /// that is closer.
+    bound: (f32, u32),
+    /// Entries dropped for the cap.
+    dropped: u64,
+}
+
+impl Default for PixelList {
+    fn default() -> PixelList {
+        PixelList {
+            entries: Vec::new(),
+            cut: (f32::INFINITY, u32::MAX),
+            bound: (f32::INFINITY, u32::MAX),
+            dropped: 0,
+        }
+    }
+}
+
+impl PixelList {
+    /// Empties the list for the next tile, keeping its allocation.
+    fn clear(&mut self) {
+        self.entries.clear();
+        self.cut = (f32::INFINITY, u32::MAX);
+        self.bound = self.cut;
+        self.dropped = 0;
+    }
+
+    /// Cuts the list to its `cap` closest entries. Under the paper's rule the entries
+    /// behind the cut are left for [`PixelList::finish`] (they are never among the closest
+    /// kept once the cut entry is); under the per-subpixel rule those behind the closest
+    /// cut at every subpixel are removed first.
+    #[cold]
+    fn bound_to(&mut self, setup: &FrameSetup, cap: usize) {
+        if setup.intersection_aa {
+            retain_in_front(setup, self.cut.0, &mut self.entries);
+            self.dropped += keep_closest(&mut self.entries, cap) as u64;
+        } else {
+            let cut_off = keep_closest(&mut self.entries, cap);
+            if cut_off > 0 {
+                // `keep_closest` leaves the farthest kept entry last.
+                let last = self.entries[cap - 1];
+                let limit = (last.depth, last.object.0);
+                if behind(self.bound, limit) {
+                    self.bound = limit;
+                }
+                self.dropped += cut_off as u64;
+            }
+        }
+    }
+
+    /// The list rule on the gathered list, then the cap.
+    fn finish(&mut self, setup: &FrameSetup, cap: usize) {
+        if setup.intersection_aa && self.dropped > 0 {
+            // The cut entry itself may have been dropped: the rule alone would not see it.
+            retain_in_front(setup, self.cut.0, &mut self.entries);
+        }
+        apply_list_rule(setup, &mut self.entries);
+        if self.entries.len() > cap {
+            self.dropped += (self.entries.len() - cap) as u64;
+            self.entries.truncate(cap);
+        }
+    }
+}
+
+/// An object offering its entry to a pixel's list, with what the comparator needs of it.
+struct Offer<'a> {
+    id: u32,
+    object: &'a ObjectSetup,
+    coverage: Coverage,
+    opaque: bool,
+    /// The object's [`depth_reach`], with intersection anti-aliasing.
+    reach: Option<f32>,
+}
+
+impl Offer<'_> {
+    /// Adds the entry to the list of pixel `(i, j)` (centre distances `d`) unless the
+    /// early cut or the cap rules it out (counting it as dropped if it is the cap); cuts
+    /// the list to `cap` when it reaches `2·cap`.
+    #[inline(always)]
+    fn gather(
+        &self,
+        setup: &FrameSetup,
+        cap: usize,
+        list: &mut PixelList,
+        i: i32,
+        j: i32,
+        d: &[i64; MAX_EDGES],
+    ) {
+        // The comparator's early cut looks at the depth alone: interpolate the rest only
+        // for entries that stay. What `cuts_list` decides: opaque and covering the pixel.
+        let depth = entry_depth(self.object, i, j);
+        let cuts = self.opaque && self.coverage == Coverage::Full;
+        match self.reach {
+            None => {
+                let key = (depth, self.id);
+                if behind(key, list.bound) {
+                    if !behind(key, list.cut) {
+                        list.dropped += 1;
+                    }
+                    return;
+                }
+                if cuts {
+                    // Not behind the bound, so in front of the cut and the limit.
+                    list.cut = key;
+                    list.bound = key;
+                }
+            }
+            Some(reach) => {
+                if behind_everywhere(depth, reach, list.cut.0) {
+                    return;
+                }
+                if cuts && depth + reach < list.cut.0 {
+                    list.cut = (depth + reach, self.id);
+                }
+            }
+        }
+        let entry = emit_entry(ObjectId(self.id), self.object, self.coverage, i, j, d);
+        list.entries.push(entry);
+        if list.entries.len() >= cap.saturating_mul(2) {
+            list.bound_to(setup, cap);
+        }
+    }
+}
+
+/// Removes the entries that lie behind `far` (an opaque `Full` entry's farthest depth over
+/// the pixel) at every subpixel.
+fn retain_in_front(setup: &FrameSetup, far: f32, list: &mut Vec<Entry>) {
+    list.retain(|e| {
+        let reach = depth_reach(&setup.objects[e.object.0 as usize]);
+        !behind_everywhere(e.depth, reach, far)
+    });
+}
+
 /// The object processor pipeline alone, over the whole frame on all threads of the pool it
-/// runs in: every pixel's list (row-major), as the renderer builds it. For benchmarks and
-/// tools that study the lists.
+/// runs in: every pixel's list (row-major), as the renderer builds it, without a cap (the
+/// whole frame's lists are in memory at once). For benchmarks and tools that study the lists.
 pub fn opp_lists(setup: &FrameSetup) -> Vec<Vec<Entry>> {
     let tiles = tiles(setup);
-    let bins = bin_objects(setup, &tiles, 0);
+    let bins = bin_objects(setup, 0..tiles.len(), 0);
     let per_tile: Vec<Vec<Vec<Entry>>> = tiles
         .par_iter()
         .zip(bins.par_iter())
         .map_init(TileScratch::default, |s, (tile, bin)| {
             let mut stats = FrameStats::default();
-            tile_lists(setup, *tile, *tile, bin, s, &mut stats);
-            s.lists[..tile.area() as usize].to_vec()
+            tile_lists(setup, usize::MAX, *tile, *tile, bin, s, &mut stats);
+            s.lists[..tile.area() as usize]
+                .iter()
+                .map(|l| l.entries.clone())
+                .collect()
         })
         .collect();
     let w = setup.width as usize;
@@ -277,10 +518,7 @@ pub fn opp_lists(setup: &FrameSetup) -> Vec<Vec<Entry>> {
 /// Per-thread buffers, reused from tile to tile so pixels allocate nothing.
 #[derive(Default)]
 struct TileScratch {
-    lists: Vec<Vec<Entry>>,
-    /// Per pixel, the (depth, id) of the closest opaque `Full` entry so far: anything behind
-    /// it is off the list already.
-    cut: Vec<(f32, u32)>,
+    lists: Vec<PixelList>,
     /// The entries the filter can see, flat, with their masks; `visible_start[p]` is where
     /// pixel `p`'s begin.
     visible: Vec<(Entry, SubpixelMask)>,
@@ -292,6 +530,7 @@ struct TileScratch {
 
 fn render_tile(
     setup: &FrameSetup,
+    plan: Plan,
     tile: PixelRect,
     bin: &[u32],
     s: &mut TileScratch,
@@ -312,7 +551,7 @@ fn render_tile(
 
     // Object processor pipeline: each object's pixels, then the list rule per pixel.
     let t = Instant::now();
-    tile_lists(setup, tile, ext, bin, s, &mut stats);
+    tile_lists(setup, plan.list_cap, tile, ext, bin, s, &mut stats);
     stats.time_ms.opp = ms(t);
 
     // Filter stage, visibility pass: which entries can still be seen, with their masks.
@@ -322,7 +561,7 @@ fn render_tile(
     for j in ext.y0..ext.y1 {
         for i in ext.x0..ext.x1 {
             s.visible_start.push(s.visible.len());
-            let list = &s.lists[index(i, j)];
+            let list = &s.lists[index(i, j)].entries;
             let walked = visible_entries(setup, list, &mut s.visible);
             if in_tile(i, j) {
                 stats.entries_hidden += (list.len() - walked) as u64;
@@ -453,42 +692,6 @@ fn row_span(
     (lo as i32, hi as i32)
 }
 
-/// The comparator's early cut, per pixel: `cut` is the closest opaque `Full` entry so far,
-/// as (depth, id) — or, with intersection anti-aliasing (`reach` given), as (farthest depth
-/// over the pixel, id). Returns whether `entry` can still be on the list, and updates the cut.
-#[inline]
-fn keep_entry(
-    cut: &mut (f32, u32),
-    depth: f32,
-    coverage: Coverage,
-    id: u32,
-    opaque: bool,
-    reach: Option<f32>,
-) -> bool {
-    // What `cuts_list` decides: an opaque entry covering the whole pixel.
-    let cuts = opaque && coverage == Coverage::Full;
-    match reach {
-        None => {
-            let key = (depth, id);
-            if behind(key, *cut) {
-                return false;
-            }
-            if cuts {
-                *cut = key;
-            }
-        }
-        Some(reach) => {
-            if behind_everywhere(depth, reach, cut.0) {
-                return false;
-            }
-            if cuts && depth + reach < cut.0 {
-                *cut = (depth + reach, id);
-            }
-        }
-    }
-    true
-}
-
 #[inline]
 fn behind(key: (f32, u32), cut: (f32, u32)) -> bool {
     key.0.total_cmp(&cut.0).then(key.1.cmp(&cut.1)).is_gt()
@@ -555,7 +758,7 @@ pub fn pixel_list(setup: &FrameSetup, i: i32, j: i32) -> Vec<Entry> {
         .objects
         .iter()
         .enumerate()
-        .filter(|(_, o)| i >= o.pixels.x0 && i < o.pixels.x1 && j >= o.pixels.y0 && j < o.pixels.y1)
+        .filter(|(_, o)| o.pixels.contains(i, j))
         .filter_map(|(id, o)| {
             object_processor(
                 ObjectId(id as u32),
@@ -569,4 +772,31 @@ pub fn pixel_list(setup: &FrameSetup, i: i32, j: i32) -> Vec<Entry> {
         .collect();
     apply_list_rule(setup, &mut list);
     list
+}
+
+/// [`pixel_list`] with the list cut to at most `cap` entries as the renderer cuts it under
+/// a memory budget (objects offered in id order, one at a time), and the count of entries
+/// the cap dropped.
+pub fn pixel_list_capped(setup: &FrameSetup, i: i32, j: i32, cap: usize) -> (Vec<Entry>, u64) {
+    let mut list = PixelList::default();
+    for (id, object) in setup.objects.iter().enumerate() {
+        if !object.pixels.contains(i, j) {
+            continue;
+        }
+        let d = distances_at(object, i, j);
+        let coverage = classify(setup.classifier, object, i, j, &d);
+        if coverage == Coverage::None {
+            continue;
+        }
+        let offer = Offer {
+            id: id as u32,
+            object,
+            coverage,
+            opaque: setup.luts.objects[id].opaque,
+            reach: setup.intersection_aa.then(|| depth_reach(object)),
+        };
+        offer.gather(setup, cap, &mut list, i, j, &d);
+    }
+    list.finish(setup, cap);
+    (list.entries, list.dropped)
 }

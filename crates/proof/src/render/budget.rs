@@ -1,0 +1,148 @@
+//! The renderer's memory budget (beyond the paper: its hardware bounds a list by the number
+//! of OPs; a CPU renderer must bound it by memory instead).
+//!
+//! In: a budget in bytes, the frame's setup and the thread count. Out: a [`Plan`] — how many
+//! entries a pixel's list may keep (`list_cap`) and in how many passes the tiles are binned
+//! (`passes`) — such that the pixel stages' buffers fit in what the setup leaves over.
+//!
+//! Depth complexity is unbounded in real scenes (thousands of transparent layers, slivers
+//! that are partial everywhere), and the renderer keeps a tile's lists in memory at once. So
+//! each list is capped: while it is gathered, a list that reaches `2·list_cap` entries has the
+//! list rule applied and is cut to its `list_cap` closest entries (by depth, then id); what
+//! is cut is counted as `entries_dropped`. Under the paper's list rule the result is exactly
+//! "the list rule, then the `list_cap` closest entries", whatever the order of the objects;
+//! under the per-subpixel rule of intersection anti-aliasing it is the same procedure on
+//! entries in object-id order (deterministic, but an entry cut early is not reconsidered).
+//! A frame whose lists all fit is exact: the cap changes nothing.
+
+use std::mem::size_of;
+
+use glam::Vec3;
+
+use super::TILE;
+use crate::geometry::lut::ObjectLut;
+use crate::geometry::FrameSetup;
+use crate::opp::{Entry, ObjectSetup, SubpixelMask};
+use crate::scene::Scene;
+use crate::shade::fast_phong::FastPhongSetup;
+
+/// The default budget: 1 GiB.
+pub const DEFAULT_BUDGET_MIB: u64 = 1024;
+
+/// A list never keeps fewer entries than this, whatever the budget: below it the renderer
+/// would degrade ordinary scenes rather than pathological ones.
+pub const MIN_LIST_CAP: usize = 16;
+
+/// Nor more than this (a power of two, as every cap is, so a list's `Vec` grows to exactly
+/// `2·cap` by doubling).
+pub const MAX_LIST_CAP: usize = 1 << 16;
+
+/// How the pixel stages use the memory the setup leaves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Plan {
+    /// Entries a pixel's list keeps at most.
+    pub list_cap: usize,
+    /// Binning passes over the tiles: more than one when one pass's bins would not fit.
+    pub passes: usize,
+    /// Whether the budget was too small even for the minimum cap and one tile per pass:
+    /// the renderer goes on with those, over budget (the caller should warn).
+    pub over_budget: bool,
+}
+
+/// Bytes of one pixel's buffers per unit of list cap: a list fills to `2·cap` entries before
+/// it is cut, and up to `cap` entries reach the filter stage's visibility buffer (entry,
+/// mask) and the shading stage's colours.
+const BYTES_PER_CAP: usize =
+    2 * size_of::<Entry>() + size_of::<(Entry, SubpixelMask)>() + size_of::<Vec3>();
+
+/// Bytes of one pixel's buffers whatever the cap: the list's header, the early-cut keys,
+/// the visibility index, the tent grid's cell and mixed fragments, the tile's output.
+const BYTES_PER_PIXEL: usize = size_of::<Vec<Entry>>()
+    + 2 * size_of::<(f32, u32)>()
+    + size_of::<u32>()
+    + size_of::<usize>()
+    + size_of::<(Vec3, u32)>()
+    + size_of::<[Vec3; 9]>()
+    + size_of::<Vec3>();
+
+/// Bytes per frame-buffer pixel: the frame, the tiles' results before they are copied into
+/// it, and the 8-bit image the PNG encoder writes.
+const FRAME_BYTES_PER_PIXEL: u64 = (2 * size_of::<Vec3>() + 3) as u64;
+
+/// Pixels of a tile with its one-pixel apron.
+const TILE_PIXELS: usize = ((TILE + 2) * (TILE + 2)) as usize;
+
+/// What the frame's setup occupies (objects, LUT entries, fast Phong coefficients).
+pub fn setup_bytes(setup: &FrameSetup) -> u64 {
+    let fast_phong = setup
+        .objects
+        .iter()
+        .filter(|o| o.fast_phong.is_some())
+        .count();
+    (setup.objects.capacity() * size_of::<ObjectSetup>()
+        + setup.luts.objects.capacity() * size_of::<ObjectLut>()
+        + fast_phong * size_of::<FastPhongSetup>()) as u64
+}
+
+/// An upper estimate, before the geometry processor runs, of what the scene's meshes and
+/// its setup will occupy at the geometry processor's peak (its parallel chunks are collected
+/// before they are joined, so the objects exist twice for a moment). Clipping can cut one
+/// primitive into several objects; that is rare and not counted.
+pub fn scene_bytes(scene: &Scene) -> u64 {
+    let per_object =
+        2 * (size_of::<ObjectSetup>() + size_of::<ObjectLut>() + size_of::<u32>()) as u64;
+    let fast_phong = if scene.shading.model == crate::scene::ShadingModel::FastPhong {
+        size_of::<FastPhongSetup>() as u64
+    } else {
+        0
+    };
+    scene
+        .models
+        .iter()
+        .map(|m| {
+            let mesh = &m.mesh;
+            let primitives = (mesh.triangles.len() + mesh.lines.len()) as u64;
+            // Positions, normals (given or derived), and per-vertex work of the geometry
+            // processor (transformed position, normal, colour: about four `Vec3`s more).
+            let vertex_bytes = mesh.positions.len() as u64 * 6 * size_of::<Vec3>() as u64;
+            let index_bytes = (mesh.triangles.len() * 12 + mesh.lines.len() * 8) as u64;
+            vertex_bytes + index_bytes + primitives * (per_object + fast_phong)
+        })
+        .sum::<u64>()
+        + scene.image.width as u64 * scene.image.height as u64 * FRAME_BYTES_PER_PIXEL
+}
+
+/// The plan for a frame: the largest power-of-two list cap whose buffers, for `workers`
+/// tiles at once, fit in the budget beside the setup, the frame and the bins.
+pub fn plan(budget: u64, setup: &FrameSetup, workers: usize, bin_entries: u64) -> Plan {
+    let pixels = setup.width as u64 * setup.height as u64;
+    let fixed = setup_bytes(setup) + pixels * FRAME_BYTES_PER_PIXEL;
+    let left = budget.saturating_sub(fixed);
+    // A quarter of what is left for the bins, the rest for the tiles' buffers.
+    let bin_budget = (left / 4).max(1);
+    let bin_bytes = bin_entries * size_of::<u32>() as u64;
+    let tile_count = tile_count(setup) as u64;
+    let passes = bin_bytes.div_ceil(bin_budget).clamp(1, tile_count.max(1));
+    let tiles_budget = left - left / 4;
+    let per_worker = tiles_budget / workers.max(1) as u64;
+    let per_pixel = per_worker / TILE_PIXELS as u64;
+    let cap = per_pixel.saturating_sub(BYTES_PER_PIXEL as u64) / BYTES_PER_CAP as u64;
+    let over_budget = cap < MIN_LIST_CAP as u64 || bin_bytes.div_ceil(passes) > bin_budget;
+    let cap = (cap as usize).clamp(MIN_LIST_CAP, MAX_LIST_CAP);
+    Plan {
+        list_cap: 1 << cap.ilog2(),
+        passes: passes as usize,
+        over_budget,
+    }
+}
+
+fn tile_count(setup: &FrameSetup) -> usize {
+    let columns = (setup.width as i32 + TILE - 1) / TILE;
+    let rows = (setup.height as i32 + TILE - 1) / TILE;
+    (columns * rows) as usize
+}
+
+/// Mebibytes, for messages.
+pub fn mib(bytes: u64) -> f64 {
+    bytes as f64 / (1024.0 * 1024.0)
+}
