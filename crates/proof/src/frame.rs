@@ -79,6 +79,10 @@ pub fn encode_png(width: u32, height: u32, rgb: &[u8]) -> std::io::Result<Vec<u8
         let mut encoder = png::Encoder::new(&mut out, width, height);
         encoder.set_color(png::ColorType::Rgb);
         encoder.set_depth(png::BitDepth::Eight);
+        // `Fast` (fdeflate) instead of the default zlib level: writing a 512² frame fell
+        // from about 150M instructions, more than the frame itself, to a fraction of it
+        // (callgrind), for files about 10 % larger.
+        encoder.set_compression(png::Compression::Fast);
         let mut writer = encoder.write_header().map_err(std::io::Error::other)?;
         writer
             .write_image_data(rgb)
