@@ -80,3 +80,26 @@ fn a_scene_too_big_for_the_budget_is_refused_before_any_work() {
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
     assert!(!png.exists());
 }
+
+/// The simulator keeps the whole frame's lists: a frame whose lists exceed the budget is
+/// refused before it is simulated.
+#[test]
+fn the_simulator_refuses_lists_beyond_the_budget() {
+    let dir = temp_dir("simulate");
+    let png = dir.join("sim.png");
+    let out = proof()
+        .args(["simulate", "stress:layers:400", "--size", "32x32"])
+        .args(["--memory-budget", "1", "-o"])
+        .arg(&png)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        // 400 layers at 1024 pixels, and a second entry per layer along the diagonal.
+        stderr.contains("the simulator keeps all 422400 list entries of the frame")
+            && stderr.contains("over the memory budget of 1 MiB"),
+        "{stderr}"
+    );
+    assert!(!png.exists());
+}

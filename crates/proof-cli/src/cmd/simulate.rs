@@ -32,6 +32,8 @@ use super::common::{self, SceneArgs};
 pub struct Args {
     #[command(flatten)]
     pub scene: SceneArgs,
+    #[command(flatten)]
+    pub budget: common::BudgetArgs,
     /// Tessellate the built-in teapot N times per patch side (2: coarse, 16: fine); used when
     /// no scene file is given.
     #[arg(long, value_name = "N")]
@@ -170,7 +172,7 @@ impl Args {
     fn load(&self) -> Result<Scene> {
         let mut scene = match (&self.scene.scene, self.teapot) {
             (Some(_), Some(_)) => bail!("--teapot N and a scene file: give one of them"),
-            (Some(p), None) => scene::load_scene(p)?,
+            (Some(p), None) => common::load_scene(p, &self.scene.overrides)?,
             (None, Some(n)) => sweep::teapot_scene(n).map_err(anyhow::Error::msg)?,
             (None, None) => scene::default_scene(),
         };
@@ -215,6 +217,7 @@ fn run_frame(args: &Args, cfg: SimConfig) -> Result<()> {
     let start = Instant::now();
     let setup = geometry_processor(&scene);
     common::warn_skipped(&setup.stats);
+    check_list_memory(&setup, &args.budget, &args.scene.name())?;
     let assignment = proof_sim::plan(&setup, &cfg);
     let bar = progress_bar(proof_sim::progress_steps(&setup, &assignment), "simulate");
     bar.set_message("scanlines");
@@ -350,9 +353,10 @@ fn load_spec(spec: &str, args: &Args) -> Result<NamedScene> {
                 .with_context(|| format!("--sweep-scene {spec}: expected teapot:N"))?;
             sweep::teapot_scene(n).map_err(anyhow::Error::msg)?
         }
-        None => scene::load_scene(Path::new(spec))?,
+        None => common::load_scene(Path::new(spec), &args.scene.overrides)?,
     };
     args.scene.overrides.apply(&mut scene)?;
+    check_list_memory(&geometry_processor(&scene), &args.budget, spec)?;
     let name = Path::new(spec)
         .file_stem()
         .map_or(spec.to_string(), |s| s.to_string_lossy().into_owned());
@@ -364,6 +368,29 @@ fn load_spec(spec: &str, args: &Args) -> Result<NamedScene> {
         },
         scene,
     })
+}
+
+/// The simulator keeps every pixel's list for the whole frame (the hardware's list memory,
+/// and the shading and filter stages' inputs): refuses a frame whose lists would not fit
+/// in the memory budget, counting them first in two streaming passes of O(pixels) memory.
+fn check_list_memory(setup: &FrameSetup, budget: &common::BudgetArgs, name: &str) -> Result<()> {
+    let lengths = proof::opp::classifier_stats::list_lengths(setup, setup.classifier);
+    let entries: u64 = lengths.iter().map(|&n| n as u64).sum();
+    // The list memory and the two stages' copies of it, and a few words per pixel each.
+    let bytes = 3 * entries * std::mem::size_of::<proof::opp::Entry>() as u64
+        + lengths.len() as u64 * 3 * 32
+        + proof::render::budget::setup_bytes(setup);
+    let allowed = budget.memory_budget << 20;
+    if bytes > allowed {
+        bail!(
+            "{name}: the simulator keeps all {entries} list entries of the frame, about \
+             {:.0} MiB, over the memory budget of {} MiB (raise it with --memory-budget, or \
+             simulate a smaller --size)",
+            proof::render::budget::mib(bytes),
+            budget.memory_budget
+        );
+    }
+    Ok(())
 }
 
 fn run_sweeps(args: &Args, cfg: SimConfig, which: SweepArg) -> Result<()> {
