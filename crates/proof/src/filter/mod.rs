@@ -408,20 +408,34 @@ impl TentGrid {
         let inner_rows = j > r.y0 && j + 1 < r.y1;
         let mut flat_value = None;
         let words = self.words_per_row;
-        let band = |x: usize| -> bool {
+        // Bit `x` of `flat_word(w)` (for `x` in word `w`): the 3×3 pixels around `x` all
+        // show the flat colour. Rows are ANDed, then each bit with its two neighbours.
+        let column = |w: usize| -> u64 {
             let y = (j - r.y0) as usize;
-            (0..3).all(|dy| {
-                let row = &self.flat_bits[(y + dy - 1) * words..(y + dy) * words];
-                (x - 1..=x + 1).all(|xx| row[xx / 64] >> (xx % 64) & 1 == 1)
-            })
+            if w >= words {
+                return 0;
+            }
+            (0..3).fold(!0, |acc, dy| acc & self.flat_bits[(y + dy - 1) * words + w])
         };
+        let flat_word = |w: usize| -> u64 {
+            let (left, here, right) = (
+                if w > 0 { column(w - 1) } else { 0 },
+                column(w),
+                column(w + 1),
+            );
+            here & (here << 1 | left >> 63) & (here >> 1 | right << 63)
+        };
+        let mut word = (usize::MAX, 0);
         for (i, slot) in (x0..x1).zip(out.iter_mut()) {
             if !(inner_rows && i > r.x0 && i + 1 < r.x1) {
                 *slot = self.gather(i, j);
                 continue;
             }
             let x = (i - r.x0) as usize;
-            let flat = band(x);
+            if word.0 != x / 64 {
+                word = (x / 64, flat_word(x / 64));
+            }
+            let flat = word.1 >> (x % 64) & 1 == 1;
             if flat {
                 if let Some(v) = flat_value {
                     *slot = v;
