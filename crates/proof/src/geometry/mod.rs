@@ -64,7 +64,7 @@ impl FrameSetup {
 pub struct GeometryStats {
     /// Triangles and line segments in the scene.
     pub primitives: u64,
-    /// Skipped: a vertex or normal is NaN or infinite.
+    /// Skipped: a vertex or normal is NaN or infinite, or so is its shaded colour.
     pub non_finite: u64,
     /// Skipped: no area on the fixed-point grid (collinear or coincident after snapping).
     pub degenerate: u64,
@@ -72,6 +72,11 @@ pub struct GeometryStats {
     pub culled: u64,
     /// Primitives that crossed a clipping plane and were cut.
     pub clipped: u64,
+    /// Skipped: the fixed-point grid or the `f32` planes cannot represent it (a vertex that
+    /// does not snap within ±`MAX_COORD` after clipping, a plane that overflows `f32` over
+    /// the primitive's pixels, a vector wider than the grid). Never seen with scenes the
+    /// scene format accepts; see docs/hardening-geometry.md.
+    pub unrepresentable: u64,
     /// Objects handed to the object processor pipeline.
     pub objects: u64,
 }
@@ -83,6 +88,7 @@ impl GeometryStats {
         self.degenerate += o.degenerate;
         self.culled += o.culled;
         self.clipped += o.clipped;
+        self.unrepresentable += o.unrepresentable;
         self.objects += o.objects;
     }
 }
@@ -97,6 +103,27 @@ struct ModelTransform {
     screen: PixelRect,
 }
 
+/// The widest vector the grid holds: its side lines' offsets `width/2 · |D|` (with
+/// `|D| < 2^24.5` units) stay below 2^47, and its corners within ±(`MAX_COORD` + 2^22) units,
+/// so its edge arithmetic has the triangle's headroom. The scene format allows 1024.
+pub const MAX_VECTOR_WIDTH_PX: f32 = (MAX_COORD / PIXEL) as f32;
+
+/// The guard band: clipping keeps `|x|, |y| ≤ guard·w` in clip space.
+///
+/// The bound that makes every clipped vertex representable: a vertex inside the band is at
+/// NDC `|x| ≤ guard`, i.e. at screen `x ∈ [−(guard − 1)·W/2, (guard + 1)·W/2]`, and likewise
+/// in y. With `guard = min(64, 2·M/max(W, H) − 2)`, `M = MAX_COORD/PIXEL = 2^15` pixels,
+/// `(guard + 1)·max(W, H)/2 ≤ M − max(W, H)/2` for every size the scene format allows
+/// (1 to 16 384): a margin of at least 1/3 of the range (W = 16 384: guard 2, 24 576 of
+/// 32 768 pixels), against which the clipper's rounding (relative 2⁻⁵², clip.rs) is
+/// nothing. So every vertex out of the clipper snaps within ±`MAX_COORD`, and the
+/// `unrepresentable` count stays zero; only a library caller's image wider than 32 768
+/// pixels (where the guard is clamped to 1) could fill it.
+fn guard_band(w: u32, h: u32) -> f64 {
+    let max_px = (MAX_COORD / PIXEL) as f64;
+    (2.0 * max_px / w.max(h) as f64 - 2.0).clamp(1.0, 64.0)
+}
+
 /// Primitives per parallel work item: big enough to amortise scheduling.
 const CHUNK: usize = 2048;
 
@@ -106,9 +133,7 @@ pub fn geometry_processor(scene: &Scene) -> FrameSetup {
     let world_to_clip = camera::world_to_clip(&scene.camera, w, h);
     let clip_to_screen = camera::viewport(w, h);
     let shading = ShadingContext::new(scene, clip_to_screen * world_to_clip);
-    // Keep snapped coordinates within ±MAX_COORD: |x_screen| ≤ (guard + 1)·W/2.
-    let max_px = (MAX_COORD / PIXEL) as f64;
-    let guard = (2.0 * max_px / w.max(h) as f64 - 2.0).clamp(1.0, 64.0);
+    let guard = guard_band(w, h);
     let screen = PixelRect {
         x0: 0,
         y0: 0,
@@ -328,7 +353,7 @@ impl Vertex {
 }
 
 /// The attribute each corner carries into the OPP, by shading algorithm; `None` if the
-/// triangle has a non-finite position or normal.
+/// triangle has a non-finite position or normal, or its attribute is not finite in `f32`.
 fn triangle_attrs(
     scene: &Scene,
     model: &Model,
@@ -342,7 +367,7 @@ fn triangle_attrs(
     {
         return None;
     }
-    Some(match scene.shading.model {
+    let attrs = match scene.shading.model {
         ShadingModel::Flat => {
             let (p, n) = (v.map(|v| v.world), v.map(|v| v.normal));
             let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
@@ -363,7 +388,14 @@ fn triangle_attrs(
             [c.as_dvec3().to_array(); 3]
         }
         _ => v.map(|v| v.attr),
-    })
+    };
+    // A colour lit at a position beyond `f32` (a world coordinate near `f32::MAX` after the
+    // model transform) is NaN or infinite: the triangle has no colour to interpolate.
+    attrs
+        .iter()
+        .flatten()
+        .all(|&a| (a as f32).is_finite())
+        .then_some(attrs)
 }
 
 #[derive(Default)]
@@ -411,9 +443,11 @@ fn emit_triangle(
         stats.culled += 1;
         return;
     }
+    // After the guard band every vertex snaps (see `guard_band`); a vertex that does not
+    // is a frame the grid cannot hold (an image wider than the scene format allows).
     let screen: Option<Vec<ScreenVertex>> = polygon.iter().map(|v| to_screen(t, v)).collect();
     let Some(screen) = screen else {
-        stats.culled += 1;
+        stats.unrepresentable += 1;
         return;
     };
     emit_screen_triangle(t, &screen, stats, emit);
@@ -428,18 +462,24 @@ fn emit_screen_triangle(
     emit: &mut impl FnMut(ObjectSetup),
 ) {
     let mut any = false;
+    let mut unrepresentable = false;
     for k in 1..screen.len() - 1 {
         let primitive = TrianglePrimitive {
             vertices: [screen[0], screen[k], screen[k + 1]],
         };
         if let Some(setup) = primitive.setup() {
-            if !setup.pixels.intersect(&t.screen).is_empty() {
+            if !setup.planes_representable() {
+                unrepresentable = true;
+            } else if !setup.pixels.intersect(&t.screen).is_empty() {
                 emit(setup);
                 any = true;
             }
         }
     }
-    if !any {
+    if unrepresentable {
+        // Counted even when other pieces of a clipped primitive were drawn: a part is lost.
+        stats.unrepresentable += 1;
+    } else if !any {
         // Distinguish "no area" from "not on screen" for the statistics.
         let area_free = (1..screen.len() - 1)
             .all(|k| doubled_area([screen[0].pos, screen[k].pos, screen[k + 1].pos]) == 0);
@@ -460,44 +500,26 @@ fn emit_vector(
     stats: &mut GeometryStats,
     mut emit: impl FnMut(ObjectSetup),
 ) {
-    let mut a = to_clip(t, ends[0], colour);
-    let mut b = to_clip(t, ends[1], colour);
-    // Clip the segment against the same planes, parametrically.
-    let distances = |c: DVec4| {
-        [
-            c.z + c.w,
-            c.w - c.z,
-            t.guard * c.w - c.x,
-            t.guard * c.w + c.x,
-            t.guard * c.w - c.y,
-            t.guard * c.w + c.y,
-        ]
-    };
-    let (da, db) = (distances(a.clip), distances(b.clip));
-    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
-    for k in 0..6 {
-        if da[k] < 0.0 && db[k] < 0.0 {
-            stats.culled += 1;
-            return;
-        }
-        if da[k] < 0.0 {
-            t0 = t0.max(da[k] / (da[k] - db[k]));
-        } else if db[k] < 0.0 {
-            t1 = t1.min(da[k] / (da[k] - db[k]));
-        }
-    }
-    if t0 > t1 {
-        stats.culled += 1;
+    // Wider than the grid (or NaN): its side lines would not fit the edge arithmetic.
+    if width_px.is_nan() || width_px > MAX_VECTOR_WIDTH_PX {
+        stats.unrepresentable += 1;
         return;
     }
-    if t0 > 0.0 || t1 < 1.0 {
+    let (a, b) = (to_clip(t, ends[0], colour), to_clip(t, ends[1], colour));
+    let (a, b) = if clip::all_inside(&[a, b], t.guard) {
+        (a, b)
+    } else {
         stats.clipped += 1;
-        let (ca, cb) = (a.clip, b.clip);
-        a.clip = ca + (cb - ca) * t0;
-        b.clip = ca + (cb - ca) * t1;
-    }
+        match clip::clip_segment(a, b, t.guard) {
+            Some(ab) => ab,
+            None => {
+                stats.culled += 1;
+                return;
+            }
+        }
+    };
     let (Some(sa), Some(sb)) = (to_screen(t, &a), to_screen(t, &b)) else {
-        stats.culled += 1;
+        stats.unrepresentable += 1;
         return;
     };
     match (VectorPrimitive {
@@ -506,6 +528,7 @@ fn emit_vector(
     })
     .setup()
     {
+        Some(setup) if !setup.planes_representable() => stats.unrepresentable += 1,
         Some(setup) if !setup.pixels.intersect(&t.screen).is_empty() => emit(setup),
         Some(_) => stats.culled += 1,
         None => stats.degenerate += 1,

@@ -66,6 +66,21 @@ impl Plane {
         })
     }
 
+    /// Whether [`Plane::eval`] stays finite (and far from overflow) everywhere in `r`, one
+    /// pixel of margin included: `|v0| + |dx|·max|x − x0| + |dy|·max|y − y0|` must be finite
+    /// and below `f32::MAX / 4`, which bounds the `f32` sum of the three terms with room for
+    /// its rounding.
+    pub fn bounded_over(&self, r: &PixelRect) -> bool {
+        let span = |lo: i32, hi: i32, at: f32| {
+            let (lo, hi, at) = (lo as f64 - 1.0, hi as f64 + 1.0, at as f64);
+            (at - lo).abs().max((hi - at).abs())
+        };
+        let bound = (self.v0 as f64).abs()
+            + (self.dx as f64).abs() * span(r.x0, r.x1, self.x0)
+            + (self.dy as f64).abs() * span(r.y0, r.y1, self.y0);
+        bound <= f32::MAX as f64 / 4.0
+    }
+
     /// The plane that is `v0` at `(x0, y0)` and changes only along `(ux, uy)`, reaching
     /// `v1` at the other end of that vector.
     pub fn along(x0: f64, y0: f64, v0: f64, ux: f64, uy: f64, v1: f64) -> Plane {
@@ -136,6 +151,19 @@ pub struct ObjectSetup {
     /// Fast Phong: the per-object quadratics the OP evaluates into the entry's colour
     /// (boxed, so objects shaded otherwise stay small).
     pub fast_phong: Option<Box<crate::shade::fast_phong::FastPhongSetup>>,
+}
+
+impl ObjectSetup {
+    /// Whether the depth and attribute planes evaluate to finite values over the object's
+    /// pixels ([`Plane::bounded_over`]). For depth in `[0, 1]` and unit normals this always
+    /// holds (with vertices within ±`MAX_COORD` and the smallest non-zero doubled area of
+    /// 1 unit², `|dx|, |dy| < 2^34` and the value stays below 2^51); only attribute
+    /// values beyond ~2^77 (a Gouraud colour of an absurd light) can fail it.
+    pub fn planes_representable(&self) -> bool {
+        std::iter::once(&self.depth)
+            .chain(&self.attr)
+            .all(|p| p.bounded_over(&self.pixels))
+    }
 }
 
 /// A screen-space vertex as the geometry processor hands it on.
