@@ -374,7 +374,7 @@ proptest! {
     #[test]
     fn a_huge_ground_plane_crossing_near_and_far_stays_watertight(
         height in 0.02f64..1.0,
-        pitch in -0.6f64..0.1,
+        pitch in -0.45f64..0.1,
         huge in prop_oneof![Just(1e30f64), Just(f32::MAX as f64), Just(1e8f64)],
         seed in 1u64..1000,
     ) {
@@ -422,7 +422,11 @@ proptest! {
                 prop_assert_eq!(c, 0, "subpixel {} of pixel {} (distance {})", bit, p, dist);
             }
         }
-        let _ = checked;
+        // From any of these eyes over a tenth of the view is ground between the margins (the
+        // worst: eye at 0.02 looking 24° down, where only rays less than 10.8° below the
+        // horizon meet it beyond 1.05·near: 6.6° of the 40°).
+        let all = (w * h * 64) as usize;
+        prop_assert!(checked * 10 > all, "only {} of {} subpixels on the ground", checked, all);
     }
 
     /// The `pixels` projection: a tilted plane of depth over a mesh reaching ±1e30 pixels, so
@@ -649,9 +653,11 @@ fn a_bad_triangle_changes_no_other_pixel() {
     let reference = renderer.render(&base);
     let nan = f32::NAN;
     let big = 1e30f32;
-    let bad: [(&str, [Vec3; 3]); 6] = [
+    // (what, whether it is drawn, the triangle)
+    let bad: [(&str, bool, [Vec3; 3]); 6] = [
         (
             "NaN",
+            false,
             [
                 Vec3::new(nan, 0.0, 0.0),
                 Vec3::new(1.0, 0.0, 0.0),
@@ -660,6 +666,7 @@ fn a_bad_triangle_changes_no_other_pixel() {
         ),
         (
             "infinite",
+            false,
             [
                 Vec3::new(0.0, f32::INFINITY, 0.0),
                 Vec3::new(1.0, 0.0, 0.0),
@@ -668,6 +675,7 @@ fn a_bad_triangle_changes_no_other_pixel() {
         ),
         (
             "1e30 off screen",
+            false,
             [
                 Vec3::new(big, big, 0.0),
                 Vec3::new(big, 2.0 * big, 0.0),
@@ -676,6 +684,7 @@ fn a_bad_triangle_changes_no_other_pixel() {
         ),
         (
             "1e30 across the screen",
+            true,
             [
                 Vec3::new(-big, -0.3, 1.0),
                 Vec3::new(big, -0.4, 1.0),
@@ -684,6 +693,7 @@ fn a_bad_triangle_changes_no_other_pixel() {
         ),
         (
             "f32::MAX across the screen",
+            true,
             [
                 Vec3::new(-f32::MAX, 0.2, 0.0),
                 Vec3::new(0.5, f32::MAX, 0.0),
@@ -692,6 +702,7 @@ fn a_bad_triangle_changes_no_other_pixel() {
         ),
         (
             "tiny",
+            false,
             [
                 Vec3::new(0.1, 0.1, 0.0),
                 Vec3::new(0.1 + 1e-30, 0.1, 0.0),
@@ -699,7 +710,7 @@ fn a_bad_triangle_changes_no_other_pixel() {
             ],
         ),
     ];
-    for (name, tri) in bad {
+    for (name, drawn, tri) in bad {
         let mut scene = base.clone();
         scene
             .models
@@ -708,6 +719,12 @@ fn a_bad_triangle_changes_no_other_pixel() {
         let before = reference.frame.pixels.len();
         // The bad model is the last: its objects follow the base scene's.
         let first_bad = geometry_processor(&base).objects.len();
+        assert_eq!(
+            setup.objects.len() > first_bad,
+            drawn,
+            "{name}: {:?}",
+            setup.stats
+        );
         let touched = touched_pixels(&setup, first_bad);
         let got = renderer.render_setup(&setup);
         assert_eq!(got.frame.pixels.len(), before);

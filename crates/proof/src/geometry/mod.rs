@@ -74,8 +74,9 @@ pub struct GeometryStats {
     pub clipped: u64,
     /// Skipped: the fixed-point grid or the `f32` planes cannot represent it (a vertex that
     /// does not snap within ±`MAX_COORD` after clipping, a plane that overflows `f32` over
-    /// the primitive's pixels, a vector wider than the grid). Never seen with scenes the
-    /// scene format accepts; see docs/hardening-geometry.md.
+    /// the primitive's pixels, a vector wider than the grid). With the image sizes and widths
+    /// the scene format accepts no vertex or vector lands here; only a Gouraud colour beyond
+    /// ~2^77 (lights of absurd intensity) does. See docs/hardening-geometry.md.
     pub unrepresentable: u64,
     /// Objects handed to the object processor pipeline.
     pub objects: u64,
@@ -116,9 +117,9 @@ pub const MAX_VECTOR_WIDTH_PX: f32 = (MAX_COORD / PIXEL) as f32;
 /// `(guard + 1)·max(W, H)/2 ≤ M − max(W, H)/2` for every size the scene format allows
 /// (1 to 16 384): a margin of at least 1/3 of the range (W = 16 384: guard 2, 24 576 of
 /// 32 768 pixels), against which the clipper's rounding (relative 2⁻⁵², clip.rs) is
-/// nothing. So every vertex out of the clipper snaps within ±`MAX_COORD`, and the
-/// `unrepresentable` count stays zero; only a library caller's image wider than 32 768
-/// pixels (where the guard is clamped to 1) could fill it.
+/// nothing. So every vertex out of the clipper snaps within ±`MAX_COORD`; only a library
+/// caller's image wider than 32 768 pixels (where the guard is clamped to 1) has vertices
+/// that do not, and those primitives are counted as `unrepresentable`.
 fn guard_band(w: u32, h: u32) -> f64 {
     let max_px = (MAX_COORD / PIXEL) as f64;
     (2.0 * max_px / w.max(h) as f64 - 2.0).clamp(1.0, 64.0)
