@@ -226,31 +226,29 @@ fn make_triangles(raw: &[(Shape, [Vec3; 3], f32)]) -> Vec<[Vec3; 3]> {
     out
 }
 
-fn settings() -> impl Strategy<Value = (usize, usize, usize, bool, bool)> {
-    (
-        0..5usize,
-        0..3usize,
-        0..3usize,
-        any::<bool>(),
-        any::<bool>(),
-    )
+/// Shading algorithm, filter, classifier (indices into their `ALL`), intersection
+/// anti-aliasing, and the camera: 0 perspective, 1 orthographic, 2 perspective with the most
+/// extreme clip range the scene format accepts (near 1e-30, far 1e30).
+type Settings = (usize, usize, usize, bool, usize);
+
+fn settings() -> impl Strategy<Value = Settings> {
+    (0..5usize, 0..3usize, 0..3usize, any::<bool>(), 0..3usize)
 }
 
-fn apply_settings(
-    scene: &mut Scene,
-    (model, filter, classifier, iaa, projection): (usize, usize, usize, bool, bool),
-) {
+fn apply_settings(scene: &mut Scene, (model, filter, classifier, iaa, camera): Settings) {
     scene.shading.model = ShadingModel::ALL[model];
     scene.filter = FilterKind::ALL[filter];
     scene.classifier = ClassifierKind::ALL[classifier];
     scene.intersection_aa = iaa;
-    if projection {
-        scene.camera.projection = proof::scene::Projection::Orthographic { height: 4.0 };
+    match camera {
+        0 => {}
+        1 => scene.camera.projection = proof::scene::Projection::Orthographic { height: 4.0 },
+        _ => (scene.camera.near, scene.camera.far) = (1e-30, 1e30),
     }
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(160))]
+    #![proptest_config(ProptestConfig::with_cases(256))]
 
     /// Random soups of pathological triangles, in every shading algorithm, filter and
     /// classifier, perspective and orthographic.
@@ -473,6 +471,29 @@ proptest! {
             }
         }
     }
+}
+
+/// Found by the property test above: with the near plane at 1e-30, the near-plane crossing
+/// of an edge from a vertex of size 1 to one behind the eye came out of the clipper at
+/// `w = 0` (the crossing's `w` is below the rounding of the endpoints' coordinates), and the
+/// triangle could not be projected. The clipper now puts the near plane's exact `w` on it.
+#[test]
+fn a_near_plane_of_1e_minus_30_still_projects_its_crossings() {
+    let mut scene = base_scene(24, 20);
+    (scene.camera.near, scene.camera.far) = (1e-30, 1e30);
+    scene.shading.model = ShadingModel::Unlit;
+    scene.models.push(soup(
+        &[[
+            Vec3::new(1.403989, 0.0, 1e30),
+            Vec3::new(0.0, f32::MAX, 0.0),
+            Vec3::new(1e-30, -1.4331765, 1.5475123),
+        ]],
+        Vec3::ONE,
+        1.0,
+    ));
+    let stats = check_scene(&scene);
+    assert_eq!((stats.clipped, stats.unrepresentable), (1, 0), "{stats:?}");
+    assert!(stats.objects > 0, "{stats:?}");
 }
 
 /// A row of the widest image the scene format allows: the incremental scan along 16 384

@@ -72,6 +72,17 @@ pub fn world_to_clip(camera: &Camera, width: u32, height: u32) -> DMat4 {
     }
 }
 
+/// The clip-space `w` on the near and on the far plane. Every projection here makes `w` a
+/// function of the eye-space depth alone (perspective: `w = −z_eye`; orthographic and
+/// `pixels`: `w = 1`), so it is one number on each plane; the clipper puts it on the
+/// vertices it makes there.
+pub fn clip_w_near_far(camera: &Camera) -> (f64, f64) {
+    match camera.projection {
+        Projection::Perspective { .. } => (camera.near as f64, camera.far as f64),
+        Projection::Orthographic { .. } | Projection::Pixels => (1.0, 1.0),
+    }
+}
+
 /// Clip space (after the divide by w) to the screen: pixel `(i, j)` has its centre at NDC
 /// `x = (i + ½)/W·2 − 1`, `y = 1 − (j + ½)/H·2`; depth is `(z + 1)/2`.
 pub fn viewport(width: u32, height: u32) -> DMat4 {

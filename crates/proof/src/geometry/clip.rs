@@ -22,7 +22,11 @@
 //!   precision: its crossing is off by ~2⁻⁵² of its ends' size; see
 //!   docs/hardening-geometry.md.)
 //! * **On the plane.** The new vertex's coordinate across the plane is then set so that its
-//!   distance to the plane is exactly zero (`x = guard·w`, `z = −w`, …). Whatever the
+//!   distance to the plane is exactly zero (`x = guard·w`, `z = −w`, …). On the near and far
+//!   planes `w` itself is known exactly — every projection here makes `w` a function of the
+//!   eye-space depth alone, so it is constant on those planes ([`ClipPlanes`]) — and is set
+//!   too: with a near plane of 1e-30, a crossing computed from vertices of size 1 would
+//!   otherwise get `w = 0 ± 2⁻⁵²`, which no divide by `w` survives. Whatever the
 //!   magnitudes, every vertex that leaves the clipper is inside every plane but for the
 //!   rounding of one convex combination of vertices inside it (relative error ~2⁻⁵²), which
 //!   the guard band's margin (geometry/mod.rs) absorbs many times over.
@@ -34,6 +38,15 @@ use glam::DVec4;
 pub struct ClipVertex {
     pub clip: DVec4,
     pub attr: [f64; 3],
+}
+
+/// The clipping planes: the guard band `|x|, |y| ≤ guard·w`, and the value `w` takes on the
+/// near plane (`z = −w`) and on the far plane (`z = w`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClipPlanes {
+    pub guard: f64,
+    pub near_w: f64,
+    pub far_w: f64,
 }
 
 /// Signed distances to the six planes (inside when ≥ 0): near, far, and the guard band
@@ -57,7 +70,8 @@ pub fn all_inside(vertices: &[ClipVertex], guard: f64) -> bool {
 }
 
 /// Sutherland–Hodgman against the six planes. `out` receives the clipped polygon.
-pub fn clip_polygon(input: &[ClipVertex], guard: f64, out: &mut Vec<ClipVertex>) {
+pub fn clip_polygon(input: &[ClipVertex], planes: &ClipPlanes, out: &mut Vec<ClipVertex>) {
+    let guard = planes.guard;
     out.clear();
     out.extend_from_slice(input);
     let mut scratch = Vec::with_capacity(input.len() + 6);
@@ -75,7 +89,7 @@ pub fn clip_polygon(input: &[ClipVertex], guard: f64, out: &mut Vec<ClipVertex>)
                 scratch.push(a);
             }
             if (da >= 0.0) != (db >= 0.0) {
-                scratch.push(crossing(&a, da, &b, db, plane, guard));
+                scratch.push(crossing(&a, da, &b, db, plane, planes));
             }
         }
         std::mem::swap(out, &mut scratch);
@@ -87,16 +101,17 @@ pub fn clip_polygon(input: &[ClipVertex], guard: f64, out: &mut Vec<ClipVertex>)
 pub fn clip_segment(
     mut a: ClipVertex,
     mut b: ClipVertex,
-    guard: f64,
+    planes: &ClipPlanes,
 ) -> Option<(ClipVertex, ClipVertex)> {
+    let guard = planes.guard;
     for plane in 0..6 {
         let da = plane_distances(a.clip, guard)[plane];
         let db = plane_distances(b.clip, guard)[plane];
         match (da >= 0.0, db >= 0.0) {
             (true, true) => {}
             (false, false) => return None,
-            (true, false) => b = crossing(&a, da, &b, db, plane, guard),
-            (false, true) => a = crossing(&a, da, &b, db, plane, guard),
+            (true, false) => b = crossing(&a, da, &b, db, plane, planes),
+            (false, true) => a = crossing(&a, da, &b, db, plane, planes),
         }
     }
     Some((a, b))
@@ -111,8 +126,9 @@ fn crossing(
     b: &ClipVertex,
     db: f64,
     plane: usize,
-    guard: f64,
+    planes: &ClipPlanes,
 ) -> ClipVertex {
+    let guard = planes.guard;
     let size = |v: &ClipVertex| v.clip.abs().max_element();
     let (sa, sb) = (size(a), size(b));
     let a_first = sa < sb || (sa == sb && da >= 0.0);
@@ -127,8 +143,8 @@ fn crossing(
     let mut v = lerp(from, to, t);
     let c = &mut v.clip;
     match plane {
-        0 => c.z = -c.w,
-        1 => c.z = c.w,
+        0 => (c.w, c.z) = (planes.near_w, -planes.near_w),
+        1 => (c.w, c.z) = (planes.far_w, planes.far_w),
         2 => c.x = guard * c.w,
         3 => c.x = -(guard * c.w),
         4 => c.y = guard * c.w,
@@ -160,11 +176,19 @@ mod tests {
         }
     }
 
+    fn planes(guard: f64) -> ClipPlanes {
+        ClipPlanes {
+            guard,
+            near_w: 1.0,
+            far_w: 1.0,
+        }
+    }
+
     #[test]
     fn an_edge_clipped_either_way_gives_the_same_bits() {
         let (a, b) = (v(0.3, -0.2, 0.1, 1.0), v(1e30, 3e29, -2e30, 7e29));
         let pairs = [(a, b), (b, a)];
-        let [ab, ba] = pairs.map(|(p, q)| clip_segment(p, q, 4.0).unwrap());
+        let [ab, ba] = pairs.map(|(p, q)| clip_segment(p, q, &planes(4.0)).unwrap());
         assert_eq!(ab.0, ba.1);
         assert_eq!(ab.1, ba.0);
     }
@@ -173,7 +197,7 @@ mod tests {
     fn a_crossing_from_a_huge_vertex_lands_inside_the_guard_band() {
         // Without the two rules the new vertex would be off by ~1e30·2⁻⁵² ≈ 1e14.
         let (a, b) = (v(1e30, -1e30, 0.0, 1.0), v(0.25, 0.5, 0.0, 1.0));
-        let (p, q) = clip_segment(a, b, 2.0).unwrap();
+        let (p, q) = clip_segment(a, b, &planes(2.0)).unwrap();
         assert_eq!(q, b);
         assert!(all_inside(&[p], 2.0), "{p:?}");
         // On the segment: from b towards a, so x and y move by the same amount.

@@ -101,6 +101,7 @@ struct ModelTransform {
     model: DMat4,
     normal: DMat3,
     guard: f64,
+    planes: clip::ClipPlanes,
     screen: PixelRect,
 }
 
@@ -135,6 +136,12 @@ pub fn geometry_processor(scene: &Scene) -> FrameSetup {
     let clip_to_screen = camera::viewport(w, h);
     let shading = ShadingContext::new(scene, clip_to_screen * world_to_clip);
     let guard = guard_band(w, h);
+    let (near_w, far_w) = camera::clip_w_near_far(&scene.camera);
+    let planes = clip::ClipPlanes {
+        guard,
+        near_w,
+        far_w,
+    };
     let screen = PixelRect {
         x0: 0,
         y0: 0,
@@ -160,6 +167,7 @@ pub fn geometry_processor(scene: &Scene) -> FrameSetup {
                 .inverse()
                 .transpose(),
             guard,
+            planes,
             screen,
         };
         let ids = ModelIds {
@@ -437,7 +445,7 @@ fn emit_triangle(
         &input
     } else {
         stats.clipped += 1;
-        clip::clip_polygon(&input, t.guard, &mut scratch.polygon);
+        clip::clip_polygon(&input, &t.planes, &mut scratch.polygon);
         &scratch.polygon
     };
     if polygon.len() < 3 {
@@ -511,7 +519,7 @@ fn emit_vector(
         (a, b)
     } else {
         stats.clipped += 1;
-        match clip::clip_segment(a, b, t.guard) {
+        match clip::clip_segment(a, b, &t.planes) {
             Some(ab) => ab,
             None => {
                 stats.culled += 1;
