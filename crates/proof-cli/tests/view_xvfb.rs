@@ -435,3 +435,79 @@ fn render_pixel_prints_the_list() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("outside the 96x96 image"));
 }
+
+/// A field of `/proc/PID/status` in KiB (`VmRSS`, `VmHWM`), if the system has `/proc`.
+fn proc_status_kib(pid: u32, field: &str) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let line = status.lines().find(|l| l.starts_with(field))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// CPU seconds (user + system) the process has used, from `/proc/PID/stat`.
+fn cpu_seconds(pid: u32) -> Option<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the parenthesised command name; utime and stime are the 14th and 15th.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
+/// The viewer, rendering continuously, does not grow its memory: its resident set size
+/// late in a 24-second run is within a small slack of what it was after a warm-up.
+/// (The manual soak of several minutes is in docs/hardening-geometry.md.)
+#[test]
+fn view_running_continuously_does_not_grow_memory() {
+    const TEST: &str = "view_running_continuously_does_not_grow_memory";
+    let Some(x) = Xvfb::start(TEST) else {
+        return;
+    };
+    let child = x
+        .proof()
+        .args(["view", "--size", "128x128", "--threads", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    let mut viewer = Viewer {
+        child,
+        stdout: Arc::new(Mutex::new(String::new())),
+        stderr: Arc::new(Mutex::new(String::new())),
+    };
+    viewer.stderr = collect(viewer.child.stderr.take().unwrap());
+    if proc_status_kib(pid, "VmRSS:").is_none() {
+        eprintln!("{TEST}: skipped: no /proc/PID/status on this system");
+        return;
+    }
+    let sample = |label: &str| {
+        let rss = proc_status_kib(pid, "VmRSS:").expect("the viewer is running");
+        let cpu = cpu_seconds(pid).expect("the viewer is running");
+        eprintln!("{TEST}: {label}: VmRSS {rss} KiB, CPU {cpu:.1} s");
+        (rss, cpu)
+    };
+    std::thread::sleep(Duration::from_secs(6));
+    let (warm, cpu_warm) = sample("after 6 s");
+    let mut peak = warm;
+    for k in 1..=6 {
+        std::thread::sleep(Duration::from_secs(3));
+        peak = peak.max(sample(&format!("after {} s", 6 + 3 * k)).0);
+    }
+    let (late, cpu_late) = sample("at the end");
+    assert!(
+        matches!(viewer.child.try_wait(), Ok(None)),
+        "the viewer ended early: {}",
+        viewer.stderr.lock().unwrap()
+    );
+    // It really was rendering all along (a frame at 128x128 takes milliseconds).
+    assert!(
+        cpu_late - cpu_warm > 1.0,
+        "the viewer used only {:.2} CPU seconds in 18 s",
+        cpu_late - cpu_warm
+    );
+    const SLACK_KIB: u64 = 4 * 1024;
+    assert!(
+        late <= warm + SLACK_KIB && peak <= warm + SLACK_KIB,
+        "VmRSS grew from {warm} KiB to {late} KiB (peak {peak} KiB)"
+    );
+}
