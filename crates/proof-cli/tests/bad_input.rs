@@ -156,3 +156,50 @@ fn bad_geometry_in_a_valid_file_is_skipped_with_a_count() {
         "{stderr}"
     );
 }
+
+/// What the fixed-point grid or the `f32` planes cannot hold is skipped and counted in
+/// `--stats` (`geometry.unrepresentable`): here a Gouraud triangle a thousandth of a unit
+/// wide under a light of 1e36, which the scene format accepts, whose colour plane would
+/// overflow `f32` (docs/hardening-geometry.md).
+#[test]
+fn unrepresentable_geometry_is_counted_in_the_stats() {
+    let dir = temp_dir("unrepresentable");
+    std::fs::write(
+        dir.join("tiny.obj"),
+        "v 0 0 0\nv 0.001 0 0\nv 0 0.001 0\nvn 0 0 1\nvn 1 0 0\nvn 0 1 0\nf 1//1 2//2 3//3\n",
+    )
+    .unwrap();
+    let scene = dir.join("bright.toml");
+    std::fs::write(
+        &scene,
+        "[image]\nwidth = 24\nheight = 24\n\
+         [camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n\
+         [shading]\nmodel = \"gouraud\"\n\
+         [[lights]]\nkind = \"directional\"\nto_light = [1.0, 1.0, 1.0]\nintensity = [1e36, 1e36, 1e36]\n\
+         [[objects]]\nmesh = \"tiny.obj\"\n",
+    )
+    .unwrap();
+    let (png, json) = (dir.join("bright.png"), dir.join("bright.json"));
+    let out = proof()
+        .arg("render")
+        .arg(&scene)
+        .arg("-o")
+        .arg(&png)
+        .arg("--stats")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(png.exists());
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let geometry = &stats["geometry"];
+    assert_eq!(geometry["primitives"], 1, "{geometry}");
+    assert_eq!(geometry["unrepresentable"], 1, "{geometry}");
+    assert_eq!(geometry["objects"], 0, "{geometry}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
