@@ -392,6 +392,7 @@ proptest! {
         prop_assert_eq!(setup.stats.non_finite, 0);
         for object in &setup.objects {
             check_representable(object);
+            check_good_natured(&setup, object);
         }
         let counts = cover_counts(&setup);
         // The ray through each subpixel centre, from the near to the far plane, in world space.
@@ -425,6 +426,8 @@ proptest! {
         // horizon meet it beyond 1.05·near: 6.6° of the 40°).
         let all = (w * h * 64) as usize;
         prop_assert!(checked * 10 > all, "only {} of {} subpixels on the ground", checked, all);
+        // And through the renderer: finite, with the lists built pixel by pixel.
+        check_scene(&scene);
     }
 
     /// The `pixels` projection: a tilted plane of depth over a mesh reaching ±1e30 pixels, so
@@ -456,6 +459,7 @@ proptest! {
         prop_assert_eq!(setup.stats.unrepresentable, 0);
         for object in &setup.objects {
             check_representable(object);
+            check_good_natured(&setup, object);
         }
         let counts = cover_counts(&setup);
         // Depth is a plane only up to the f32 vertex positions: keep clear of 0 and 1.
@@ -470,6 +474,7 @@ proptest! {
                 prop_assert_eq!(c, 0, "subpixel {} of pixel {} (depth {})", bit, p, z);
             }
         }
+        check_scene(&scene);
     }
 }
 
