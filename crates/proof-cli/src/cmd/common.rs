@@ -236,6 +236,12 @@ pub fn warn_skipped(stats: &proof::geometry::GeometryStats) {
             stats.degenerate
         );
     }
+    if stats.unrepresentable > 0 {
+        eprintln!(
+            "proof: warning: skipped {} primitives the fixed-point grid or f32 planes cannot hold",
+            stats.unrepresentable
+        );
+    }
 }
 
 /// `--memory-budget`: what the renderer may use for the frame.
