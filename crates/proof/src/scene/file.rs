@@ -56,11 +56,7 @@ pub fn default_scene() -> Scene {
 }
 
 fn read_text(path: &Path) -> Result<String, SceneError> {
-    if path.is_dir() {
-        return Err(SceneError::new(path, "is a directory, not a scene file"));
-    }
-    let bytes =
-        std::fs::read(path).map_err(|e| SceneError::new(path, format!("cannot read: {e}")))?;
+    let bytes = load::read_regular_file(path, u64::MAX).map_err(|m| SceneError::new(path, m))?;
     String::from_utf8(bytes).map_err(|e| {
         SceneError::new(
             path,
@@ -738,7 +734,10 @@ impl Checker<'_> {
                         "only built-in meshes take `subdivisions`",
                     ));
                 }
-                parts = load::load_mesh_file(&resolve(base, mesh))?;
+                // The scene and its key come first, then the mesh file's own error (which
+                // names that file and its line or element).
+                parts = load::load_mesh_file(&resolve(base, mesh))
+                    .map_err(|e| self.err(&key("mesh"), e.to_string()))?;
             }
         } else {
             if subdivisions.is_some() {

@@ -28,12 +28,13 @@ use crate::scene::{Mesh, MeshPart, SceneError};
 
 pub(super) fn load(path: &Path, bytes: &[u8]) -> Result<Vec<MeshPart>, SceneError> {
     check_glb_header(path, bytes)?;
-    let gltf = Gltf::from_slice(bytes).map_err(|e| parse_error(path, bytes, e))?;
+    let gltf = parse(bytes).map_err(|e| parse_error(path, bytes, e))?;
     let buffers = Buffers::load(path, &gltf);
     let instances = instances(&gltf.document)
         .map_err(|(place, message)| SceneError::at(path, place, message))?;
     let mut parts = Vec::new();
     let mut skipped = 0;
+    let mut budget = Budget::for_file(bytes, &buffers);
     for (mesh, world) in instances {
         for primitive in mesh.primitives() {
             if primitive.mode() != Mode::Triangles {
@@ -43,7 +44,7 @@ pub(super) fn load(path: &Path, bytes: &[u8]) -> Result<Vec<MeshPart>, SceneErro
                 continue;
             }
             let place = format!("mesh {} primitive {}", mesh.index(), primitive.index());
-            let part = primitive_part(&primitive, world, &buffers)
+            let part = primitive_part(&primitive, world, &buffers, &mut budget)
                 .map_err(|message| SceneError::at(path, &place, message))?;
             parts.push(checked(path, &place, part)?);
         }
@@ -99,6 +100,38 @@ fn check_glb_header(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
         ));
     }
     Ok(())
+}
+
+/// `Gltf::from_slice`, with the one check its validation needs before it runs: the
+/// validator of `gltf-json` 1.4.1 indexes the accessors by a primitive's POSITION index
+/// before anything has checked that index, and panics when it is out of range (found by the
+/// `gltf` fuzz target). Such a document is refused here with the validator's own wording.
+fn parse(bytes: &[u8]) -> Result<Gltf, ::gltf::Error> {
+    use ::gltf::json::{validation::Checked, validation::Error, Path as JsonPath};
+    let Gltf { document, blob } = Gltf::from_slice_without_validation(bytes)?;
+    let root = document.into_json();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let position = primitive
+                .attributes
+                .get(&Checked::Valid(::gltf::json::mesh::Semantic::Positions));
+            if position.is_some_and(|i| i.value() >= root.accessors.len()) {
+                let at = JsonPath::new()
+                    .field("meshes")
+                    .index(m)
+                    .field("primitives")
+                    .index(p)
+                    .field("attributes")
+                    .key("POSITION");
+                return Err(::gltf::Error::Validation(vec![(
+                    at,
+                    Error::IndexOutOfBounds,
+                )]));
+            }
+        }
+    }
+    let document = Document::from_json(root)?;
+    Ok(Gltf { document, blob })
 }
 
 fn parse_error(path: &Path, bytes: &[u8], e: ::gltf::Error) -> SceneError {
@@ -185,17 +218,57 @@ fn instances(doc: &Document) -> Result<Vec<(::gltf::Mesh<'_>, Mat4)>, (String, S
     Ok(out)
 }
 
+/// How many accessor elements one file may decode in all. Data read once is bounded by the
+/// file and its buffers, but one accessor can be shared by many primitives and one mesh
+/// shown by a million nodes (shared subtrees), so a few kilobytes could otherwise ask for
+/// gigabytes of triangles. Every element takes at least one byte of some buffer, so a file
+/// that decodes each of its accessors once always fits; instancing may add this much.
+const MAX_INSTANCED_ELEMENTS: usize = 1 << 24;
+
+/// The elements left to decode (see [`MAX_INSTANCED_ELEMENTS`]).
+struct Budget(usize);
+
+impl Budget {
+    fn for_file(bytes: &[u8], buffers: &Buffers) -> Budget {
+        let data: usize = buffers.0.iter().flatten().map(|b| b.len()).sum();
+        Budget(
+            MAX_INSTANCED_ELEMENTS
+                .saturating_add(bytes.len())
+                .saturating_add(data),
+        )
+    }
+
+    /// Takes `count` elements for `accessor`, or says that the file asks for too many.
+    fn take(&mut self, accessor: &Accessor) -> Result<(), String> {
+        let count = accessor.count();
+        self.0 = self.0.checked_sub(count).ok_or_else(|| {
+            format!(
+                "accessor {} ({count} elements): the file asks for more elements than its \
+                 data holds plus {} instanced ones (meshes shown by too many nodes?)",
+                accessor.index(),
+                MAX_INSTANCED_ELEMENTS
+            )
+        })?;
+        Ok(())
+    }
+}
+
 fn primitive_part(
     primitive: &Primitive,
     world: Mat4,
     buffers: &Buffers,
+    budget: &mut Budget,
 ) -> Result<MeshPart, String> {
     let positions = primitive
         .get(&Semantic::Positions)
         .ok_or("no POSITION attribute")?;
+    budget.take(&positions)?;
     let positions = read_vec3(&positions, buffers, "POSITION")?;
     let normals = match primitive.get(&Semantic::Normals) {
-        Some(a) => Some(read_vec3(&a, buffers, "NORMAL")?),
+        Some(a) => {
+            budget.take(&a)?;
+            Some(read_vec3(&a, buffers, "NORMAL")?)
+        }
         None => None,
     };
     if let Some(n) = &normals {
@@ -208,7 +281,10 @@ fn primitive_part(
         }
     }
     let indices = match primitive.indices() {
-        Some(a) => read_indices(&a, buffers)?,
+        Some(a) => {
+            budget.take(&a)?;
+            read_indices(&a, buffers)?
+        }
         None => (0..positions.len() as u32).collect(),
     };
     if indices.len() % 3 != 0 {
@@ -431,9 +507,11 @@ fn buffer_bytes<'a>(
         Source::Uri(uri) => {
             let name = percent_decoded(uri).map_err(|m| format!("buffer {i}: {m}"))?;
             let file = path.parent().unwrap_or(Path::new("")).join(name);
+            // Only a regular file, and only the bytes the buffer declares: a URI naming
+            // `/dev/zero` or a huge unrelated file must not be read to its end.
             Cow::Owned(
-                std::fs::read(&file)
-                    .map_err(|e| format!("buffer {i}: cannot read `{}`: {e}", file.display()))?,
+                super::read_regular_file(&file, buffer.length() as u64)
+                    .map_err(|m| format!("buffer {i}: `{}`: {m}", file.display()))?,
             )
         }
     };
@@ -763,7 +841,7 @@ mod tests {
                 "missing_bin.gltf",
                 doc("nowhere.bin", None),
                 prim,
-                "buffer 0: cannot read",
+                "nowhere.bin`: file not found",
             ),
             (
                 "short_bin.gltf",

@@ -28,10 +28,25 @@ use crate::scene::{MeshPart, SceneError};
 pub fn load_mesh_file(path: &Path) -> Result<Vec<MeshPart>, SceneError> {
     let format = Format::of(path)?;
     let bytes = read_file(path)?;
+    parse(format, path, &bytes)
+}
+
+/// Parses the bytes of a mesh file, the format chosen by `path`'s extension as in
+/// [`load_mesh_file`]; `path` names the file in errors and anchors a `.gltf`'s external
+/// buffers. The fuzz targets (`fuzz/`) enter here.
+pub fn parse_mesh_bytes(path: &Path, bytes: &[u8]) -> Result<Vec<MeshPart>, SceneError> {
+    let format = Format::of(path)?;
+    if bytes.is_empty() {
+        return Err(SceneError::new(path, "empty file"));
+    }
+    parse(format, path, bytes)
+}
+
+fn parse(format: Format, path: &Path, bytes: &[u8]) -> Result<Vec<MeshPart>, SceneError> {
     let parts = match format {
-        Format::Obj => obj::load(path, &bytes)?,
-        Format::Ply => ply::load(path, &bytes)?,
-        Format::Gltf => gltf::load(path, &bytes)?,
+        Format::Obj => obj::load(path, bytes)?,
+        Format::Ply => ply::load(path, bytes)?,
+        Format::Gltf => gltf::load(path, bytes)?,
     };
     let parts: Vec<MeshPart> = parts
         .into_iter()
@@ -79,19 +94,36 @@ impl Format {
     }
 }
 
-/// Reads the whole file; a directory, a missing file and an empty file are errors here so
-/// that the parsers only ever see real content.
+/// Reads the whole file; a directory, a missing file, a device or pipe (`/dev/zero` would
+/// never end) and an empty file are errors here so that the parsers only ever see real
+/// content.
 fn read_file(path: &Path) -> Result<Vec<u8>, SceneError> {
-    if path.is_dir() {
-        return Err(SceneError::new(path, "is a directory, not a mesh file"));
-    }
-    let bytes = std::fs::read(path).map_err(|e| match e.kind() {
-        std::io::ErrorKind::NotFound => SceneError::new(path, "file not found"),
-        _ => SceneError::new(path, format!("cannot read file: {e}")),
-    })?;
+    let bytes = read_regular_file(path, u64::MAX).map_err(|m| SceneError::new(path, m))?;
     if bytes.is_empty() {
         return Err(SceneError::new(path, "empty file"));
     }
+    Ok(bytes)
+}
+
+/// The bytes of a regular file (symbolic links followed), at most `limit` of them; the
+/// error says what is wrong in words for a message.
+pub(crate) fn read_regular_file(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => "file not found".to_string(),
+        _ => format!("cannot read file: {e}"),
+    })?;
+    if meta.is_dir() {
+        return Err("is a directory, not a file".into());
+    }
+    if !meta.is_file() {
+        return Err("not a regular file (a device, pipe or socket)".into());
+    }
+    let file = std::fs::File::open(path).map_err(|e| format!("cannot read file: {e}"))?;
+    let mut bytes = Vec::with_capacity(meta.len().min(limit).min(1 << 30) as usize);
+    file.take(limit)
+        .read_to_end(&mut bytes)
+        .map_err(|e| format!("cannot read file: {e}"))?;
     Ok(bytes)
 }
 

@@ -26,6 +26,11 @@ pub(super) fn load(path: &Path, bytes: &[u8]) -> Result<Vec<MeshPart>, SceneErro
         .read_header(&mut reader)
         .map_err(|e| header_error(path, bytes, reader.line(), &e))?;
     let layout = Layout::of(&header).map_err(|message| SceneError::at(path, "header", message))?;
+    // The header's counts are checked against the bytes that follow it before any element
+    // is read: a header claiming 2^31 vertices in a small file is refused, not believed.
+    check_counts(&header, reader.get_ref().len()).map_err(|(element, message)| {
+        SceneError::at(path, format!("header, element {element}"), message)
+    })?;
 
     let mut vertices: Vec<Vertex> = Vec::new();
     let mut faces: Vec<Face> = Vec::new();
@@ -39,6 +44,10 @@ pub(super) fn load(path: &Path, bytes: &[u8]) -> Result<Vec<MeshPart>, SceneErro
     for def in header.elements.values() {
         // The reader counts one line per element, in binary files too.
         let first_line = reader.line();
+        if header.encoding != Encoding::Ascii && def.properties.is_empty() {
+            // No bytes to read, however many of them the header counts.
+            continue;
+        }
         let result = match def.name.as_str() {
             "vertex" => read_element(&mut reader, def, &header).map(|v| vertices = v),
             "face" => {
@@ -118,6 +127,49 @@ impl Layout {
             }
         }
     }
+}
+
+/// The fewest payload bytes one element of `def` can take: an ascii line holds at least a
+/// one-character token and a separator per property (and a line break); a binary element
+/// its scalars and its lists' counts (a list may be empty).
+fn min_element_bytes(def: &ElementDef, encoding: Encoding) -> usize {
+    if encoding == Encoding::Ascii {
+        return (2 * def.properties.len()).max(1);
+    }
+    let size = |t: &ScalarType| match t {
+        ScalarType::Char | ScalarType::UChar => 1,
+        ScalarType::Short | ScalarType::UShort => 2,
+        ScalarType::Int | ScalarType::UInt | ScalarType::Float => 4,
+        ScalarType::Double => 8,
+    };
+    def.properties
+        .values()
+        .map(|p| match &p.data_type {
+            PropertyType::Scalar(t) | PropertyType::List(t, _) => size(t),
+        })
+        .sum()
+}
+
+/// Refuses a header whose element counts need more bytes than the `payload` bytes left;
+/// the error is the element's name and what is wrong.
+fn check_counts(header: &Header, payload: usize) -> Result<(), (String, String)> {
+    let mut needed: u128 = 0;
+    for def in header.elements.values() {
+        let min = min_element_bytes(def, header.encoding) as u128;
+        needed += min * def.count as u128;
+        // One byte of slack: the last line of an ascii file may lack its line break.
+        if needed > payload as u128 + 1 {
+            return Err((
+                def.name.clone(),
+                format!(
+                    "the header declares {} `{}` elements (at least {} bytes each), \
+                     more than the {payload} bytes after the header can hold",
+                    def.count, def.name, min
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The names a face's vertex list goes by in the wild.
