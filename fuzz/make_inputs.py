@@ -91,7 +91,8 @@ write(f"{CORPUS}/glb_truncated.glb", good_glb[: len(good_glb) - 30])
 write(f"{CORPUS}/glb_short_header.glb", good_glb[:10])
 write(f"{CORPUS}/glb_garbage.glb", bytes(random.Random(7).randrange(256) for _ in range(64)))
 bad_view = [
-    {"bufferView": 0, "componentType": 5126, "count": 300, "type": "VEC3"},
+    {"bufferView": 0, "componentType": 5126, "count": 300, "type": "VEC3",
+     "min": [0, 0, 0], "max": [1, 1, 0]},
     {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC3"},
     {"bufferView": 2, "componentType": 5123, "count": 3, "type": "SCALAR"},
 ]
@@ -103,13 +104,30 @@ write(f"{CORPUS}/gltf_bad_accessor_index.gltf", bad_index)
 # A mesh shown 2^20 times through shared subtrees: 20 levels of two children each.
 nodes = [{"children": [i + 1, i + 1]} for i in range(20)] + [{"mesh": 0}]
 big = [
-    {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
+    {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+     "min": [0, 0, 0], "max": [1, 1, 0]},
     {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC3"},
     {"bufferView": 2, "componentType": 5123, "count": 3, "type": "SCALAR"},
 ]
-write(f"{CORPUS}/gltf_instanced_too_often.gltf",
+write(f"{CORPUS}/gltf_node_explosion.gltf",
       document(data_uri, accessors=big, extra={"nodes": nodes}))
+# 100 triangles shown 2^16 times (16 levels of shared subtrees): within the node limit, but
+# 19.7 million vertices to decode from a 3.6 kB buffer.
+zeros = "data:application/octet-stream;base64," + base64.b64encode(bytes(3600)).decode()
+instanced = {
+    "asset": {"version": "2.0"},
+    "scene": 0,
+    "scenes": [{"nodes": [0]}],
+    "nodes": [{"children": [i + 1, i + 1]} for i in range(16)] + [{"mesh": 0}],
+    "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+    "accessors": [{"bufferView": 0, "componentType": 5126, "count": 300, "type": "VEC3",
+                   "min": [0, 0, 0], "max": [0, 0, 0]}],
+    "bufferViews": [{"buffer": 0, "byteLength": 3600}],
+    "buffers": [{"byteLength": 3600, "uri": zeros}],
+}
+write(f"{CORPUS}/gltf_instanced_too_often.gltf", json.dumps(instanced))
 write(f"{CORPUS}/gltf_dev_zero_buffer.gltf", document("/dev/zero"))
+write(f"{CORPUS}/gltf_missing_buffer.gltf", document("nowhere.bin"))
 
 # --- PLY ---------------------------------------------------------------------------------
 

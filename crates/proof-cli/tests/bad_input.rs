@@ -1,5 +1,6 @@
 //! `proof render` on bad input: a one-line error naming the file and the place, a non-zero
-//! exit, no panic, and no PNG — whole or not at all.
+//! exit, no panic, and no PNG — whole or not at all. The malformed scenes and meshes are the
+//! corpus in `tests/corpus/`, each with its expected error beside it.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -14,7 +15,8 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// Runs `proof render FILE -o OUT` and returns (success, stderr, whether OUT exists).
+/// Writes `contents` to `dir/file`, runs `proof render` on it and returns (success,
+/// stderr, whether the PNG exists).
 fn render(dir: &Path, file: &str, contents: &[u8]) -> (bool, String, bool) {
     let scene = dir.join(file);
     std::fs::write(&scene, contents).unwrap();
@@ -33,75 +35,132 @@ fn render(dir: &Path, file: &str, contents: &[u8]) -> (bool, String, bool) {
     )
 }
 
-fn assert_clean_error(
-    what: &str,
-    (ok, stderr, png): (bool, String, bool),
-    file: &str,
-    place: &str,
-) {
-    assert!(!ok, "{what}: must fail");
-    assert!(!png, "{what}: no PNG may be written");
-    assert!(!stderr.contains("panicked"), "{what}: panicked: {stderr}");
+/// The malformed-input corpus: `tests/corpus/NAME.expected` describes the case `NAME` (a
+/// file, a directory, or nothing at all for a missing file) by the place its error must
+/// name (`place: line 3, column 1`, or `place: -` when the file itself is all there is
+/// to name: missing, empty, a directory) and the words it must say (`says: …`, any
+/// number of lines). See `tests/corpus/README.md`.
+fn corpus() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus")
+}
+
+struct Expected {
+    place: Option<String>,
+    says: Vec<String>,
+}
+
+fn expected(file: &Path) -> Expected {
+    let text = std::fs::read_to_string(file).unwrap();
+    let mut out = Expected {
+        place: None,
+        says: Vec::new(),
+    };
+    for line in text
+        .lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+    {
+        match line.split_once(": ").or_else(|| line.split_once(':')) {
+            Some(("place", "-")) => {}
+            Some(("place", p)) => out.place = Some(p.to_string()),
+            Some(("says", s)) => out.says.push(s.to_string()),
+            _ => panic!("{}: bad line {line:?}", file.display()),
+        }
+    }
+    out
+}
+
+/// Runs `proof render CASE -o OUT` and returns what is wrong with the result, if anything.
+fn check_case(case: &Path, out_dir: &Path, expected: &Expected) -> Result<(), String> {
+    let name = case.file_name().unwrap().to_string_lossy().into_owned();
+    let out = out_dir.join(format!("{name}.png"));
+    let result = proof()
+        .arg("render")
+        .arg(case)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&result.stderr).into_owned();
+    let mut problems = Vec::new();
+    match result.status.code() {
+        Some(0) => problems.push("exit 0".to_string()),
+        Some(101) => problems.push("exit 101 (a panic)".to_string()),
+        None => problems.push(format!("killed: {}", result.status)),
+        Some(_) => {}
+    }
+    if stderr.contains("panicked") {
+        problems.push("panicked".into());
+    }
+    if out.exists() {
+        problems.push("a PNG was written".into());
+    }
     let lines: Vec<&str> = stderr.lines().collect();
-    assert_eq!(lines.len(), 1, "{what}: one line, got {stderr}");
+    match lines.as_slice() {
+        [line] => {
+            if !line.starts_with("proof: error: ") {
+                problems.push("not a `proof: error:` line".into());
+            }
+            if !line.contains(&name) {
+                problems.push(format!("does not name `{name}`"));
+            }
+            if let Some(place) = &expected.place {
+                if !line.contains(&format!(":{place}")) {
+                    problems.push(format!("does not name the place `{place}`"));
+                }
+            }
+            for words in &expected.says {
+                if !line.contains(words.as_str()) {
+                    problems.push(format!("does not say `{words}`"));
+                }
+            }
+        }
+        _ => problems.push(format!("{} lines on stderr", lines.len())),
+    }
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(format!(
+            "{name}: {}\n    stderr: {stderr}",
+            problems.join("; ")
+        ))
+    }
+}
+
+#[test]
+fn every_corpus_case_is_a_one_line_error_naming_file_and_place() {
+    let dir = temp_dir("corpus");
+    let mut cases: Vec<PathBuf> = std::fs::read_dir(corpus())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "expected"))
+        .collect();
+    cases.sort();
+    assert!(cases.len() >= 50, "only {} corpus cases", cases.len());
+    let failures: Vec<String> = cases
+        .iter()
+        .filter_map(|exp| check_case(&exp.with_extension(""), &dir, &expected(exp)).err())
+        .collect();
     assert!(
-        lines[0].contains(file) && lines[0].contains(place),
-        "{what}: expected {file} and {place} in {stderr}"
+        failures.is_empty(),
+        "{} of {} corpus cases fail:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
     );
 }
 
 #[test]
-fn malformed_scenes_and_meshes_are_one_line_errors() {
-    let dir = temp_dir("scenes");
-    assert_clean_error(
-        "bad value",
-        render(&dir, "value.toml", b"[image]\nwidth = \"big\"\n"),
-        "value.toml",
-        "line 2",
-    );
-    assert_clean_error(
-        "unknown key",
-        render(&dir, "key.toml", b"[image]\nwidht = 5\n"),
-        "key.toml",
-        "widht",
-    );
-    assert_clean_error(
-        "out of range",
-        render(&dir, "range.toml", b"[image]\nwidth = 0\n"),
-        "range.toml",
-        "[image] width",
-    );
-    assert_clean_error(
-        "not TOML",
-        render(&dir, "garbage.toml", b"[[[ \x00\x01"),
-        "garbage.toml",
-        "line 1",
-    );
-    assert_clean_error(
-        "empty scene",
-        render(&dir, "empty.toml", b"[image]\nwidth = 8\n"),
-        "empty.toml",
-        "no triangles",
-    );
-    assert_clean_error(
-        "bad OBJ line",
-        render(&dir, "bad.obj", b"v 0 0 0\nv 1 x 0\nv 0 1 0\nf 1 2 3\n"),
-        "bad.obj",
-        "line 2",
-    );
-    assert_clean_error(
-        "OBJ index",
-        render(&dir, "index.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"),
-        "index.obj",
-        "line 4",
-    );
-    let missing_mesh = b"[[objects]]\nmesh = \"nowhere.obj\"\n";
-    assert_clean_error(
-        "missing mesh",
-        render(&dir, "missing.toml", missing_mesh),
-        "nowhere.obj",
-        "not found",
-    );
+fn every_corpus_file_has_its_expected_error() {
+    // A file dropped into the corpus without its `.expected` would never be run.
+    for entry in std::fs::read_dir(corpus()).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if name.ends_with(".expected") || name == "README.md" {
+            continue;
+        }
+        let sidecar = corpus().join(format!("{name}.expected"));
+        assert!(sidecar.exists(), "{name} has no {name}.expected");
+    }
 }
 
 #[test]

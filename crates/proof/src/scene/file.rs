@@ -11,7 +11,7 @@ use glam::{EulerRot, Mat4, Quat, Vec3};
 use serde::Deserialize;
 
 use super::model::*;
-use super::{builtin, load, Mesh, MeshPart, SceneError};
+use super::{builtin, hint, load, Mesh, MeshPart, SceneError};
 
 /// The scene `proof render` draws when given none: the built-in teapot.
 pub const DEFAULT_SCENE_TOML: &str = include_str!("../../../../scenes/teapot.toml");
@@ -58,9 +58,13 @@ pub fn default_scene() -> Scene {
 fn read_text(path: &Path) -> Result<String, SceneError> {
     let bytes = load::read_regular_file(path, u64::MAX).map_err(|m| SceneError::new(path, m))?;
     String::from_utf8(bytes).map_err(|e| {
-        SceneError::new(
+        let bytes = e.as_bytes();
+        let offset = e.utf8_error().valid_up_to();
+        let line = bytes[..offset].iter().filter(|&&b| b == b'\n').count() + 1;
+        SceneError::at(
             path,
-            format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+            format!("line {line}"),
+            format!("not UTF-8 text (byte {offset}): binary data, not a TOML scene"),
         )
     })
 }
@@ -69,7 +73,7 @@ fn read_text(path: &Path) -> Result<String, SceneError> {
 pub fn parse_scene(text: &str, path: &Path) -> Result<Scene, SceneError> {
     let raw: RawScene = toml::from_str(text).map_err(|e| {
         let place = e.span().map(|span| line_column(text, span.start));
-        let message = e.message().to_string();
+        let message = toml_message(e.message());
         match place {
             Some(place) => SceneError::at(path, place, message),
             None => SceneError::new(path, message),
@@ -136,8 +140,9 @@ fn finish_scene(
         .iter()
         .all(|m| m.mesh.triangles.is_empty() && m.mesh.lines.is_empty())
     {
-        return Err(SceneError::new(
+        return Err(SceneError::at(
             path,
+            "[[objects]]",
             "the scene has no triangles or lines to draw",
         ));
     }
@@ -269,6 +274,20 @@ fn models_from_parts(
             }
         })
         .collect()
+}
+
+/// The TOML parser's message, made to say what the scene format means: unknown keys with
+/// their table and the nearest valid key ([`hint::unknown_key_message`]), and the
+/// untagged colour and scale forms by what they accept.
+fn toml_message(message: &str) -> String {
+    let message = hint::unknown_key_message(message);
+    if message.contains("untagged enum RawColour") {
+        "expected a number (grey) or [r, g, b]".to_string()
+    } else if message.contains("untagged enum RawScale") {
+        "expected a number (uniform scale) or [x, y, z]".to_string()
+    } else {
+        message
+    }
 }
 
 fn line_column(text: &str, offset: usize) -> String {
@@ -447,14 +466,8 @@ impl Checker<'_> {
             .find(|(name, _)| *name == value)
             .map(|&(_, v)| v)
             .ok_or_else(|| {
-                let names: Vec<_> = options.iter().map(|(n, _)| format!("\"{n}\"")).collect();
-                self.err(
-                    key,
-                    format!(
-                        "unknown value \"{value}\", expected one of {}",
-                        names.join(", ")
-                    ),
-                )
+                let names: Vec<&str> = options.iter().map(|&(n, _)| n).collect();
+                self.err(key, unknown_value(value, &names))
             })
     }
 
@@ -589,7 +602,7 @@ impl Checker<'_> {
             }
             other => Err(self.err(
                 &key("kind"),
-                format!("unknown value \"{other}\", expected \"directional\" or \"point\""),
+                unknown_value(other, &["directional", "point"]),
             )),
         }
     }
@@ -599,21 +612,39 @@ impl Checker<'_> {
         let projection = match projection {
             "perspective" => {
                 if raw.height.is_some() {
-                    return Err(self.err("[camera] height", "only an orthographic camera has `height`; use `fov_y_deg`"));
+                    return Err(self.err(
+                        "[camera] height",
+                        "only an orthographic camera has `height`; use `fov_y_deg`",
+                    ));
                 }
-                let fov = raw.fov_y_deg.map(|f| self.scalar("[camera] fov_y_deg", f, 1e-3, 179.0)).transpose()?;
-                Projection::Perspective { fov_y_deg: fov.unwrap_or(35.0) }
+                let fov = raw
+                    .fov_y_deg
+                    .map(|f| self.scalar("[camera] fov_y_deg", f, 1e-3, 179.0))
+                    .transpose()?;
+                Projection::Perspective {
+                    fov_y_deg: fov.unwrap_or(35.0),
+                }
             }
             "orthographic" => {
                 if raw.fov_y_deg.is_some() {
-                    return Err(self.err("[camera] fov_y_deg", "an orthographic camera has `height`, not `fov_y_deg`"));
+                    return Err(self.err(
+                        "[camera] fov_y_deg",
+                        "an orthographic camera has `height`, not `fov_y_deg`",
+                    ));
                 }
-                let h = raw.height.ok_or_else(|| self.err("[camera] height", "missing (visible height in world units)"))?;
-                Projection::Orthographic { height: self.scalar("[camera] height", h, 1e-30, 1e30)? }
+                let h = raw.height.ok_or_else(|| {
+                    self.err("[camera] height", "missing (visible height in world units)")
+                })?;
+                Projection::Orthographic {
+                    height: self.scalar("[camera] height", h, 1e-30, 1e30)?,
+                }
             }
             "pixels" => Projection::Pixels,
             other => {
-                return Err(self.err("[camera] projection", format!("unknown value \"{other}\", expected one of \"perspective\", \"orthographic\", \"pixels\"")))
+                return Err(self.err(
+                    "[camera] projection",
+                    unknown_value(other, &["perspective", "orthographic", "pixels"]),
+                ))
             }
         };
         let up = raw
@@ -826,6 +857,20 @@ impl Checker<'_> {
             scale, rotation, translate,
         ))
     }
+}
+
+/// `unknown value "X", expected one of "a", "b"; did you mean "a"?` (the hint when a valid
+/// value is near, [`hint::nearest`]).
+fn unknown_value(value: &str, valid: &[&str]) -> String {
+    let names: Vec<String> = valid.iter().map(|n| format!("\"{n}\"")).collect();
+    let expected = match names.as_slice() {
+        [a, b] => format!("{a} or {b}"),
+        _ => format!("one of {}", names.join(", ")),
+    };
+    format!(
+        "unknown value \"{value}\", expected {expected}{}",
+        hint::suggestion(value, valid.iter().copied(), "\"")
+    )
 }
 
 fn resolve(base: &Path, mesh: &str) -> PathBuf {

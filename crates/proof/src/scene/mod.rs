@@ -3,6 +3,7 @@
 pub mod builtin;
 pub mod error;
 pub mod file;
+pub mod hint;
 pub mod load;
 pub mod mesh;
 pub mod model;

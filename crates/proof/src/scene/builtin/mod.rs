@@ -39,8 +39,11 @@ pub fn builtin_mesh(name: &str, subdivisions: Option<u32>) -> Result<Mesh, Strin
         "cube" => Ok(cube()),
         "plane" => Ok(plane()),
         _ => Err(format!(
-            "unknown built-in mesh `builtin:{name}` (known: {})",
-            BUILTIN_NAMES.map(|n| format!("builtin:{n}")).join(", ")
+            "unknown built-in mesh `builtin:{name}` (known: {}){}",
+            BUILTIN_NAMES.map(|n| format!("builtin:{n}")).join(", "),
+            super::hint::nearest(name, BUILTIN_NAMES)
+                .map(|n| format!("; did you mean `builtin:{n}`?"))
+                .unwrap_or_default()
         )),
     }
 }

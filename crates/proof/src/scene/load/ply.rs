@@ -26,7 +26,7 @@ pub(super) fn load(path: &Path, bytes: &[u8]) -> Result<Vec<MeshPart>, SceneErro
         .read_header(&mut reader)
         .map_err(|e| header_error(path, bytes, reader.line(), &e))?;
     let layout = Layout::of(&header).map_err(|message| SceneError::at(path, "header", message))?;
-    // The header's counts are checked against the bytes that follow it before any element
+    // Large counts are checked against the bytes that follow the header before any element
     // is read: a header claiming 2^31 vertices in a small file is refused, not believed.
     check_counts(&header, reader.get_ref().len()).map_err(|(element, message)| {
         SceneError::at(path, format!("header, element {element}"), message)
@@ -150,15 +150,20 @@ fn min_element_bytes(def: &ElementDef, encoding: Encoding) -> usize {
         .sum()
 }
 
-/// Refuses a header whose element counts need more bytes than the `payload` bytes left;
-/// the error is the element's name and what is wrong.
+/// Counts up to this are left to the parser, which reads until the data ends and then names
+/// the element it stopped in (`line 12, vertex 2: end of file`): the place a truncated file
+/// was cut. Above it a count that the bytes cannot hold is refused from the header.
+const TRUSTED_COUNT: usize = 1 << 16;
+
+/// Refuses a header with an element count above [`TRUSTED_COUNT`] whose elements need more
+/// bytes than the `payload` bytes left; the error is the element's name and what is wrong.
 fn check_counts(header: &Header, payload: usize) -> Result<(), (String, String)> {
     let mut needed: u128 = 0;
     for def in header.elements.values() {
         let min = min_element_bytes(def, header.encoding) as u128;
         needed += min * def.count as u128;
         // One byte of slack: the last line of an ascii file may lack its line break.
-        if needed > payload as u128 + 1 {
+        if def.count > TRUSTED_COUNT && needed > payload as u128 + 1 {
             return Err((
                 def.name.clone(),
                 format!(
@@ -243,7 +248,12 @@ fn header_error(path: &Path, bytes: &[u8], reader_line: usize, e: &ParseError) -
     // Errors of reading (invalid UTF-8) carry no line; the reader knows where it stopped.
     let line = e.line().unwrap_or(reader_line);
     let text = line_text(bytes, line);
-    let message = if summary.starts_with("Couldn't parse line") {
+    let first_line = bytes.split(|&b| b == b'\n').next().unwrap_or_default();
+    let message = if line <= 1 && first_line.trim_ascii() != b"ply" {
+        // Whatever the parser tripped on (binary bytes are "not UTF-8" to it), the file
+        // does not begin as a PLY file does.
+        "no `ply` magic: not a PLY file".to_string()
+    } else if summary.starts_with("Couldn't parse line") {
         match text {
             Some(t) => format!("`{t}` is not a PLY header line"),
             None => "not a PLY header line".to_string(),
