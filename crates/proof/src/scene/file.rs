@@ -881,3 +881,63 @@ fn resolve(base: &Path, mesh: &str) -> PathBuf {
         base.join(p)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::parse_scene;
+    use crate::scene::hint::TABLES;
+
+    /// The hint's table of keys must match the raw structs' fields: an unknown key in every
+    /// table is placed in that table (a table that fell out of sync would say "this table").
+    #[test]
+    fn every_table_names_itself_in_unknown_key_errors() {
+        let object = "[[objects]]\nmesh = \"builtin:cube\"\n";
+        let cases = [
+            ("the top level", "zzzzzz = 1\n".to_string()),
+            ("[image]", "[image]\nzzzzzz = 1\n".into()),
+            ("[camera]", "[camera]\nzzzzzz = 1\n".into()),
+            ("[shading]", "[shading]\nzzzzzz = 1\n".into()),
+            ("[filter]", "[filter]\nzzzzzz = 1\n".into()),
+            ("[opp]", "[opp]\nzzzzzz = 1\n".into()),
+            (
+                "[[lights]]",
+                "[[lights]]\nkind = \"point\"\nzzzzzz = 1\n".into(),
+            ),
+            ("[[objects]]", format!("{object}zzzzzz = 1\n")),
+            (
+                "an object's transform",
+                format!("{object}transform = {{ zzzzzz = 1 }}\n"),
+            ),
+            (
+                "an object's material",
+                format!("{object}material = {{ zzzzzz = 1 }}\n"),
+            ),
+        ];
+        assert_eq!(cases.len(), TABLES.len());
+        for (table, text) in cases {
+            let e = parse_scene(&text, Path::new("t.toml")).unwrap_err();
+            let expected = format!("unknown key `zzzzzz` in {table} (valid keys: ");
+            assert!(e.message.starts_with(&expected), "{table}: {e}");
+        }
+    }
+
+    #[test]
+    fn hints_for_values_and_keys() {
+        let text = "[filter]\nkind = \"tnt\"\n[[objects]]\nmesh = \"builtin:cube\"\n";
+        let e = parse_scene(text, Path::new("t.toml")).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.toml:[filter] kind: unknown value \"tnt\", expected one of \"box\", \"tent\", \
+             \"center\"; did you mean \"tent\"?"
+        );
+        let text = "[[objects]]\nmesh = \"builtin:teapot\"\nsubdivison = 4\n";
+        let e = parse_scene(text, Path::new("scene.toml")).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "scene.toml:line 3, column 1: unknown key `subdivison` in [[objects]]; did you \
+             mean `subdivisions`?"
+        );
+    }
+}
