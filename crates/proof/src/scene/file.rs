@@ -11,7 +11,7 @@ use glam::{EulerRot, Mat4, Quat, Vec3};
 use serde::Deserialize;
 
 use super::model::*;
-use super::{builtin, load, Mesh, MeshPart, SceneError};
+use super::{builtin, hint, load, Mesh, MeshPart, SceneError};
 
 /// The scene `proof render` draws when given none: the built-in teapot.
 pub const DEFAULT_SCENE_TOML: &str = include_str!("../../../../scenes/teapot.toml");
@@ -56,15 +56,15 @@ pub fn default_scene() -> Scene {
 }
 
 fn read_text(path: &Path) -> Result<String, SceneError> {
-    if path.is_dir() {
-        return Err(SceneError::new(path, "is a directory, not a scene file"));
-    }
-    let bytes =
-        std::fs::read(path).map_err(|e| SceneError::new(path, format!("cannot read: {e}")))?;
+    let bytes = load::read_regular_file(path, u64::MAX).map_err(|m| SceneError::new(path, m))?;
     String::from_utf8(bytes).map_err(|e| {
-        SceneError::new(
+        let bytes = e.as_bytes();
+        let offset = e.utf8_error().valid_up_to();
+        let line = bytes[..offset].iter().filter(|&&b| b == b'\n').count() + 1;
+        SceneError::at(
             path,
-            format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+            format!("line {line}"),
+            format!("not UTF-8 text (byte {offset}): binary data, not a TOML scene"),
         )
     })
 }
@@ -73,7 +73,7 @@ fn read_text(path: &Path) -> Result<String, SceneError> {
 pub fn parse_scene(text: &str, path: &Path) -> Result<Scene, SceneError> {
     let raw: RawScene = toml::from_str(text).map_err(|e| {
         let place = e.span().map(|span| line_column(text, span.start));
-        let message = e.message().to_string();
+        let message = toml_message(e.message());
         match place {
             Some(place) => SceneError::at(path, place, message),
             None => SceneError::new(path, message),
@@ -140,8 +140,9 @@ fn finish_scene(
         .iter()
         .all(|m| m.mesh.triangles.is_empty() && m.mesh.lines.is_empty())
     {
-        return Err(SceneError::new(
+        return Err(SceneError::at(
             path,
+            "[[objects]]",
             "the scene has no triangles or lines to draw",
         ));
     }
@@ -273,6 +274,20 @@ fn models_from_parts(
             }
         })
         .collect()
+}
+
+/// The TOML parser's message, made to say what the scene format means: unknown keys with
+/// their table and the nearest valid key ([`hint::unknown_key_message`]), and the
+/// untagged colour and scale forms by what they accept.
+fn toml_message(message: &str) -> String {
+    let message = hint::unknown_key_message(message);
+    if message.contains("untagged enum RawColour") {
+        "expected a number (grey) or [r, g, b]".to_string()
+    } else if message.contains("untagged enum RawScale") {
+        "expected a number (uniform scale) or [x, y, z]".to_string()
+    } else {
+        message
+    }
 }
 
 fn line_column(text: &str, offset: usize) -> String {
@@ -451,14 +466,8 @@ impl Checker<'_> {
             .find(|(name, _)| *name == value)
             .map(|&(_, v)| v)
             .ok_or_else(|| {
-                let names: Vec<_> = options.iter().map(|(n, _)| format!("\"{n}\"")).collect();
-                self.err(
-                    key,
-                    format!(
-                        "unknown value \"{value}\", expected one of {}",
-                        names.join(", ")
-                    ),
-                )
+                let names: Vec<&str> = options.iter().map(|&(n, _)| n).collect();
+                self.err(key, unknown_value(value, &names))
             })
     }
 
@@ -593,7 +602,7 @@ impl Checker<'_> {
             }
             other => Err(self.err(
                 &key("kind"),
-                format!("unknown value \"{other}\", expected \"directional\" or \"point\""),
+                unknown_value(other, &["directional", "point"]),
             )),
         }
     }
@@ -603,21 +612,39 @@ impl Checker<'_> {
         let projection = match projection {
             "perspective" => {
                 if raw.height.is_some() {
-                    return Err(self.err("[camera] height", "only an orthographic camera has `height`; use `fov_y_deg`"));
+                    return Err(self.err(
+                        "[camera] height",
+                        "only an orthographic camera has `height`; use `fov_y_deg`",
+                    ));
                 }
-                let fov = raw.fov_y_deg.map(|f| self.scalar("[camera] fov_y_deg", f, 1e-3, 179.0)).transpose()?;
-                Projection::Perspective { fov_y_deg: fov.unwrap_or(35.0) }
+                let fov = raw
+                    .fov_y_deg
+                    .map(|f| self.scalar("[camera] fov_y_deg", f, 1e-3, 179.0))
+                    .transpose()?;
+                Projection::Perspective {
+                    fov_y_deg: fov.unwrap_or(35.0),
+                }
             }
             "orthographic" => {
                 if raw.fov_y_deg.is_some() {
-                    return Err(self.err("[camera] fov_y_deg", "an orthographic camera has `height`, not `fov_y_deg`"));
+                    return Err(self.err(
+                        "[camera] fov_y_deg",
+                        "an orthographic camera has `height`, not `fov_y_deg`",
+                    ));
                 }
-                let h = raw.height.ok_or_else(|| self.err("[camera] height", "missing (visible height in world units)"))?;
-                Projection::Orthographic { height: self.scalar("[camera] height", h, 1e-30, 1e30)? }
+                let h = raw.height.ok_or_else(|| {
+                    self.err("[camera] height", "missing (visible height in world units)")
+                })?;
+                Projection::Orthographic {
+                    height: self.scalar("[camera] height", h, 1e-30, 1e30)?,
+                }
             }
             "pixels" => Projection::Pixels,
             other => {
-                return Err(self.err("[camera] projection", format!("unknown value \"{other}\", expected one of \"perspective\", \"orthographic\", \"pixels\"")))
+                return Err(self.err(
+                    "[camera] projection",
+                    unknown_value(other, &["perspective", "orthographic", "pixels"]),
+                ))
             }
         };
         let up = raw
@@ -738,7 +765,10 @@ impl Checker<'_> {
                         "only built-in meshes take `subdivisions`",
                     ));
                 }
-                parts = load::load_mesh_file(&resolve(base, mesh))?;
+                // The scene and its key come first, then the mesh file's own error (which
+                // names that file and its line or element).
+                parts = load::load_mesh_file(&resolve(base, mesh))
+                    .map_err(|e| self.err(&key("mesh"), e.to_string()))?;
             }
         } else {
             if subdivisions.is_some() {
@@ -829,11 +859,85 @@ impl Checker<'_> {
     }
 }
 
+/// `unknown value "X", expected one of "a", "b"; did you mean "a"?` (the hint when a valid
+/// value is near, [`hint::nearest`]).
+fn unknown_value(value: &str, valid: &[&str]) -> String {
+    let names: Vec<String> = valid.iter().map(|n| format!("\"{n}\"")).collect();
+    let expected = match names.as_slice() {
+        [a, b] => format!("{a} or {b}"),
+        _ => format!("one of {}", names.join(", ")),
+    };
+    format!(
+        "unknown value \"{value}\", expected {expected}{}",
+        hint::suggestion(value, valid.iter().copied(), "\"")
+    )
+}
+
 fn resolve(base: &Path, mesh: &str) -> PathBuf {
     let p = Path::new(mesh);
     if p.is_absolute() {
         p.to_path_buf()
     } else {
         base.join(p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::parse_scene;
+    use crate::scene::hint::TABLES;
+
+    /// The hint's table of keys must match the raw structs' fields: an unknown key in every
+    /// table is placed in that table (a table that fell out of sync would say "this table").
+    #[test]
+    fn every_table_names_itself_in_unknown_key_errors() {
+        let object = "[[objects]]\nmesh = \"builtin:cube\"\n";
+        let cases = [
+            ("the top level", "zzzzzz = 1\n".to_string()),
+            ("[image]", "[image]\nzzzzzz = 1\n".into()),
+            ("[camera]", "[camera]\nzzzzzz = 1\n".into()),
+            ("[shading]", "[shading]\nzzzzzz = 1\n".into()),
+            ("[filter]", "[filter]\nzzzzzz = 1\n".into()),
+            ("[opp]", "[opp]\nzzzzzz = 1\n".into()),
+            (
+                "[[lights]]",
+                "[[lights]]\nkind = \"point\"\nzzzzzz = 1\n".into(),
+            ),
+            ("[[objects]]", format!("{object}zzzzzz = 1\n")),
+            (
+                "an object's transform",
+                format!("{object}transform = {{ zzzzzz = 1 }}\n"),
+            ),
+            (
+                "an object's material",
+                format!("{object}material = {{ zzzzzz = 1 }}\n"),
+            ),
+        ];
+        assert_eq!(cases.len(), TABLES.len());
+        for (table, text) in cases {
+            let e = parse_scene(&text, Path::new("t.toml")).unwrap_err();
+            let expected = format!("unknown key `zzzzzz` in {table} (valid keys: ");
+            assert!(e.message.starts_with(&expected), "{table}: {e}");
+        }
+    }
+
+    #[test]
+    fn hints_for_values_and_keys() {
+        let text = "[filter]\nkind = \"tnt\"\n[[objects]]\nmesh = \"builtin:cube\"\n";
+        let e = parse_scene(text, Path::new("t.toml")).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.toml:[filter] kind: unknown value \"tnt\", expected one of \"box\", \"tent\", \
+             \"center\"; did you mean \"tent\"?"
+        );
+        let text = "[[objects]]\nmesh = \"builtin:teapot\"\nsubdivison = 4\n";
+        let e = parse_scene(text, Path::new("scene.toml")).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "scene.toml:line 3, column 1: unknown key `subdivison` in [[objects]]; did you \
+             mean `subdivisions`?"
+        );
     }
 }
