@@ -241,13 +241,19 @@ proptest! {
                 for b in 0..8 {
                     for a in 0..8 {
                         let (x, y) = (i as f64 + (a as f64 + 0.5) / 8.0, j as f64 + (b as f64 + 0.5) / 8.0);
+                        // Signed distances from the edges, in pixels. The geometry
+                        // processor snaps through the camera transform, so at a rounding
+                        // tie a vertex may land one grid step from `snap`'s: only points
+                        // farther than that from every edge are decided here.
                         let e: Vec<f64> = (0..3).map(|k| {
                             let (p0, p1) = (p[k], p[(k + 1) % 3]);
-                            ((p1.0 - p0.0) * (y - p0.1) - (p1.1 - p0.1) * (x - p0.0)) * area.signum()
+                            let length = (p1.0 - p0.0).hypot(p1.1 - p0.1).max(1e-12);
+                            ((p1.0 - p0.0) * (y - p0.1) - (p1.1 - p0.1) * (x - p0.0)) * area.signum() / length
                         }).collect();
-                        if e.iter().all(|&v| v > 1e-9) {
+                        let margin = 1.5 / 256.0;
+                        if e.iter().all(|&v| v > margin) {
                             prop_assert!(mask.contains(a, b));
-                        } else if e.iter().any(|&v| v < -1e-9) {
+                        } else if e.iter().any(|&v| v < -margin) {
                             prop_assert!(!mask.contains(a, b));
                         }
                     }
