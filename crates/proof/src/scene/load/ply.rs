@@ -524,6 +524,33 @@ mod tests {
     }
 
     #[test]
+    fn huge_counts_are_checked_against_the_payload() {
+        let dir = TempDir::new();
+        // An element with no properties takes no bytes: four billion of them are nothing
+        // to read (and were once four billion iterations).
+        let mut empty_element = binary_ply(false, &[&[0, 1, 2]]);
+        let at = empty_element
+            .windows(12)
+            .position(|w| w == b"element face")
+            .unwrap();
+        empty_element.splice(at..at, b"element nothing 4000000000\n".iter().copied());
+        let parts = load_ok(&dir.write("nothing.ply", empty_element));
+        assert_eq!(parts[0].mesh.triangles, [[0, 1, 2]]);
+        // 2^31 faces of at least one byte each in a file of a few hundred bytes.
+        let mut huge = binary_ply(false, &[&[0, 1, 2]]);
+        let at = huge
+            .windows(14)
+            .position(|w| w == b"element face 1")
+            .unwrap();
+        huge.splice(at + 13..at + 14, b"2147483648".iter().copied());
+        load_err(
+            &dir.write("huge.ply", huge),
+            Some("header, element face"),
+            "declares 2147483648 `face` elements (at least 1 bytes each)",
+        );
+    }
+
+    #[test]
     fn bad_headers_are_refused() {
         let dir = TempDir::new();
         let head = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n";
