@@ -3,14 +3,13 @@
 
 mod common;
 
-use common::Lcg;
+use common::{assert_good_natured_at, cover_counts, Lcg};
 
 use std::path::Path;
 
 use proof::filter::mask::object_mask;
 use proof::geometry::{geometry_processor, FrameSetup};
-use proof::opp::coverage::classify;
-use proof::opp::{distances_at, Coverage, SubpixelMask};
+use proof::opp::{distances_at, Coverage};
 use proof::scene::{parse_scene, ClassifierKind};
 use proptest::prelude::*;
 
@@ -77,24 +76,6 @@ fn jittered_grid(n: usize, cell: f64, x0: f64, seed: u64) -> Vec<[[f64; 3]; 3]> 
     tris
 }
 
-/// How many objects cover each subpixel centre of each pixel: `counts[pixel][bit]`.
-fn cover_counts(setup: &FrameSetup) -> Vec<[u8; 64]> {
-    let (w, h) = (setup.width as i32, setup.height as i32);
-    let mut counts = vec![[0u8; 64]; (w * h) as usize];
-    for object in &setup.objects {
-        let r = object.pixels.intersect(&setup.screen());
-        for j in r.y0..r.y1 {
-            for i in r.x0..r.x1 {
-                let mask = object_mask(object, &distances_at(object, i, j));
-                for (bit, count) in counts[(j * w + i) as usize].iter_mut().enumerate() {
-                    *count += (mask.0 >> bit & 1) as u8;
-                }
-            }
-        }
-    }
-    counts
-}
-
 #[test]
 fn jittered_grid_covers_every_subpixel_centre_exactly_once() {
     for seed in 1..=6 {
@@ -155,23 +136,10 @@ fn check_good_natured(setup: &FrameSetup) -> (u64, u64) {
         let r = object.pixels;
         for j in r.y0 - 1..r.y1 + 1 {
             for i in r.x0 - 1..r.x1 + 1 {
-                let d = distances_at(object, i, j);
-                let exact = Coverage::of_mask(object_mask(object, &d));
-                for kind in ClassifierKind::ALL {
-                    let class = classify(kind, object, i, j, &d);
-                    // Outside the bounding box the OPs are never asked; classifiers that
-                    // ignore the box may say Partial there, but never miss coverage.
-                    let mask: SubpixelMask = object_mask(object, &d);
-                    assert!(
-                        class != Coverage::None || mask.is_empty(),
-                        "{kind:?} says None at ({i}, {j}) but the mask is\n{}",
-                        mask.picture()
-                    );
-                    assert!(
-                        class != Coverage::Full || mask.is_full(),
-                        "{kind:?} says Full at ({i}, {j}) but the mask is\n{}",
-                        mask.picture()
-                    );
+                let (exact, classes) = assert_good_natured_at(object, i, j);
+                // Outside the bounding box the OPs are never asked; classifiers that
+                // ignore the box may say Partial there, but never miss coverage.
+                for (kind, class) in ClassifierKind::ALL.into_iter().zip(classes) {
                     if kind == ClassifierKind::Exact {
                         assert_eq!(class, exact);
                     }

@@ -12,13 +12,12 @@ mod common;
 
 use std::path::Path;
 
-use common::Lcg;
+use common::{assert_good_natured_at, cover_counts, Lcg};
 use glam::{DMat4, DVec4, Mat4, Vec3};
 use proof::filter::mask::object_mask;
 use proof::geometry::{camera, geometry_processor, FrameSetup, GeometryStats};
-use proof::opp::coverage::classify;
 use proof::opp::fixed::{MAX_COORD, PIXEL};
-use proof::opp::{distances_at, Coverage, ObjectSetup, PrimitiveKind};
+use proof::opp::{distances_at, ObjectSetup, PrimitiveKind};
 use proof::render::{opp_lists, pixel_list, Renderer};
 use proof::scene::{
     parse_scene, ClassifierKind, FilterKind, Light, Material, Mesh, Model, Scene, ShadingModel,
@@ -108,21 +107,7 @@ fn check_good_natured(setup: &FrameSetup, object: &ObjectSetup) {
     let s = setup.screen();
     for j in (r.y0 - 1).max(s.y0)..(r.y1 + 1).min(s.y1) {
         for i in (r.x0 - 1).max(s.x0)..(r.x1 + 1).min(s.x1) {
-            let d = distances_at(object, i, j);
-            let mask = object_mask(object, &d);
-            for kind in ClassifierKind::ALL {
-                let class = classify(kind, object, i, j, &d);
-                assert!(
-                    class != Coverage::None || mask.is_empty(),
-                    "{kind:?} says None at ({i}, {j}) but the mask is\n{}",
-                    mask.picture()
-                );
-                assert!(
-                    class != Coverage::Full || mask.is_full(),
-                    "{kind:?} says Full at ({i}, {j}) but the mask is\n{}",
-                    mask.picture()
-                );
-            }
+            assert_good_natured_at(object, i, j);
         }
     }
 }
@@ -327,24 +312,6 @@ fn axis(span: f64, n: usize, huge: f64) -> Vec<f64> {
     v.extend((0..=n).map(|k| -span + 2.0 * span * k as f64 / n as f64));
     v.push(huge);
     v
-}
-
-/// How many objects claim each subpixel centre of the screen: `counts[pixel][bit]`.
-fn cover_counts(setup: &FrameSetup) -> Vec<[u8; 64]> {
-    let w = setup.width as i32;
-    let mut counts = vec![[0u8; 64]; (setup.width * setup.height) as usize];
-    for object in &setup.objects {
-        let r = object.pixels.intersect(&setup.screen());
-        for j in r.y0..r.y1 {
-            for i in r.x0..r.x1 {
-                let mask = object_mask(object, &distances_at(object, i, j));
-                for (bit, count) in counts[(j * w + i) as usize].iter_mut().enumerate() {
-                    *count += (mask.0 >> bit & 1) as u8;
-                }
-            }
-        }
-    }
-    counts
 }
 
 /// Subpixel centres `(x, y)` in pixels, with their pixel and bit.

@@ -13,17 +13,14 @@
 
 mod common;
 
-use common::Lcg;
+use common::{assert_good_natured_at, Lcg};
 
 use std::path::Path;
 
 use glam::Vec3;
-use proof::filter::mask::object_mask;
 use proof::frame::FrameBuffer;
 use proof::geometry::geometry_processor;
 use proof::opp::classifier_stats::classifier_stats;
-use proof::opp::coverage::classify;
-use proof::opp::{distances_at, Coverage};
 use proof::render::{frame_from_lists, pixel_list, Renderer};
 use proof::scene::{parse_scene, ClassifierKind, Scene, ShadingModel};
 
@@ -388,21 +385,7 @@ fn every_classifier_is_good_natured_on_random_vectors() {
         let r = object.pixels;
         for j in r.y0..r.y1 {
             for i in r.x0..r.x1 {
-                let d = distances_at(object, i, j);
-                let mask = object_mask(object, &d);
-                for kind in ClassifierKind::ALL {
-                    let class = classify(kind, object, i, j, &d);
-                    assert!(
-                        class != Coverage::None || mask.is_empty(),
-                        "{kind:?} None at ({i}, {j}):\n{}",
-                        mask.picture()
-                    );
-                    assert!(
-                        class != Coverage::Full || mask.is_full(),
-                        "{kind:?} Full at ({i}, {j}):\n{}",
-                        mask.picture()
-                    );
-                }
+                assert_good_natured_at(object, i, j);
                 pixels += 1;
             }
         }
