@@ -49,7 +49,7 @@ proptest! {
     /// Under the paper's rule, the capped list of every pixel is the exact list cut to its
     /// first `cap` entries, however often it was cut while it was gathered.
     #[test]
-    fn a_capped_list_is_the_exact_list_cut_short(seed in any::<u64>(), cap in 1usize..6) {
+    fn a_capped_list_is_the_exact_list_cut_short(seed in any::<u64>(), cap in 0usize..6) {
         let setup = geometry_processor(&deep_scene(40, 12, seed, false));
         for j in 0..12 {
             for i in 0..12 {

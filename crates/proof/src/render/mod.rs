@@ -390,14 +390,14 @@ impl PixelList {
             self.dropped += keep_closest(&mut self.entries, cap) as u64;
         } else {
             let cut_off = keep_closest(&mut self.entries, cap);
-            if cut_off > 0 {
+            self.dropped += cut_off as u64;
+            if cut_off > 0 && cap > 0 {
                 // `keep_closest` leaves the farthest kept entry last.
                 let last = self.entries[cap - 1];
                 let limit = (last.depth, last.object.0);
                 if behind(self.bound, limit) {
                     self.bound = limit;
                 }
-                self.dropped += cut_off as u64;
             }
         }
     }
