@@ -14,6 +14,16 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
+/// Runs `proof ARGS -o DIR/out.png`, expecting a refusal: exit 1 and no PNG. Returns stderr.
+fn refused(name: &str, args: &[&str]) -> String {
+    let png = temp_dir(name).join("out.png");
+    let out = proof().args(args).arg("-o").arg(&png).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(!png.exists());
+    stderr
+}
+
 /// 3000 full-screen transparent squares: exact lists would hold 3000 entries per pixel,
 /// about 190 MiB per tile in flight; under a 24 MiB budget the process stays below it.
 #[test]
@@ -57,49 +67,37 @@ fn deep_transparency_stays_within_the_budget() {
 
 #[test]
 fn a_scene_too_big_for_the_budget_is_refused_before_any_work() {
-    let dir = temp_dir("refused");
-    let png = dir.join("slivers.png");
-    let out = proof()
-        .args([
-            "render",
-            "stress:slivers:200000",
-            "--memory-budget",
-            "16",
-            "-o",
-        ])
-        .arg(&png)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    let stderr = refused(
+        "refused",
+        &["render", "stress:slivers:200000", "--memory-budget", "16"],
+    );
     assert!(
         stderr.contains("stress:slivers:200000: the scene needs about")
             && stderr.contains("over the memory budget of 16 MiB"),
         "{stderr}"
     );
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
-    assert!(!png.exists());
 }
 
 /// The simulator keeps the whole frame's lists: a frame whose lists exceed the budget is
 /// refused before it is simulated.
 #[test]
 fn the_simulator_refuses_lists_beyond_the_budget() {
-    let dir = temp_dir("simulate");
-    let png = dir.join("sim.png");
-    let out = proof()
-        .args(["simulate", "stress:layers:400", "--size", "32x32"])
-        .args(["--memory-budget", "1", "-o"])
-        .arg(&png)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    let stderr = refused(
+        "simulate",
+        &[
+            "simulate",
+            "stress:layers:400",
+            "--size",
+            "32x32",
+            "--memory-budget",
+            "1",
+        ],
+    );
     assert!(
         // 400 layers at 1024 pixels, and a second entry per layer along the diagonal.
         stderr.contains("the simulator keeps all 422400 list entries of the frame")
             && stderr.contains("over the memory budget of 1 MiB"),
         "{stderr}"
     );
-    assert!(!png.exists());
 }

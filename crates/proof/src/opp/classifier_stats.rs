@@ -116,47 +116,48 @@ pub fn classifier_stats_for(setup: &FrameSetup, kinds: &[ClassifierKind]) -> Vec
 /// — so memory is two words per pixel, however deep the scene.
 pub fn list_lengths(setup: &FrameSetup, kind: ClassifierKind) -> Vec<u32> {
     let pixels = setup.width as usize * setup.height as usize;
-    // The outputs on a list: those not `None`.
-    let entries = |mut f: Box<dyn FnMut(&Candidate) + '_>| {
-        classify_all(setup, &[kind], |_, class, _, c| {
-            if class != Coverage::None {
-                f(c)
-            }
-        })
-    };
     let mut length = vec![0u32; pixels];
     if setup.intersection_aa {
         // Per pixel, the nearest opaque `Full` entry's farthest depth over the pixel; an
         // entry counts unless it is behind that plane at every subpixel.
         let mut far = vec![f32::INFINITY; pixels];
-        entries(Box::new(|c| {
+        list_candidates(setup, kind, &mut |c| {
             if c.cuts {
                 let slot = &mut far[c.pixel as usize];
                 *slot = slot.min(c.depth + c.reach);
             }
-        }));
-        entries(Box::new(|c| {
+        });
+        list_candidates(setup, kind, &mut |c| {
             if !behind_everywhere(c.depth, c.reach, far[c.pixel as usize]) {
                 length[c.pixel as usize] += 1;
             }
-        }));
+        });
     } else {
         // The paper's rule: the entries up to and including the closest (by depth, then
         // object id, as the comparator orders) opaque `Full` one.
         let mut cut = vec![(f32::INFINITY, u32::MAX); pixels];
-        entries(Box::new(|c| {
+        list_candidates(setup, kind, &mut |c| {
             let slot = &mut cut[c.pixel as usize];
             if c.cuts && before_or_at((c.depth, c.object), *slot) {
                 *slot = (c.depth, c.object);
             }
-        }));
-        entries(Box::new(|c| {
+        });
+        list_candidates(setup, kind, &mut |c| {
             if before_or_at((c.depth, c.object), cut[c.pixel as usize]) {
                 length[c.pixel as usize] += 1;
             }
-        }));
+        });
     }
     length
+}
+
+/// The OP outputs of one classifier that go on a list (those not `None`).
+fn list_candidates(setup: &FrameSetup, kind: ClassifierKind, f: &mut dyn FnMut(&Candidate)) {
+    classify_all(setup, &[kind], |_, class, _, c| {
+        if class != Coverage::None {
+            f(c)
+        }
+    });
 }
 
 /// Asks every object about every pixel of its bounding box, under every classifier:

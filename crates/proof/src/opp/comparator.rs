@@ -6,12 +6,14 @@
 //! the order of insertion; [`insert`] and [`build_list`] both produce it, and the cycle-level
 //! simulator's stream comparator uses [`precedes`] and [`cuts_list`] to produce it in time.
 //! With intersection anti-aliasing (beyond the paper) the rule keeps more: see
-//! [`build_list_subpixel`].
+//! [`build_list_subpixel`]. A [`PixelList`] gathers one pixel's list entry by entry, with the
+//! comparator's early cut and, under a memory budget, a cap on its length.
 
 use std::cmp::Ordering;
 
 use super::coverage::Coverage;
 use super::primitive::{ObjectSetup, MAX_EDGES};
+use super::{emit_entry, entry_depth};
 use crate::geometry::FrameSetup;
 
 /// Numbers the objects (primitives) of one frame; also the index of its LUT entries.
@@ -149,4 +151,151 @@ pub fn apply_list_rule(setup: &FrameSetup, entries: &mut Vec<Entry>) {
     } else {
         build_list(entries, |o| setup.luts.is_opaque(o));
     }
+}
+
+/// One pixel's list while it is gathered, with what its comparator knows beyond it.
+#[derive(Clone, Debug)]
+pub struct PixelList {
+    pub entries: Vec<Entry>,
+    /// The comparator's early cut: the closest opaque `Full` entry so far, as (depth, id) —
+    /// or, with intersection anti-aliasing, as (its farthest depth over the pixel, id).
+    cut: (f32, u32),
+    /// Under the paper's rule: an entry behind this (depth, id) cannot be on the list. It
+    /// is the cut, or, once the list has been cut to its cap, the farthest entry kept if
+    /// that is closer.
+    bound: (f32, u32),
+    /// Entries dropped for the cap.
+    pub dropped: u64,
+}
+
+impl Default for PixelList {
+    fn default() -> PixelList {
+        PixelList {
+            entries: Vec::new(),
+            cut: (f32::INFINITY, u32::MAX),
+            bound: (f32::INFINITY, u32::MAX),
+            dropped: 0,
+        }
+    }
+}
+
+impl PixelList {
+    /// Empties the list for the next tile, keeping its allocation.
+    pub fn clear(&mut self) {
+        self.entries.clear();
+        self.cut = (f32::INFINITY, u32::MAX);
+        self.bound = self.cut;
+        self.dropped = 0;
+    }
+
+    /// Cuts the list to its `cap` closest entries. Under the paper's rule the entries
+    /// behind the cut are left for [`PixelList::finish`] (they are never among the closest
+    /// kept once the cut entry is); under the per-subpixel rule those behind the closest
+    /// cut at every subpixel are removed first.
+    #[cold]
+    fn bound_to(&mut self, setup: &FrameSetup, cap: usize) {
+        if setup.intersection_aa {
+            retain_in_front(setup, self.cut.0, &mut self.entries);
+            self.dropped += keep_closest(&mut self.entries, cap) as u64;
+        } else {
+            let cut_off = keep_closest(&mut self.entries, cap);
+            self.dropped += cut_off as u64;
+            if cut_off > 0 && cap > 0 {
+                // `keep_closest` leaves the farthest kept entry last.
+                let last = self.entries[cap - 1];
+                let limit = (last.depth, last.object.0);
+                if behind(self.bound, limit) {
+                    self.bound = limit;
+                }
+            }
+        }
+    }
+
+    /// The list rule on the gathered list, then the cap.
+    pub fn finish(&mut self, setup: &FrameSetup, cap: usize) {
+        if setup.intersection_aa && self.dropped > 0 {
+            // The cut entry itself may have been dropped: the rule alone would not see it.
+            retain_in_front(setup, self.cut.0, &mut self.entries);
+        }
+        apply_list_rule(setup, &mut self.entries);
+        if self.entries.len() > cap {
+            self.dropped += (self.entries.len() - cap) as u64;
+            self.entries.truncate(cap);
+        }
+    }
+}
+
+/// An object offering its entry to a pixel's list, with what the comparator needs of it.
+pub struct Offer<'a> {
+    pub id: u32,
+    pub object: &'a ObjectSetup,
+    pub coverage: Coverage,
+    pub opaque: bool,
+    /// The object's [`depth_reach`], with intersection anti-aliasing.
+    pub reach: Option<f32>,
+}
+
+impl Offer<'_> {
+    /// Adds the entry to the list of pixel `(i, j)` (centre distances `d`) unless the
+    /// early cut or the cap rules it out (counting it as dropped if it is the cap); cuts
+    /// the list to `cap` when it reaches `2·cap`.
+    #[inline(always)]
+    pub fn gather(
+        &self,
+        setup: &FrameSetup,
+        cap: usize,
+        list: &mut PixelList,
+        i: i32,
+        j: i32,
+        d: &[i64; MAX_EDGES],
+    ) {
+        // The comparator's early cut looks at the depth alone: interpolate the rest only
+        // for entries that stay. What `cuts_list` decides: opaque and covering the pixel.
+        let depth = entry_depth(self.object, i, j);
+        let cuts = self.opaque && self.coverage == Coverage::Full;
+        match self.reach {
+            None => {
+                let key = (depth, self.id);
+                if behind(key, list.bound) {
+                    if !behind(key, list.cut) {
+                        list.dropped += 1;
+                    }
+                    return;
+                }
+                if cuts {
+                    // Not behind the bound, so in front of the cut and the limit.
+                    list.cut = key;
+                    list.bound = key;
+                }
+            }
+            Some(reach) => {
+                if behind_everywhere(depth, reach, list.cut.0) {
+                    return;
+                }
+                if cuts && depth + reach < list.cut.0 {
+                    list.cut = (depth + reach, self.id);
+                }
+            }
+        }
+        let entry = emit_entry(ObjectId(self.id), self.object, self.coverage, i, j, d);
+        list.entries.push(entry);
+        if list.entries.len() >= cap.saturating_mul(2) {
+            list.bound_to(setup, cap);
+        }
+    }
+}
+
+/// Removes the entries that lie behind `far` (an opaque `Full` entry's farthest depth over
+/// the pixel) at every subpixel.
+fn retain_in_front(setup: &FrameSetup, far: f32, list: &mut Vec<Entry>) {
+    list.retain(|e| {
+        let reach = depth_reach(&setup.objects[e.object.0 as usize]);
+        !behind_everywhere(e.depth, reach, far)
+    });
+}
+
+/// Whether `key` comes after `cut` in the comparator's order (depth, then id).
+#[inline]
+fn behind(key: (f32, u32), cut: (f32, u32)) -> bool {
+    key.0.total_cmp(&cut.0).then(key.1.cmp(&cut.1)).is_gt()
 }

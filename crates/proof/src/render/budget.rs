@@ -121,7 +121,8 @@ pub fn plan(budget: u64, setup: &FrameSetup, workers: usize, bin_entries: u64) -
     // A quarter of what is left for the bins, the rest for the tiles' buffers.
     let bin_budget = (left / 4).max(1);
     let bin_bytes = bin_entries * size_of::<u32>() as u64;
-    let tile_count = tile_count(setup) as u64;
+    let (columns, rows) = super::tile_grid(setup);
+    let tile_count = (columns * rows) as u64;
     let passes = bin_bytes.div_ceil(bin_budget).clamp(1, tile_count.max(1));
     let tiles_budget = left - left / 4;
     let per_worker = tiles_budget / workers.max(1) as u64;
@@ -134,12 +135,6 @@ pub fn plan(budget: u64, setup: &FrameSetup, workers: usize, bin_entries: u64) -
         passes: passes as usize,
         over_budget,
     }
-}
-
-fn tile_count(setup: &FrameSetup) -> usize {
-    let columns = (setup.width as i32 + TILE - 1) / TILE;
-    let rows = (setup.height as i32 + TILE - 1) / TILE;
-    (columns * rows) as usize
 }
 
 /// Mebibytes, for messages.

@@ -32,12 +32,11 @@ use rayon::prelude::*;
 use crate::filter::{box_filter, needs_neighbours, visible_entries, Fragment, Resolver, TentGrid};
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor, FrameSetup};
-use crate::opp::comparator::{apply_list_rule, behind_everywhere, depth_reach, keep_closest};
+use crate::opp::comparator::{apply_list_rule, depth_reach, Offer, PixelList};
 use crate::opp::coverage::classify;
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::{
-    distances_at, emit_entry, entry_depth, object_processor, step_right, Coverage, Entry, ObjectId,
-    PixelRect, SubpixelMask,
+    distances_at, object_processor, step_right, Coverage, Entry, ObjectId, PixelRect, SubpixelMask,
 };
 use crate::opp::{ObjectSetup, MAX_EDGES};
 use crate::scene::{ClassifierKind, Scene};
@@ -344,147 +343,6 @@ fn tile_lists(
     }
 }
 
-/// One pixel's list while it is gathered, with what its comparator knows beyond it.
-#[derive(Clone, Debug)]
-struct PixelList {
-    entries: Vec<Entry>,
-    /// The comparator's early cut: the closest opaque `Full` entry so far, as (depth, id) —
-    /// or, with intersection anti-aliasing, as (its farthest depth over the pixel, id).
-    cut: (f32, u32),
-    /// Under the paper's rule: an entry behind this (depth, id) cannot be on the list. It
-    /// is the cut, or, once the list has been cut to its cap, the farthest entry kept if
-    /// that is closer.
-    bound: (f32, u32),
-    /// Entries dropped for the cap.
-    dropped: u64,
-}
-
-impl Default for PixelList {
-    fn default() -> PixelList {
-        PixelList {
-            entries: Vec::new(),
-            cut: (f32::INFINITY, u32::MAX),
-            bound: (f32::INFINITY, u32::MAX),
-            dropped: 0,
-        }
-    }
-}
-
-impl PixelList {
-    /// Empties the list for the next tile, keeping its allocation.
-    fn clear(&mut self) {
-        self.entries.clear();
-        self.cut = (f32::INFINITY, u32::MAX);
-        self.bound = self.cut;
-        self.dropped = 0;
-    }
-
-    /// Cuts the list to its `cap` closest entries. Under the paper's rule the entries
-    /// behind the cut are left for [`PixelList::finish`] (they are never among the closest
-    /// kept once the cut entry is); under the per-subpixel rule those behind the closest
-    /// cut at every subpixel are removed first.
-    #[cold]
-    fn bound_to(&mut self, setup: &FrameSetup, cap: usize) {
-        if setup.intersection_aa {
-            retain_in_front(setup, self.cut.0, &mut self.entries);
-            self.dropped += keep_closest(&mut self.entries, cap) as u64;
-        } else {
-            let cut_off = keep_closest(&mut self.entries, cap);
-            self.dropped += cut_off as u64;
-            if cut_off > 0 && cap > 0 {
-                // `keep_closest` leaves the farthest kept entry last.
-                let last = self.entries[cap - 1];
-                let limit = (last.depth, last.object.0);
-                if behind(self.bound, limit) {
-                    self.bound = limit;
-                }
-            }
-        }
-    }
-
-    /// The list rule on the gathered list, then the cap.
-    fn finish(&mut self, setup: &FrameSetup, cap: usize) {
-        if setup.intersection_aa && self.dropped > 0 {
-            // The cut entry itself may have been dropped: the rule alone would not see it.
-            retain_in_front(setup, self.cut.0, &mut self.entries);
-        }
-        apply_list_rule(setup, &mut self.entries);
-        if self.entries.len() > cap {
-            self.dropped += (self.entries.len() - cap) as u64;
-            self.entries.truncate(cap);
-        }
-    }
-}
-
-/// An object offering its entry to a pixel's list, with what the comparator needs of it.
-struct Offer<'a> {
-    id: u32,
-    object: &'a ObjectSetup,
-    coverage: Coverage,
-    opaque: bool,
-    /// The object's [`depth_reach`], with intersection anti-aliasing.
-    reach: Option<f32>,
-}
-
-impl Offer<'_> {
-    /// Adds the entry to the list of pixel `(i, j)` (centre distances `d`) unless the
-    /// early cut or the cap rules it out (counting it as dropped if it is the cap); cuts
-    /// the list to `cap` when it reaches `2·cap`.
-    #[inline(always)]
-    fn gather(
-        &self,
-        setup: &FrameSetup,
-        cap: usize,
-        list: &mut PixelList,
-        i: i32,
-        j: i32,
-        d: &[i64; MAX_EDGES],
-    ) {
-        // The comparator's early cut looks at the depth alone: interpolate the rest only
-        // for entries that stay. What `cuts_list` decides: opaque and covering the pixel.
-        let depth = entry_depth(self.object, i, j);
-        let cuts = self.opaque && self.coverage == Coverage::Full;
-        match self.reach {
-            None => {
-                let key = (depth, self.id);
-                if behind(key, list.bound) {
-                    if !behind(key, list.cut) {
-                        list.dropped += 1;
-                    }
-                    return;
-                }
-                if cuts {
-                    // Not behind the bound, so in front of the cut and the limit.
-                    list.cut = key;
-                    list.bound = key;
-                }
-            }
-            Some(reach) => {
-                if behind_everywhere(depth, reach, list.cut.0) {
-                    return;
-                }
-                if cuts && depth + reach < list.cut.0 {
-                    list.cut = (depth + reach, self.id);
-                }
-            }
-        }
-        let entry = emit_entry(ObjectId(self.id), self.object, self.coverage, i, j, d);
-        list.entries.push(entry);
-        if list.entries.len() >= cap.saturating_mul(2) {
-            list.bound_to(setup, cap);
-        }
-    }
-}
-
-/// Removes the entries that lie behind `far` (an opaque `Full` entry's farthest depth over
-/// the pixel) at every subpixel.
-fn retain_in_front(setup: &FrameSetup, far: f32, list: &mut Vec<Entry>) {
-    list.retain(|e| {
-        let reach = depth_reach(&setup.objects[e.object.0 as usize]);
-        !behind_everywhere(e.depth, reach, far)
-    });
-}
-
 /// The object processor pipeline alone, over the whole frame on all threads of the pool it
 /// runs in: every pixel's list (row-major), as the renderer builds it, without a cap (the
 /// whole frame's lists are in memory at once). For benchmarks and tools that study the lists.
@@ -690,11 +548,6 @@ fn row_span(
         }
     }
     (lo as i32, hi as i32)
-}
-
-#[inline]
-fn behind(key: (f32, u32), cut: (f32, u32)) -> bool {
-    key.0.total_cmp(&cut.0).then(key.1.cmp(&cut.1)).is_gt()
 }
 
 /// Shading and filter stages for a whole frame whose lists are given (`lists[j·W + i]`), on
