@@ -22,6 +22,7 @@ use glam::Vec3;
 use super::TILE;
 use crate::geometry::lut::ObjectLut;
 use crate::geometry::FrameSetup;
+use crate::opp::comparator::PixelList;
 use crate::opp::{Entry, ObjectSetup, SubpixelMask};
 use crate::scene::Scene;
 use crate::shade::fast_phong::FastPhongSetup;
@@ -55,11 +56,10 @@ pub struct Plan {
 const BYTES_PER_CAP: usize =
     2 * size_of::<Entry>() + size_of::<(Entry, SubpixelMask)>() + size_of::<Vec3>();
 
-/// Bytes of one pixel's buffers whatever the cap: the list's header, the early-cut keys,
-/// the visibility index, the tent grid's cell and mixed fragments, the tile's output.
-const BYTES_PER_PIXEL: usize = size_of::<Vec<Entry>>()
-    + 2 * size_of::<(f32, u32)>()
-    + size_of::<u32>()
+/// Bytes of one pixel's buffers whatever the cap: the gathered list (its header, the early
+/// cut, the count of dropped entries), the visibility index, the tent grid's cell and mixed
+/// fragments, the tile's output.
+const BYTES_PER_PIXEL: usize = size_of::<PixelList>()
     + size_of::<usize>()
     + size_of::<(Vec3, u32)>()
     + size_of::<[Vec3; 9]>()
