@@ -41,6 +41,18 @@ impl FrameBuffer {
             .collect()
     }
 
+    /// FNV-1a over [`FrameBuffer::bits`], little-endian: a fingerprint of every bit of the
+    /// frame, stable across Rust versions (unlike `DefaultHasher`), for checking that an
+    /// optimisation or a thread count changed nothing.
+    pub fn bits_hash(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in self.bits().iter().flat_map(|w| w.to_le_bytes()) {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        h
+    }
+
     /// 8-bit RGB, row-major.
     pub fn to_rgb8(&self, encoding: Encoding) -> Vec<u8> {
         self.pixels

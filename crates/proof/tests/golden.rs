@@ -13,23 +13,11 @@ fn golden_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
 }
 
-/// FNV-1a over the frame buffer's bits: stable across Rust versions, unlike `DefaultHasher`.
-fn fnv1a(words: &[u32]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for w in words {
-        for b in w.to_le_bytes() {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    h
-}
-
 fn check(name: &str, scene: &Scene) {
     let rendered = Renderer::new(0).render(scene);
     let png = golden_dir().join(format!("{name}.png"));
     let hash_file = golden_dir().join(format!("{name}.bits.txt"));
-    let hash = format!("{:016x}\n", fnv1a(&rendered.frame.bits()));
+    let hash = format!("{:016x}\n", rendered.frame.bits_hash());
     if std::env::var_os("PROOF_BLESS").is_some() {
         rendered
             .frame

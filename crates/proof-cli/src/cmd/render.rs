@@ -58,6 +58,7 @@ pub fn run(args: Args) -> Result<()> {
         // Plus what each coverage classifier would cost on this frame (§4.5): a separate pass.
         let mut json = serde_json::to_value(&rendered.stats)?;
         json["peak_memory_mib"] = serde_json::to_value(common::peak_memory_mib())?;
+        json["frame_hash"] = format!("{:016x}", rendered.frame.bits_hash()).into();
         let setup = proof::geometry::geometry_processor(&scene);
         json["classifiers"] =
             serde_json::to_value(proof::opp::classifier_stats::classifier_stats(&setup))?;
