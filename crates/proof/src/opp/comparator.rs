@@ -44,7 +44,22 @@ pub fn precedes(a: &Entry, b: &Entry) -> bool {
 
 #[inline]
 pub fn order(a: &Entry, b: &Entry) -> Ordering {
-    a.depth.total_cmp(&b.depth).then(a.object.cmp(&b.object))
+    sort_key(a.depth, a.object.0).cmp(&sort_key(b.depth, b.object.0))
+}
+
+/// The comparator's order as one integer, so that comparing keys is comparing (depth, id)
+/// with the depth in `f32::total_cmp` order: the depth's bits ranked (negative values have
+/// their magnitude bits flipped, as `total_cmp` does, and the sign bit flipped turns the
+/// signed order into an unsigned one), then the id.
+#[inline]
+pub fn sort_key(depth: f32, id: u32) -> u64 {
+    let bits = depth.to_bits();
+    let ranked = if bits >> 31 == 1 {
+        !bits
+    } else {
+        bits | 0x8000_0000
+    };
+    (ranked as u64) << 32 | id as u64
 }
 
 /// Does this entry end the list — an opaque object covering the whole pixel?
@@ -213,6 +228,23 @@ impl PixelList {
 
     /// The list rule on the gathered list, then the cap.
     pub fn finish(&mut self, setup: &FrameSetup, cap: usize) {
+        if !setup.intersection_aa && self.dropped == 0 {
+            // Nothing dropped: the bound is the cut, the closest opaque `Full` entry
+            // offered, so the rule's cut is known. The OPs offer no `None` entries, so the
+            // rule is "drop what lies behind the cut, then sort" (keys are unique).
+            let cut = sort_key(self.cut.0, self.cut.1);
+            if self.entries.len() > 1 {
+                self.entries
+                    .retain(|e| sort_key(e.depth, e.object.0) <= cut);
+                self.entries
+                    .sort_unstable_by_key(|e| sort_key(e.depth, e.object.0));
+            }
+            if self.entries.len() > cap {
+                self.dropped += (self.entries.len() - cap) as u64;
+                self.entries.truncate(cap);
+            }
+            return;
+        }
         if setup.intersection_aa && self.dropped > 0 {
             // The cut entry itself may have been dropped: the rule alone would not see it.
             retain_in_front(setup, self.cut.0, &mut self.entries);
@@ -297,5 +329,43 @@ fn retain_in_front(setup: &FrameSetup, far: f32, list: &mut Vec<Entry>) {
 /// Whether `key` comes after `cut` in the comparator's order (depth, then id).
 #[inline]
 fn behind(key: (f32, u32), cut: (f32, u32)) -> bool {
-    key.0.total_cmp(&cut.0).then(key.1.cmp(&cut.1)).is_gt()
+    sort_key(key.0, key.1) > sort_key(cut.0, cut.1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `sort_key` orders as `total_cmp` on the depth, then the id, on the awkward values too.
+    #[test]
+    fn sort_key_is_the_comparators_order() {
+        let depths = [
+            f32::NEG_INFINITY,
+            -1.0,
+            -f32::MIN_POSITIVE,
+            -1e-45,
+            -0.0,
+            0.0,
+            1e-45,
+            f32::MIN_POSITIVE,
+            0.5,
+            1.0,
+            f32::MAX,
+            f32::INFINITY,
+            f32::NAN,
+            -f32::NAN,
+        ];
+        for &a in &depths {
+            for &b in &depths {
+                for (ia, ib) in [(0, 0), (0, 1), (1, 0), (7, u32::MAX)] {
+                    let expected = a.total_cmp(&b).then(ia.cmp(&ib));
+                    assert_eq!(
+                        sort_key(a, ia).cmp(&sort_key(b, ib)),
+                        expected,
+                        "{a} {ia} {b} {ib}"
+                    );
+                }
+            }
+        }
+    }
 }

@@ -141,8 +141,8 @@ impl Renderer {
                 tiles[pass.clone()]
                     .par_iter()
                     .zip(bins.par_iter())
-                    .map_init(TileScratch::default, |scratch, (tile, bin)| {
-                        render_tile(setup, plan, *tile, bin, scratch)
+                    .map(|(tile, bin)| {
+                        SCRATCH.with_borrow_mut(|s| render_tile(setup, plan, *tile, bin, s))
                     })
                     .collect()
             });
@@ -352,13 +352,15 @@ pub fn opp_lists(setup: &FrameSetup) -> Vec<Vec<Entry>> {
     let per_tile: Vec<Vec<Vec<Entry>>> = tiles
         .par_iter()
         .zip(bins.par_iter())
-        .map_init(TileScratch::default, |s, (tile, bin)| {
-            let mut stats = FrameStats::default();
-            tile_lists(setup, usize::MAX, *tile, *tile, bin, s, &mut stats);
-            s.lists[..tile.area() as usize]
-                .iter()
-                .map(|l| l.entries.clone())
-                .collect()
+        .map(|(tile, bin)| {
+            SCRATCH.with_borrow_mut(|s| {
+                let mut stats = FrameStats::default();
+                tile_lists(setup, usize::MAX, *tile, *tile, bin, s, &mut stats);
+                s.lists[..tile.area() as usize]
+                    .iter()
+                    .map(|l| l.entries.clone())
+                    .collect()
+            })
         })
         .collect();
     let w = setup.width as usize;
@@ -373,7 +375,15 @@ pub fn opp_lists(setup: &FrameSetup) -> Vec<Vec<Entry>> {
     lists
 }
 
-/// Per-thread buffers, reused from tile to tile so pixels allocate nothing.
+thread_local! {
+    /// Each worker thread's buffers, kept from tile to tile and frame to frame: a pixel's
+    /// list reuses the allocation of the list before it, so pixels allocate nothing once the
+    /// lists have grown (a rayon `map_init` would start afresh for every split of the work).
+    /// A tile's work never re-enters the pool, so the borrow is never nested.
+    static SCRATCH: std::cell::RefCell<TileScratch> = std::cell::RefCell::default();
+}
+
+/// Per-thread buffers for [`render_tile`].
 #[derive(Default)]
 struct TileScratch {
     lists: Vec<PixelList>,
