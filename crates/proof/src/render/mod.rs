@@ -33,7 +33,7 @@ use crate::filter::{box_filter, needs_neighbours, visible_entries, Fragment, Res
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor, FrameSetup};
 use crate::opp::comparator::{apply_list_rule, depth_reach, Offer, PixelList};
-use crate::opp::coverage::classify;
+use crate::opp::coverage::{classify, grown, refined};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::{
     distances_at, object_processor, step_right, Coverage, Entry, ObjectId, PixelRect, SubpixelMask,
@@ -274,72 +274,116 @@ fn tile_lists(
     s: &mut TileScratch,
     stats: &mut FrameStats,
 ) {
-    let ew = (ext.x1 - ext.x0) as usize;
     let n = ext.area() as usize;
-    let index = |i: i32, j: i32| (j - ext.y0) as usize * ew + (i - ext.x0) as usize;
-    let in_tile = |i: i32, j: i32| i >= tile.x0 && i < tile.x1 && j >= tile.y0 && j < tile.y1;
     if s.lists.len() < n {
         s.lists.resize_with(n, PixelList::default);
     }
-    s.lists[..n].iter_mut().for_each(PixelList::clear);
-    for &id in bin {
-        let object = &setup.objects[id as usize];
-        let r = object.pixels.intersect(&ext);
-        if r.is_empty() {
-            continue;
-        }
-        let opaque = setup.luts.objects[id as usize].opaque;
-        let margin = classifier_margin(setup.classifier, object);
-        // With intersection anti-aliasing the early cut compares depth ranges, not depths.
-        let reach = setup.intersection_aa.then(|| depth_reach(object));
-        for j in r.y0..r.y1 {
-            let row_in_tile = if j >= tile.y0 && j < tile.y1 {
-                (r.x1.min(tile.x1) - r.x0.max(tile.x0)).max(0) as u64
-            } else {
-                0
-            };
-            let (lo, hi) = row_span(object, &margin, j, r.x0, r.x1);
-            let mut covered_in_tile = 0;
-            if lo < hi {
-                let mut d = distances_at(object, lo, j);
-                for i in lo..hi {
-                    let coverage = classify(setup.classifier, object, i, j, &d);
-                    if coverage != Coverage::None {
-                        if in_tile(i, j) {
-                            covered_in_tile += 1;
-                            match coverage {
-                                Coverage::Full => stats.coverage.full += 1,
-                                _ => stats.coverage.partial += 1,
-                            }
-                        }
-                        let p = index(i, j);
-                        let offer = Offer {
-                            id,
-                            object,
-                            coverage,
-                            opaque,
-                            reach,
-                        };
-                        offer.gather(setup, cap, &mut s.lists[p], i, j, &d);
-                    }
-                    step_right(object, &mut d);
-                }
-            }
-            // Pixels outside the span are `None` for this classifier (see `row_span`).
-            stats.coverage.none += row_in_tile - covered_in_tile;
+    let lists = &mut s.lists[..n];
+    lists.iter_mut().for_each(PixelList::clear);
+    // One copy of the scan loop per classifier, so the pixel loop does not dispatch.
+    let scan = Scan {
+        setup,
+        cap,
+        tile,
+        ext,
+    };
+    match setup.classifier {
+        ClassifierKind::Grown => scan.objects(bin, lists, stats, |o, _, _, d| grown(o, d)),
+        ClassifierKind::Refined => scan.objects(bin, lists, stats, refined),
+        ClassifierKind::Exact => {
+            scan.objects(bin, lists, stats, |o, i, j, d| {
+                classify(ClassifierKind::Exact, o, i, j, d)
+            })
         }
     }
-    for j in ext.y0..ext.y1 {
-        for i in ext.x0..ext.x1 {
-            let p = index(i, j);
-            let list = &mut s.lists[p];
+    let ew = (ext.x1 - ext.x0) as usize;
+    for (row, j) in lists.chunks_mut(ew).zip(ext.y0..ext.y1) {
+        let row_in_tile = j >= tile.y0 && j < tile.y1;
+        for (list, i) in row.iter_mut().zip(ext.x0..ext.x1) {
             list.finish(setup, cap);
-            if in_tile(i, j) {
+            if row_in_tile && i >= tile.x0 && i < tile.x1 {
                 stats.count_list(list.entries.len());
                 stats.budget.entries_dropped += list.dropped;
                 stats.budget.pixels_truncated += u64::from(list.dropped > 0);
             }
         }
+    }
+}
+
+/// What [`tile_lists`] scans objects over.
+struct Scan<'a> {
+    setup: &'a FrameSetup,
+    cap: usize,
+    tile: PixelRect,
+    ext: PixelRect,
+}
+
+impl Scan<'_> {
+    /// Each object of `bin` over its pixels in `ext`, row by row, stepping the edge
+    /// distances incrementally; every pixel it covers offers its entry to that pixel's list.
+    #[inline(always)]
+    fn objects(
+        &self,
+        bin: &[u32],
+        lists: &mut [PixelList],
+        stats: &mut FrameStats,
+        classify: impl Fn(&ObjectSetup, i32, i32, &[i64; MAX_EDGES]) -> Coverage,
+    ) {
+        let (setup, tile, ext) = (self.setup, self.tile, self.ext);
+        let ew = (ext.x1 - ext.x0) as usize;
+        let (mut full, mut partial, mut none) = (0u64, 0u64, 0u64);
+        for &id in bin {
+            let object = &setup.objects[id as usize];
+            let r = object.pixels.intersect(&ext);
+            if r.is_empty() {
+                continue;
+            }
+            let margin = classifier_margin(setup.classifier, object);
+            let mut offer = Offer {
+                id,
+                object,
+                coverage: Coverage::None,
+                opaque: setup.luts.objects[id as usize].opaque,
+                // With intersection anti-aliasing the early cut compares depth ranges.
+                reach: setup.intersection_aa.then(|| depth_reach(object)),
+            };
+            for j in r.y0..r.y1 {
+                // The tile's own columns of this row (none in the apron rows).
+                let (tx0, tx1) = if j >= tile.y0 && j < tile.y1 {
+                    (r.x0.max(tile.x0), r.x1.min(tile.x1))
+                } else {
+                    (0, 0)
+                };
+                let row_in_tile = (tx1 - tx0).max(0) as u64;
+                let (lo, hi) = row_span(object, &margin, j, r.x0, r.x1);
+                if lo >= hi {
+                    // Pixels outside the span are `None` for this classifier.
+                    none += row_in_tile;
+                    continue;
+                }
+                let start = (j - ext.y0) as usize * ew + (lo - ext.x0) as usize;
+                let row = &mut lists[start..start + (hi - lo) as usize];
+                let mut covered_in_tile = 0;
+                let mut d = distances_at(object, lo, j);
+                for (list, i) in row.iter_mut().zip(lo..hi) {
+                    let coverage = classify(object, i, j, &d);
+                    if coverage != Coverage::None {
+                        let counted = u64::from(i >= tx0 && i < tx1);
+                        covered_in_tile += counted;
+                        full += counted & u64::from(coverage == Coverage::Full);
+                        offer.coverage = coverage;
+                        offer.gather(setup, self.cap, list, i, j, &d);
+                    }
+                    step_right(object, &mut d);
+                }
+                none += row_in_tile - covered_in_tile;
+                partial += covered_in_tile;
+            }
+        }
+        // `partial` counted every covered pixel so far; the full ones are not partial.
+        stats.coverage.full += full;
+        stats.coverage.partial += partial - full;
+        stats.coverage.none += none;
     }
 }
 
