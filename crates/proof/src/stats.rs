@@ -98,11 +98,16 @@ impl FrameStats {
     }
 
     pub fn count_list(&mut self, length: usize) {
+        self.count_lists(length, 1);
+    }
+
+    /// Counts `pixels` lists of `length` entries each.
+    pub fn count_lists(&mut self, length: usize, pixels: u64) {
         if self.list_length_histogram.len() <= length {
             self.list_length_histogram.resize(length + 1, 0);
         }
-        self.list_length_histogram[length] += 1;
-        self.list_entries += length as u64;
+        self.list_length_histogram[length] += pixels;
+        self.list_entries += length as u64 * pixels;
     }
 
     pub fn finish(&mut self) {

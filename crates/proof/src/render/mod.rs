@@ -297,17 +297,26 @@ fn tile_lists(
         }
     }
     let ew = (ext.x1 - ext.x0) as usize;
+    let mut empty = 0;
     for (row, j) in lists.chunks_mut(ew).zip(ext.y0..ext.y1) {
         let row_in_tile = j >= tile.y0 && j < tile.y1;
         for (list, i) in row.iter_mut().zip(ext.x0..ext.x1) {
-            list.finish(setup, cap);
+            // Most pixels of a frame have nothing to finish.
+            if !list.entries.is_empty() {
+                list.finish(setup, cap);
+            }
             if row_in_tile && i >= tile.x0 && i < tile.x1 {
-                stats.count_list(list.entries.len());
+                if list.entries.is_empty() {
+                    empty += 1;
+                } else {
+                    stats.count_list(list.entries.len());
+                }
                 stats.budget.entries_dropped += list.dropped;
                 stats.budget.pixels_truncated += u64::from(list.dropped > 0);
             }
         }
     }
+    stats.count_lists(0, empty);
 }
 
 /// What [`tile_lists`] scans objects over.
