@@ -55,10 +55,12 @@ impl FrameBuffer {
 
     /// 8-bit RGB, row-major.
     pub fn to_rgb8(&self, encoding: Encoding) -> Vec<u8> {
-        self.pixels
-            .iter()
-            .flat_map(|p| p.to_array().map(|c| encode(c, encoding)))
-            .collect()
+        let channels = self.pixels.iter().flat_map(|p| p.to_array());
+        // One loop per encoding, so the linear one has no branch per channel.
+        match encoding {
+            Encoding::Linear => channels.map(|c| encode(c, Encoding::Linear)).collect(),
+            Encoding::Srgb => channels.map(|c| encode(c, Encoding::Srgb)).collect(),
+        }
     }
 
     /// Writes a PNG atomically (temporary file, then rename).
@@ -69,8 +71,10 @@ impl FrameBuffer {
 }
 
 /// One channel to 8 bits: `round(clamp(c, 0, 1)·255)`, after the sRGB curve if asked.
+#[inline]
 pub fn encode(c: f32, encoding: Encoding) -> u8 {
-    let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
+    // `max` turns NaN into 0.
+    let c = c.max(0.0).min(1.0);
     let c = match encoding {
         Encoding::Linear => c,
         Encoding::Srgb => {
@@ -81,7 +85,19 @@ pub fn encode(c: f32, encoding: Encoding) -> u8 {
             }
         }
     };
-    (c * 255.0).round() as u8
+    round_non_negative(c * 255.0) as u8
+}
+
+/// `x.round()` (half away from zero) for `x ≥ 0`, without the library call `round` is on
+/// x86-64: `x − trunc(x)` is exact, so comparing it with one half decides as `round` does.
+#[inline]
+fn round_non_negative(x: f32) -> f32 {
+    let t = x.trunc();
+    if x - t >= 0.5 {
+        t + 1.0
+    } else {
+        t
+    }
 }
 
 /// PNG bytes of an 8-bit RGB image (no colour-space chunks: values are stored as given).
@@ -175,4 +191,23 @@ pub fn check_writable(path: &Path) -> std::io::Result<()> {
     let tmp = temporary_sibling(path);
     std::fs::File::create(&tmp)?;
     std::fs::remove_file(&tmp)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rounding `encode` uses is `f32::round` on every value it can meet near a tie
+    /// (each half-integer of 0..=255 and its neighbours 64 steps either way) and at the ends.
+    #[test]
+    fn rounding_matches_round() {
+        let mut values = vec![0.0f32, 1e-45, 0.25, 254.99998, 255.0];
+        for k in 0..=255u32 {
+            let tie = (k as f32 + 0.5).to_bits();
+            values.extend((tie - 64..=tie + 64).map(f32::from_bits));
+        }
+        for x in values {
+            assert_eq!(round_non_negative(x).to_bits(), x.round().to_bits(), "{x}");
+        }
+    }
 }

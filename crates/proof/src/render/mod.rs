@@ -290,11 +290,9 @@ fn tile_lists(
     match setup.classifier {
         ClassifierKind::Grown => scan.objects(bin, lists, stats, |o, _, _, d| grown(o, d)),
         ClassifierKind::Refined => scan.objects(bin, lists, stats, refined),
-        ClassifierKind::Exact => {
-            scan.objects(bin, lists, stats, |o, i, j, d| {
-                classify(ClassifierKind::Exact, o, i, j, d)
-            })
-        }
+        ClassifierKind::Exact => scan.objects(bin, lists, stats, |o, i, j, d| {
+            classify(ClassifierKind::Exact, o, i, j, d)
+        }),
     }
     let ew = (ext.x1 - ext.x0) as usize;
     let mut empty = 0;
