@@ -44,6 +44,7 @@ fn main() -> ExitCode {
         );
         return ExitCode::FAILURE;
     }
+    keep_freed_memory();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => cmd::render::run(args),
@@ -91,3 +92,22 @@ fn missing_cpu_features() -> Option<String> {
     }
     None
 }
+
+/// Every frame allocates and frees megabytes (the object setups, the frame buffer). By
+/// default glibc maps blocks that large afresh each time and unmaps them when freed, so every
+/// frame paid its memory again in page faults: about 2 600 a frame on the fine teapot, 86 k
+/// over a 33-frame `proof bench`, against 5 k with these settings (`perf stat -e page-faults`),
+/// and the geometry stage lost a quarter of its time to them. Blocks up to 32 MiB (glibc's
+/// largest mmap threshold) now come from the heap, and up to 512 MiB of freed heap is kept.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn keep_freed_memory() {
+    // SAFETY: `mallopt` only sets two of the allocator's tuning parameters, with valid
+    // values; it is called first in `main`, before any thread exists or allocates.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 512 << 20);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn keep_freed_memory() {}
