@@ -73,8 +73,7 @@ impl FrameBuffer {
 /// One channel to 8 bits: `round(clamp(c, 0, 1)·255)`, after the sRGB curve if asked.
 #[inline]
 pub fn encode(c: f32, encoding: Encoding) -> u8 {
-    // `max` turns NaN into 0.
-    let c = c.max(0.0).min(1.0);
+    let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
     let c = match encoding {
         Encoding::Linear => c,
         Encoding::Srgb => {
