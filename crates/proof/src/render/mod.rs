@@ -123,8 +123,8 @@ impl Renderer {
     pub fn render_setup(&self, setup: &FrameSetup) -> Rendered {
         let start = Instant::now();
         let tiles = tiles(setup);
-        let a = apron(setup);
-        let plan = budget::plan(self.budget, setup, self.threads, bin_entries(setup, a));
+        let spans = self.pool.install(|| object_spans(setup, apron(setup)));
+        let plan = budget::plan(self.budget, setup, self.threads, bin_entries(&spans));
         let mut frame = FrameBuffer::new(setup.width, setup.height, setup.background);
         let mut stats = FrameStats {
             width: setup.width,
@@ -136,22 +136,19 @@ impl Renderer {
         let per_pass = tiles.len().div_ceil(plan.passes).max(1);
         for first in (0..tiles.len()).step_by(per_pass) {
             let pass = first..(first + per_pass).min(tiles.len());
-            let bins = bin_objects(setup, pass.clone(), a);
             let results: Vec<(Vec<Vec3>, FrameStats)> = self.pool.install(|| {
-                tiles[pass.clone()]
+                let bins = bin_objects(setup, &spans, pass.clone());
+                let results: Vec<_> = tiles[pass.clone()]
                     .par_iter()
                     .zip(bins.par_iter())
                     .map(|(tile, bin)| {
                         SCRATCH.with_borrow_mut(|s| render_tile(setup, plan, *tile, bin, s))
                     })
-                    .collect()
+                    .collect();
+                copy_tiles(&mut frame, &tiles, pass.clone(), &results);
+                results
             });
-            for (tile, (pixels, tile_stats)) in tiles[pass].iter().zip(&results) {
-                let w = (tile.x1 - tile.x0) as usize;
-                for (row, y) in (tile.y0..tile.y1).enumerate() {
-                    let dst = y as usize * setup.width as usize + tile.x0 as usize;
-                    frame.pixels[dst..dst + w].copy_from_slice(&pixels[row * w..(row + 1) * w]);
-                }
+            for (_, tile_stats) in &results {
                 stats.add_counts(tile_stats);
             }
         }
@@ -216,49 +213,78 @@ fn object_tiles(object: &ObjectSetup, a: i32, (columns, rows): (i32, i32)) -> [i
     ]
 }
 
-/// Entries all tiles' bins would hold at once: what the budget plans the passes by.
-fn bin_entries(setup: &FrameSetup, a: i32) -> u64 {
+/// Every object's [`object_tiles`] with the apron `a`, on all threads of the pool it runs in.
+fn object_spans(setup: &FrameSetup, a: i32) -> Vec<[i32; 4]> {
     let grid = tile_grid(setup);
     setup
         .objects
+        .par_iter()
+        .map(|o| object_tiles(o, a, grid))
+        .collect()
+}
+
+/// Entries all tiles' bins would hold at once: what the budget plans the passes by.
+fn bin_entries(spans: &[[i32; 4]]) -> u64 {
+    spans
         .iter()
-        .map(|o| {
-            let [tx0, ty0, tx1, ty1] = object_tiles(o, a, grid);
-            ((tx1 - tx0).max(0) as u64) * ((ty1 - ty0).max(0) as u64)
-        })
+        .map(|&[tx0, ty0, tx1, ty1]| ((tx1 - tx0).max(0) as u64) * ((ty1 - ty0).max(0) as u64))
         .sum()
 }
 
-/// Object ids per tile, in id order, for every object whose bounding box meets the tile or
-/// its apron; for the tiles `pass` (indices in row-major order) only.
-fn bin_objects(setup: &FrameSetup, pass: std::ops::Range<usize>, a: i32) -> Vec<Vec<u32>> {
-    let grid @ (columns, _) = tile_grid(setup);
-    let mut bins = vec![Vec::new(); pass.len()];
+/// Object ids per tile, in id order, for every object whose tiles `spans` ([`object_spans`])
+/// include it; for the tiles `pass` (indices in row-major order) only. Each row of tiles is
+/// binned on its own, in parallel on the pool it runs in.
+fn bin_objects(
+    setup: &FrameSetup,
+    spans: &[[i32; 4]],
+    pass: std::ops::Range<usize>,
+) -> Vec<Vec<u32>> {
     if pass.is_empty() {
-        return bins;
+        return Vec::new();
     }
+    let (columns, _) = tile_grid(setup);
     let (first, last) = (pass.start as i32, pass.end as i32 - 1);
-    let (first_row, last_row) = (first / columns, last / columns);
-    for (id, object) in setup.objects.iter().enumerate() {
-        let [tx0, ty0, tx1, ty1] = object_tiles(object, a, grid);
-        for ty in ty0.max(first_row)..ty1.min(last_row + 1) {
+    let rows: Vec<Vec<Vec<u32>>> = (first / columns..last / columns + 1)
+        .into_par_iter()
+        .map(|ty| {
             // The pass may start and end part-way along a row of tiles.
-            let lo = if ty == first_row {
-                tx0.max(first % columns)
-            } else {
-                tx0
-            };
-            let hi = if ty == last_row {
-                tx1.min(last % columns + 1)
-            } else {
-                tx1
-            };
-            for tx in lo..hi {
-                bins[(ty * columns + tx - first) as usize].push(id as u32);
+            let lo = (first - ty * columns).max(0);
+            let hi = (last - ty * columns + 1).min(columns);
+            let mut bins = vec![Vec::new(); (hi - lo) as usize];
+            for (id, &[tx0, ty0, tx1, ty1]) in spans.iter().enumerate() {
+                if ty >= ty0 && ty < ty1 {
+                    for tx in tx0.max(lo)..tx1.min(hi) {
+                        bins[(tx - lo) as usize].push(id as u32);
+                    }
+                }
+            }
+            bins
+        })
+        .collect();
+    rows.into_iter().flatten().collect()
+}
+
+/// Copies the rendered tiles `pass` (their pixels, in `results`) into the frame, a row of
+/// the frame per task on the pool it runs in.
+fn copy_tiles(
+    frame: &mut FrameBuffer,
+    tiles: &[PixelRect],
+    pass: std::ops::Range<usize>,
+    results: &[(Vec<Vec3>, FrameStats)],
+) {
+    let width = frame.width as usize;
+    let (y0, y1) = (tiles[pass.start].y0, tiles[pass.end - 1].y1);
+    let rows = &mut frame.pixels[y0 as usize * width..y1 as usize * width];
+    rows.par_chunks_mut(width).zip(y0..y1).for_each(|(row, y)| {
+        for (tile, (pixels, _)) in tiles[pass.clone()].iter().zip(results) {
+            if y >= tile.y0 && y < tile.y1 {
+                let w = (tile.x1 - tile.x0) as usize;
+                let from = (y - tile.y0) as usize * w;
+                row[tile.x0 as usize..tile.x0 as usize + w]
+                    .copy_from_slice(&pixels[from..from + w]);
             }
         }
-    }
-    bins
+    });
 }
 
 /// The object processor pipeline over one tile: fills `s.lists` (row-major over `ext`, the
@@ -399,7 +425,7 @@ impl Scan<'_> {
 /// whole frame's lists are in memory at once). For benchmarks and tools that study the lists.
 pub fn opp_lists(setup: &FrameSetup) -> Vec<Vec<Entry>> {
     let tiles = tiles(setup);
-    let bins = bin_objects(setup, 0..tiles.len(), 0);
+    let bins = bin_objects(setup, &object_spans(setup, 0), 0..tiles.len());
     let per_tile: Vec<Vec<Vec<Entry>>> = tiles
         .par_iter()
         .zip(bins.par_iter())
