@@ -15,7 +15,7 @@
 
 pub mod mask;
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 use crate::geometry::FrameSetup;
 use crate::opp::{Coverage, Entry, PixelRect, SubpixelMask};
@@ -25,6 +25,7 @@ use mask::{centre_inside, object_mask};
 /// The filter stage's visibility pass over one pixel's list: appends the entries that can
 /// still be seen (some subpixel of theirs not yet hidden by opaque entries in front) with
 /// their masks, and returns how many entries it walked before the pixel was fully covered.
+#[inline]
 pub fn visible_entries(
     setup: &FrameSetup,
     list: &[Entry],
@@ -238,13 +239,17 @@ const TENT_WEIGHTS: [[u32; 8]; 3] = [
     [0, 0, 0, 0, 1, 3, 5, 7],
 ];
 
-/// Per neighbour offset, the sum of the tent weights of the bits of a byte (one subscanline).
-const fn row_weight_table() -> [[u32; 256]; 3] {
-    let mut t = [[0u32; 256]; 3];
-    let mut side = 0;
-    while side < 3 {
-        let mut byte = 0;
-        while byte < 256 {
+/// Per byte (one subscanline), the sums of the tent weights of its bits towards the left
+/// neighbour, the pixel itself and the right neighbour, packed in the 16-bit fields 0, 1
+/// and 2 of one word. A field never exceeds 96, and a weighted sum of eight rows never
+/// exceeds 96·96 = 9216, so sums and small multiples of packed words never carry from one
+/// field into the next: one lookup and one multiply-add serve all three sides.
+const fn row_weight_table() -> [u64; 256] {
+    let mut t = [0u64; 256];
+    let mut byte = 0;
+    while byte < 256 {
+        let mut side = 0;
+        while side < 3 {
             let mut a = 0;
             let mut s = 0;
             while a < 8 {
@@ -253,59 +258,80 @@ const fn row_weight_table() -> [[u32; 256]; 3] {
                 }
                 a += 1;
             }
-            t[side][byte] = s;
-            byte += 1;
+            t[byte] |= (s as u64) << (16 * side);
+            side += 1;
         }
-        side += 1;
+        byte += 1;
     }
     t
 }
 
-static ROW_WEIGHTS: [[u32; 256]; 3] = row_weight_table();
+static ROW_WEIGHTS: [u64; 256] = row_weight_table();
 
 /// The tent weight (in 1/256) that the subpixels in `mask` carry towards the neighbour at
-/// offset `(dx, dy)`, both in `-1..=1`.
-#[inline]
+/// offset `(dx, dy)`, both in `-1..=1`: the definition, bit by bit (what [`tent_weights`]
+/// computes all nine of at once, and is tested against).
 pub fn tent_weight(mask: SubpixelMask, dx: i32, dy: i32) -> u32 {
-    let column = &ROW_WEIGHTS[(dx + 1) as usize];
-    let rows = &TENT_WEIGHTS[(dy + 1) as usize];
-    (0..8)
-        .map(|b| rows[b] * column[(mask.0 >> (8 * b) & 0xff) as usize])
+    let (column, row) = (
+        &TENT_WEIGHTS[(dx + 1) as usize],
+        &TENT_WEIGHTS[(dy + 1) as usize],
+    );
+    (0..64)
+        .filter(|&bit| mask.0 >> bit & 1 == 1)
+        .map(|bit| column[bit % 8] * row[bit / 8])
         .sum()
 }
 
-/// What one pixel's fragments contribute to itself and its eight neighbours under the
-/// tent filter, indexed `(dy + 1)·3 + (dx + 1)`, as colour × weight (weights in 1/256).
-pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3; 9] {
-    let mut out = [Vec3::ZERO; 9];
-    for f in fragments {
-        let weights = tent_weights(f.mask);
-        for (slot, &w) in out.iter_mut().zip(&weights) {
-            if w != 0 {
-                *slot += f.colour * w as f32;
-            }
-        }
-    }
-    out
-}
-
-/// All nine of [`tent_weight`] at once: the subscanline sums once per side, then the rows.
+/// All nine tent weights of `mask`, indexed `(dy + 1)·3 + (dx + 1)` as in
+/// [`tent_contributions`]: one packed lookup per subscanline, then the three row sums (rows
+/// above reach only the upper half of the pixel, those below the lower), each giving the
+/// three sides at once.
 #[inline]
 pub fn tent_weights(mask: SubpixelMask) -> [u32; 9] {
     if mask.is_full() {
         return TENT_FULL_WEIGHTS;
     }
-    let bytes: [usize; 8] = std::array::from_fn(|b| (mask.0 >> (8 * b) & 0xff) as usize);
-    let mut out = [0u32; 9];
-    for (side, table) in ROW_WEIGHTS.iter().enumerate() {
-        let column: [u32; 8] = std::array::from_fn(|b| table[bytes[b]]);
-        let dot = |rows: &[u32; 8], range: std::ops::Range<usize>| {
-            range.map(|b| rows[b] * column[b]).sum::<u32>()
+    let row: [u64; 8] = std::array::from_fn(|b| ROW_WEIGHTS[(mask.0 >> (8 * b) & 0xff) as usize]);
+    let dot = |weights: &[u32; 8], range: std::ops::Range<usize>| -> u64 {
+        range.map(|b| weights[b] as u64 * row[b]).sum()
+    };
+    let sums = [
+        dot(&TENT_WEIGHTS[0], 0..4),
+        dot(&TENT_WEIGHTS[1], 0..8),
+        dot(&TENT_WEIGHTS[2], 4..8),
+    ];
+    std::array::from_fn(|k| (sums[k / 3] >> (16 * (k % 3)) & 0xffff) as u32)
+}
+
+/// What one pixel's fragments contribute to itself and its eight neighbours under the
+/// tent filter, indexed `(dy + 1)·3 + (dx + 1)`, as colour × weight (weights in 1/256),
+/// summed fragment by fragment in order.
+///
+/// A fragment adds `c·w` to every slot whose weight `w` is not zero, and `+0` to the others
+/// (the same as adding nothing: a slot starts at `+0` and a sum that starts at `+0` is never
+/// `−0`, and `x + 0 = x` for every other `x`), so all nine slots take the same operations,
+/// four lanes wide. When the fragments partition the pixel (the resolver's always do), the
+/// last one's weights are the whole pixel's less the others': exact integers.
+pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
+    let (union, count) = fragments
+        .iter()
+        .fold((0u64, 0u32), |(u, n), f| (u | f.mask.0, n + f.mask.count()));
+    let partition = union == u64::MAX && count == 64;
+    let mut out = [Vec3A::ZERO; 9];
+    let mut rest = TENT_FULL_WEIGHTS;
+    let last = fragments.len().wrapping_sub(1);
+    for (n, f) in fragments.iter().enumerate() {
+        let weights = if partition && n == last {
+            rest
+        } else {
+            tent_weights(f.mask)
         };
-        // The rows above reach only the upper half of the pixel, those below the lower.
-        out[side] = dot(&TENT_WEIGHTS[0], 0..4);
-        out[3 + side] = dot(&TENT_WEIGHTS[1], 0..8);
-        out[6 + side] = dot(&TENT_WEIGHTS[2], 4..8);
+        let colour = Vec3A::from(f.colour);
+        for ((slot, &w), r) in out.iter_mut().zip(&weights).zip(&mut rest) {
+            *r = r.wrapping_sub(w);
+            let w = Vec3A::splat(w as f32);
+            *slot += Vec3A::select(w.cmpne(Vec3A::ZERO), colour * w, Vec3A::ZERO);
+        }
     }
     out
 }
@@ -328,16 +354,20 @@ pub fn tent_full_weight(k: usize) -> u32 {
 #[derive(Clone, Debug, Default)]
 pub struct TentGrid {
     rect: PixelRect,
-    /// Per pixel: its colour if uniform (index `UNIFORM`), else an index into `mixed`.
-    cells: Vec<(Vec3, u32)>,
-    mixed: Vec<[Vec3; 9]>,
-    /// The colour of flat regions (the background), and per row a bit per pixel that
-    /// shows exactly it.
-    flat: Vec3,
+    width: usize,
+    /// Per pixel (row-major): its colour if uniform, else zero.
+    colours: Vec<Vec3A>,
+    /// Per pixel: `UNIFORM`, else an index into `mixed`.
+    index: Vec<u32>,
+    mixed: Vec<[Vec3A; 9]>,
+    /// The colour of flat regions (the background), as bits.
+    flat: [u32; 3],
+    /// What a pixel whose nine pixels all show the flat colour gathers.
+    flat_value: Vec3,
+    /// A bit per pixel (row-major, as `colours`) that shows exactly the flat colour, and
+    /// one per pixel that is not uniform.
     flat_bits: Vec<u64>,
-    words_per_row: usize,
-    /// Column and row (within the rectangle) of the next pixel pushed.
-    next: (usize, usize),
+    mixed_bits: Vec<u64>,
 }
 
 const UNIFORM: u32 = u32::MAX;
@@ -346,37 +376,52 @@ impl TentGrid {
     /// Starts a rectangle; `flat` is the colour expected to fill large regions.
     pub fn reset(&mut self, rect: PixelRect, flat: Vec3) {
         self.rect = rect;
-        self.cells.clear();
+        self.width = (rect.x1 - rect.x0).max(0) as usize;
+        let area = rect.area() as usize;
+        self.colours.clear();
+        self.colours.reserve(area);
+        self.index.clear();
+        self.index.reserve(area);
         self.mixed.clear();
-        self.flat = flat;
-        self.next = (0, 0);
-        self.words_per_row = ((rect.x1 - rect.x0).max(0) as usize).div_ceil(64) + 1;
-        self.flat_bits.clear();
-        self.flat_bits
-            .resize(self.words_per_row * (rect.y1 - rect.y0).max(0) as usize, 0);
+        self.flat = flat.to_array().map(f32::to_bits);
+        // What a neighbourhood of nine flat pixels gathers: the same operations as
+        // `gather_row`'s general path on the same inputs.
+        let mut sum = Vec3A::ZERO;
+        for k in (0..9).rev() {
+            sum += Vec3A::ZERO + Vec3A::from(flat) * TENT_FULL_WEIGHTS[k] as f32;
+        }
+        self.flat_value = Vec3::from(sum / FULL_PIXEL_WEIGHT as f32);
+        // One word more than the pixels need, so that any 64-bit window starting at a
+        // pixel can be read whole.
+        for bits in [&mut self.flat_bits, &mut self.mixed_bits] {
+            bits.clear();
+            bits.resize(area / 64 + 2, 0);
+        }
     }
 
     /// The next pixel's fragments.
     #[inline]
     pub fn push(&mut self, fragments: &[Fragment]) {
+        let p = self.colours.len();
         match fragments {
             [f] if f.mask.is_full() => {
-                if f.colour.to_array().map(f32::to_bits) == self.flat.to_array().map(f32::to_bits) {
-                    let (x, y) = self.next;
-                    self.flat_bits[y * self.words_per_row + x / 64] |= 1 << (x % 64);
-                }
-                self.cells.push((f.colour, UNIFORM));
+                let c = f.colour.to_array().map(f32::to_bits);
+                let flat = (c[0] ^ self.flat[0]) | (c[1] ^ self.flat[1]) | (c[2] ^ self.flat[2]);
+                self.flat_bits[p / 64] |= u64::from(flat == 0) << (p % 64);
+                self.colours.push(Vec3A::from(f.colour));
+                self.index.push(UNIFORM);
             }
-            _ => {
-                self.cells.push((Vec3::ZERO, self.mixed.len() as u32));
-                self.mixed.push(tent_contributions(fragments));
-            }
+            _ => self.push_mixed(fragments),
         }
-        // Keep the next pixel's column and row without dividing per pixel.
-        self.next.0 += 1;
-        if self.next.0 == (self.rect.x1 - self.rect.x0) as usize {
-            self.next = (0, self.next.1 + 1);
-        }
+    }
+
+    #[inline(never)]
+    fn push_mixed(&mut self, fragments: &[Fragment]) {
+        let p = self.colours.len();
+        self.mixed_bits[p / 64] |= 1 << (p % 64);
+        self.colours.push(Vec3A::ZERO);
+        self.index.push(self.mixed.len() as u32);
+        self.mixed.push(tent_contributions(fragments));
     }
 
     /// The filtered colour of pixel `(i, j)`. Neighbours are visited in a fixed order and
@@ -384,7 +429,7 @@ impl TentGrid {
     #[inline]
     pub fn gather(&self, i: i32, j: i32) -> Vec3 {
         let r = &self.rect;
-        let mut sum = Vec3::ZERO;
+        let mut sum = Vec3A::ZERO;
         let mut weight = 0u32;
         for n in 0..9 {
             let (x, y) = (i + n % 3 - 1, j + n / 3 - 1);
@@ -395,74 +440,79 @@ impl TentGrid {
             sum += self.contribution(self.cell(x, y), k);
             weight += TENT_FULL_WEIGHTS[k];
         }
-        sum / weight as f32
+        Vec3::from(sum / weight as f32)
     }
 
     /// [`TentGrid::gather`] for pixels `x0..x1` of row `j`, into `out`. Pixels whose whole
-    /// neighbourhood is inside the rectangle take a straight path, and one whose nine
-    /// pixels all show the flat colour gets that neighbourhood's result, computed once:
-    /// the same inputs through the same operations give the same bits.
+    /// neighbourhood is inside the rectangle take a straight path: one whose nine pixels
+    /// all show the flat colour gets that neighbourhood's result, computed once per
+    /// rectangle (the same inputs through the same operations give the same bits), and one
+    /// whose nine pixels are all uniform sums their colours times the full weights without
+    /// looking for mixed ones.
     pub fn gather_row(&self, j: i32, x0: i32, x1: i32, out: &mut [Vec3]) {
         let r = self.rect;
-        let width = (r.x1 - r.x0) as usize;
-        let inner_rows = j > r.y0 && j + 1 < r.y1;
-        let mut flat_value = None;
-        let words = self.words_per_row;
-        // Bit `x` of `flat_word(w)` (for `x` in word `w`): the 3×3 pixels around `x` all
-        // show the flat colour. Rows are ANDed, then each bit with its two neighbours.
-        let column = |w: usize| -> u64 {
-            let y = (j - r.y0) as usize;
-            if w >= words {
-                return 0;
-            }
-            (0..3).fold(!0, |acc, dy| acc & self.flat_bits[(y + dy - 1) * words + w])
+        let (lo, hi) = if j > r.y0 && j + 1 < r.y1 {
+            (x0.max(r.x0 + 1), x1.min(r.x1 - 1).max(x0.max(r.x0 + 1)))
+        } else {
+            (x1, x1)
         };
-        let flat_word = |w: usize| -> u64 {
-            let (left, here, right) = (
-                if w > 0 { column(w - 1) } else { 0 },
-                column(w),
-                column(w + 1),
-            );
-            here & (here << 1 | left >> 63) & (here >> 1 | right << 63)
-        };
-        let mut word = (usize::MAX, 0);
-        for (i, slot) in (x0..x1).zip(out.iter_mut()) {
-            if !(inner_rows && i > r.x0 && i + 1 < r.x1) {
-                *slot = self.gather(i, j);
-                continue;
-            }
-            let x = (i - r.x0) as usize;
-            if word.0 != x / 64 {
-                word = (x / 64, flat_word(x / 64));
-            }
-            let flat = word.1 >> (x % 64) & 1 == 1;
-            if flat {
-                if let Some(v) = flat_value {
-                    *slot = v;
+        for i in (x0..lo.min(x1)).chain(hi.max(lo.min(x1))..x1) {
+            out[(i - x0) as usize] = self.gather(i, j);
+        }
+        let width = self.width;
+        let row = (j - r.y0) as usize * width;
+        // 62 pixels at a time: bit `b` of a window is pixel `x - 1 + b` of its row, so
+        // bit `b` of `all3`/`any3` covers the 3×3 pixels around pixel `x + b`.
+        for start in (lo..hi).step_by(62) {
+            let x = (start - r.x0) as usize;
+            let n = (hi - start).min(62) as usize;
+            let windows =
+                |bits: &[u64]| [row - width, row, row + width].map(|p| window(bits, p + x - 1));
+            let f = windows(&self.flat_bits);
+            let all = f[0] & f[1] & f[2];
+            let flat = all & all >> 1 & all >> 2;
+            let m = windows(&self.mixed_bits);
+            let any = m[0] | m[1] | m[2];
+            let mixed = any | any >> 1 | any >> 2;
+            for b in 0..n {
+                let slot = &mut out[(start - x0) as usize + b];
+                if flat >> b & 1 == 1 {
+                    *slot = self.flat_value;
                     continue;
                 }
+                let centre = row + x + b;
+                let mut sum = Vec3A::ZERO;
+                if mixed >> b & 1 == 0 {
+                    // All nine uniform: `contribution` without its test. Its `0 + c·w` is
+                    // `c·w` here, since `sum` (a sum that starts at `+0`) is never `−0`,
+                    // and adding `+0` or `−0` to it gives the same bits.
+                    let rows = [centre - width - 1, centre - 1, centre + width - 1];
+                    for (dy, &first) in rows.iter().enumerate() {
+                        let three: &[Vec3A; 3] = self.colours[first..first + 3]
+                            .try_into()
+                            .expect("three pixels");
+                        for (dx, c) in three.iter().enumerate() {
+                            sum += *c * TENT_FULL_WEIGHTS[8 - 3 * dy - dx] as f32;
+                        }
+                    }
+                } else {
+                    let cells = [
+                        centre - width - 1,
+                        centre - width,
+                        centre - width + 1,
+                        centre - 1,
+                        centre,
+                        centre + 1,
+                        centre + width - 1,
+                        centre + width,
+                        centre + width + 1,
+                    ];
+                    for (n, &c) in cells.iter().enumerate() {
+                        sum += self.contribution(c as u32, 8 - n);
+                    }
+                }
+                *slot = Vec3::from(sum / FULL_PIXEL_WEIGHT as f32);
             }
-            let centre = (j - r.y0) as usize * width + x;
-            let cells = [
-                centre - width - 1,
-                centre - width,
-                centre - width + 1,
-                centre - 1,
-                centre,
-                centre + 1,
-                centre + width - 1,
-                centre + width,
-                centre + width + 1,
-            ];
-            let mut sum = Vec3::ZERO;
-            for (n, &c) in cells.iter().enumerate() {
-                sum += self.contribution(c as u32, 8 - n);
-            }
-            let v = sum / FULL_PIXEL_WEIGHT as f32;
-            if flat {
-                flat_value = Some(v);
-            }
-            *slot = v;
         }
     }
 
@@ -473,13 +523,24 @@ impl TentGrid {
 
     /// What the pixel in `cell` contributes to its neighbour in direction `k`.
     #[inline]
-    fn contribution(&self, cell: u32, k: usize) -> Vec3 {
-        let (colour, index) = self.cells[cell as usize];
+    fn contribution(&self, cell: u32, k: usize) -> Vec3A {
+        let index = self.index[cell as usize];
         if index == UNIFORM {
-            Vec3::ZERO + colour * TENT_FULL_WEIGHTS[k] as f32
+            Vec3A::ZERO + self.colours[cell as usize] * TENT_FULL_WEIGHTS[k] as f32
         } else {
             self.mixed[index as usize][k]
         }
+    }
+}
+
+/// Bits `start..start + 64` of a bit set (bit `p` is bit `p % 64` of word `p / 64`).
+#[inline]
+fn window(bits: &[u64], start: usize) -> u64 {
+    let (w, s) = (start / 64, start % 64);
+    if s == 0 {
+        bits[w]
+    } else {
+        bits[w] >> s | bits[w + 1] << (64 - s)
     }
 }
 
