@@ -160,8 +160,47 @@ impl Resolver {
         if setup.intersection_aa && !visible.is_empty() {
             return self.resolve_per_subpixel(setup, i, j, visible, colours);
         }
-        self.reset();
-        for ((entry, mask), colour) in visible.iter().zip(colours) {
+        // While the entries are opaque there is one open region, composited onto nothing
+        // with full transmittance: each entry's fragment is what it hits of it, coloured
+        // `0 + c·1` as `add` colours it. From the first transparent entry on, `add` goes on
+        // from that same state.
+        self.open.clear();
+        self.done.clear();
+        let mut open = SubpixelMask::FULL;
+        let mut entries = visible.iter().zip(colours);
+        for ((entry, mask), colour) in entries.by_ref() {
+            let opacity = setup.luts.opacity(entry.object);
+            // As `add` decides (a NaN opacity is not opaque).
+            if !(opacity >= 1.0) {
+                if !open.is_empty() {
+                    self.open.push(Open {
+                        mask: open,
+                        colour: Vec3::ZERO,
+                        transmittance: 1.0,
+                    });
+                    self.add(*mask, *colour, opacity);
+                }
+                break;
+            }
+            let hit = open & *mask;
+            if !hit.is_empty() {
+                self.done.push(Fragment {
+                    mask: hit,
+                    colour: Vec3::ZERO + *colour * 1.0,
+                });
+                open = open & !*mask;
+            }
+        }
+        if self.open.is_empty() {
+            if !open.is_empty() {
+                self.done.push(Fragment {
+                    mask: open,
+                    colour: Vec3::ZERO + setup.background * 1.0,
+                });
+            }
+            return &self.done;
+        }
+        for ((entry, mask), colour) in entries {
             self.add(*mask, *colour, setup.luts.opacity(entry.object));
         }
         self.finish(setup.background)
