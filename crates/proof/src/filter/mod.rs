@@ -322,25 +322,35 @@ pub fn tent_weight(mask: SubpixelMask, dx: i32, dy: i32) -> u32 {
 }
 
 /// All nine tent weights of `mask`, indexed `(dy + 1)·3 + (dx + 1)` as in
-/// [`tent_contributions`]: one packed lookup per subscanline, then the three row sums (rows
-/// above reach only the upper half of the pixel, those below the lower), each giving the
-/// three sides at once.
-#[inline]
+/// [`tent_contributions`].
 pub fn tent_weights(mask: SubpixelMask) -> [u32; 9] {
-    if mask.is_full() {
-        return TENT_FULL_WEIGHTS;
-    }
+    let sums = tent_sums(mask);
+    std::array::from_fn(|k| (sums[k / 3] >> (16 * (k % 3)) & 0xffff) as u32)
+}
+
+/// The tent weights of `mask` packed as [`ROW_WEIGHTS`] packs them: per row of neighbours
+/// (above, level, below) one word whose 16-bit fields 0, 1, 2 are the weights towards the
+/// left, middle and right neighbour. One packed lookup per subscanline, then the three row
+/// sums (rows above reach only the upper half of the pixel, those below the lower).
+#[inline]
+fn tent_sums(mask: SubpixelMask) -> [u64; 3] {
     let row: [u64; 8] = std::array::from_fn(|b| ROW_WEIGHTS[(mask.0 >> (8 * b) & 0xff) as usize]);
     let dot = |weights: &[u32; 8], range: std::ops::Range<usize>| -> u64 {
         range.map(|b| weights[b] as u64 * row[b]).sum()
     };
-    let sums = [
+    [
         dot(&TENT_WEIGHTS[0], 0..4),
         dot(&TENT_WEIGHTS[1], 0..8),
         dot(&TENT_WEIGHTS[2], 4..8),
-    ];
-    std::array::from_fn(|k| (sums[k / 3] >> (16 * (k % 3)) & 0xffff) as u32)
+    ]
 }
+
+/// [`TENT_FULL_WEIGHTS`] packed as [`tent_sums`] packs them.
+const TENT_FULL_SUMS: [u64; 3] = [
+    256 | 1536 << 16 | 256 << 32,
+    1536 | 9216 << 16 | 1536 << 32,
+    256 | 1536 << 16 | 256 << 32,
+];
 
 /// What one pixel's fragments contribute to itself and its eight neighbours under the
 /// tent filter, indexed `(dy + 1)·3 + (dx + 1)`, as colour × weight (weights in 1/256),
@@ -352,23 +362,26 @@ pub fn tent_weights(mask: SubpixelMask) -> [u32; 9] {
 /// four lanes wide. When the fragments partition the pixel (the resolver's always do), the
 /// last one's weights are the whole pixel's less the others': exact integers.
 pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
-    let (union, count) = fragments
+    let (union, overlap) = fragments
         .iter()
-        .fold((0u64, 0u32), |(u, n), f| (u | f.mask.0, n + f.mask.count()));
-    let partition = union == u64::MAX && count == 64;
+        .fold((0u64, 0u64), |(u, o), f| (u | f.mask.0, o | (u & f.mask.0)));
+    let partition = union == u64::MAX && overlap == 0;
     let mut out = [Vec3A::ZERO; 9];
-    let mut rest = TENT_FULL_WEIGHTS;
+    let mut rest = TENT_FULL_SUMS;
     let last = fragments.len().wrapping_sub(1);
     for (n, f) in fragments.iter().enumerate() {
-        let weights = if partition && n == last {
+        let packed = if partition && n == last {
             rest
         } else {
-            tent_weights(f.mask)
+            tent_sums(f.mask)
         };
+        // No field borrows: the fragments' weights never sum past the whole pixel's.
+        for (r, p) in rest.iter_mut().zip(&packed) {
+            *r = r.wrapping_sub(*p);
+        }
         let colour = Vec3A::from(f.colour);
-        for ((slot, &w), r) in out.iter_mut().zip(&weights).zip(&mut rest) {
-            *r = r.wrapping_sub(w);
-            let w = Vec3A::splat(w as f32);
+        for (k, slot) in out.iter_mut().enumerate() {
+            let w = Vec3A::splat((packed[k / 3] >> (16 * (k % 3))) as u16 as f32);
             *slot += Vec3A::select(w.cmpne(Vec3A::ZERO), colour * w, Vec3A::ZERO);
         }
     }
