@@ -361,6 +361,7 @@ const TENT_FULL_SUMS: [u64; 3] = [
 /// `−0`, and `x + 0 = x` for every other `x`), so all nine slots take the same operations,
 /// four lanes wide. When the fragments partition the pixel (the resolver's always do), the
 /// last one's weights are the whole pixel's less the others': exact integers.
+#[inline]
 pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
     let (union, overlap) = fragments
         .iter()
@@ -473,7 +474,8 @@ impl TentGrid {
         self.mixed_bits[p / 64] |= 1 << (p % 64);
         self.colours.push(Vec3A::ZERO);
         self.index.push(self.mixed.len() as u32);
-        self.mixed.push(tent_contributions(fragments));
+        let contributions = tent_contributions(fragments);
+        self.mixed.push(contributions);
     }
 
     /// The filtered colour of pixel `(i, j)`. Neighbours are visited in a fixed order and

@@ -404,7 +404,6 @@ fn render_tile(
     .intersect(&setup.screen());
     let ew = (ext.x1 - ext.x0) as usize;
     let n = ext.area() as usize;
-    let index = |i: i32, j: i32| (j - ext.y0) as usize * ew + (i - ext.x0) as usize;
     let in_tile = |i: i32, j: i32| i >= tile.x0 && i < tile.x1 && j >= tile.y0 && j < tile.y1;
 
     // Object processor pipeline: each object's pixels, then the list rule per pixel.
@@ -416,12 +415,14 @@ fn render_tile(
     let t = Instant::now();
     s.visible.clear();
     s.visible_start.clear();
-    for j in ext.y0..ext.y1 {
-        for i in ext.x0..ext.x1 {
+    s.visible_start.reserve(n + 1);
+    for (row, j) in s.lists[..n].chunks_exact(ew).zip(ext.y0..) {
+        let row_in_tile = j >= tile.y0 && j < tile.y1;
+        for (list, i) in row.iter().zip(ext.x0..) {
             s.visible_start.push(s.visible.len());
-            let list = &s.lists[index(i, j)].entries;
+            let list = &list.entries;
             let walked = visible_entries(setup, list, &mut s.visible);
-            if in_tile(i, j) {
+            if row_in_tile && i >= tile.x0 && i < tile.x1 {
                 stats.entries_hidden += (list.len() - walked) as u64;
             }
         }
@@ -455,8 +456,8 @@ fn render_tile(
     if tent {
         s.tent.reset(ext, Vec3::ZERO + setup.background * 1.0);
     }
-    for p in 0..n {
-        let range = s.visible_start[p]..s.visible_start[p + 1];
+    for (p, bounds) in s.visible_start.windows(2).enumerate() {
+        let range = bounds[0]..bounds[1];
         let single;
         let fragments: &[Fragment] =
             match uniform_pixel(setup, &s.visible[range.clone()], &s.colours[range.clone()]) {
