@@ -402,28 +402,24 @@ pub fn tent_full_weight(k: usize) -> u32 {
 /// order, then gather any pixel whose neighbours inside the image are all in the rectangle.
 ///
 /// Most pixels show one colour everywhere (background, or the inside of an object); for
-/// those only the colour is kept, and its contribution `c·w` is formed when gathered —
-/// the same product [`tent_contributions`] would store.
+/// those only the colour is kept, and its contribution `0 + c·w` is formed when gathered —
+/// what [`tent_contributions`] would store.
 #[derive(Clone, Debug, Default)]
 pub struct TentGrid {
     rect: PixelRect,
     width: usize,
     /// Per pixel (row-major): its colour if uniform, else zero.
     colours: Vec<Vec3A>,
-    /// Per pixel: `UNIFORM`, else an index into `mixed`.
+    /// Per pixel: its contributions' index in `mixed` if mixed, else 0 (`mixed[0]` is zero).
     index: Vec<u32>,
     mixed: Vec<[Vec3A; 9]>,
     /// The colour of flat regions (the background), as bits.
     flat: [u32; 3],
     /// What a pixel whose nine pixels all show the flat colour gathers.
     flat_value: Vec3,
-    /// A bit per pixel (row-major, as `colours`) that shows exactly the flat colour, and
-    /// one per pixel that is not uniform.
+    /// A bit per pixel (row-major, as `colours`) that shows exactly the flat colour.
     flat_bits: Vec<u64>,
-    mixed_bits: Vec<u64>,
 }
-
-const UNIFORM: u32 = u32::MAX;
 
 impl TentGrid {
     /// Starts a rectangle; `flat` is the colour expected to fill large regions.
@@ -436,6 +432,7 @@ impl TentGrid {
         self.index.clear();
         self.index.reserve(area);
         self.mixed.clear();
+        self.mixed.push([Vec3A::ZERO; 9]);
         self.flat = flat.to_array().map(f32::to_bits);
         // What a neighbourhood of nine flat pixels gathers: the same operations as
         // `gather_row`'s general path on the same inputs.
@@ -446,10 +443,8 @@ impl TentGrid {
         self.flat_value = Vec3::from(sum / FULL_PIXEL_WEIGHT as f32);
         // One word more than the pixels need, so that any 64-bit window starting at a
         // pixel can be read whole.
-        for bits in [&mut self.flat_bits, &mut self.mixed_bits] {
-            bits.clear();
-            bits.resize(area / 64 + 2, 0);
-        }
+        self.flat_bits.clear();
+        self.flat_bits.resize(area / 64 + 2, 0);
     }
 
     /// The next pixel's fragments.
@@ -462,7 +457,7 @@ impl TentGrid {
                 let flat = (c[0] ^ self.flat[0]) | (c[1] ^ self.flat[1]) | (c[2] ^ self.flat[2]);
                 self.flat_bits[p / 64] |= u64::from(flat == 0) << (p % 64);
                 self.colours.push(Vec3A::from(f.colour));
-                self.index.push(UNIFORM);
+                self.index.push(0);
             }
             _ => self.push_mixed(fragments),
         }
@@ -470,8 +465,6 @@ impl TentGrid {
 
     #[inline(never)]
     fn push_mixed(&mut self, fragments: &[Fragment]) {
-        let p = self.colours.len();
-        self.mixed_bits[p / 64] |= 1 << (p % 64);
         self.colours.push(Vec3A::ZERO);
         self.index.push(self.mixed.len() as u32);
         let contributions = tent_contributions(fragments);
@@ -491,18 +484,16 @@ impl TentGrid {
                 continue;
             }
             let k = (8 - n) as usize;
-            sum += self.contribution(self.cell(x, y), k);
+            sum += self.contribution(self.cell(x, y) as usize, k);
             weight += TENT_FULL_WEIGHTS[k];
         }
         Vec3::from(sum / weight as f32)
     }
 
     /// [`TentGrid::gather`] for pixels `x0..x1` of row `j`, into `out`. Pixels whose whole
-    /// neighbourhood is inside the rectangle take a straight path: one whose nine pixels
-    /// all show the flat colour gets that neighbourhood's result, computed once per
-    /// rectangle (the same inputs through the same operations give the same bits), and one
-    /// whose nine pixels are all uniform sums their colours times the full weights without
-    /// looking for mixed ones.
+    /// neighbourhood is inside the rectangle take a straight path, and one whose nine
+    /// pixels all show the flat colour gets that neighbourhood's result, computed once per
+    /// rectangle: the same inputs through the same operations give the same bits.
     pub fn gather_row(&self, j: i32, x0: i32, x1: i32, out: &mut [Vec3]) {
         let r = self.rect;
         let (lo, hi) = if j > r.y0 && j + 1 < r.y1 {
@@ -516,7 +507,7 @@ impl TentGrid {
         let width = self.width;
         let row = (j - r.y0) as usize * width;
         // 62 pixels at a time: bit `b` of a window is pixel `x - 1 + b` of its row, so
-        // bit `b` of `all3`/`any3` covers the 3×3 pixels around pixel `x + b`.
+        // bit `b` of `flat` covers the 3×3 pixels around pixel `x + b`.
         for start in (lo..hi).step_by(62) {
             let x = (start - r.x0) as usize;
             let n = (hi - start).min(62) as usize;
@@ -525,9 +516,6 @@ impl TentGrid {
             let f = windows(&self.flat_bits);
             let all = f[0] & f[1] & f[2];
             let flat = all & all >> 1 & all >> 2;
-            let m = windows(&self.mixed_bits);
-            let any = m[0] | m[1] | m[2];
-            let mixed = any | any >> 1 | any >> 2;
             for b in 0..n {
                 let slot = &mut out[(start - x0) as usize + b];
                 if flat >> b & 1 == 1 {
@@ -536,33 +524,21 @@ impl TentGrid {
                 }
                 let centre = row + x + b;
                 let mut sum = Vec3A::ZERO;
-                if mixed >> b & 1 == 0 {
-                    // All nine uniform: `contribution` without its test. Its `0 + c·w` is
-                    // `c·w` here, since `sum` (a sum that starts at `+0`) is never `−0`,
-                    // and adding `+0` or `−0` to it gives the same bits.
-                    let rows = [centre - width - 1, centre - 1, centre + width - 1];
-                    for (dy, &first) in rows.iter().enumerate() {
-                        let three: &[Vec3A; 3] = self.colours[first..first + 3]
-                            .try_into()
-                            .expect("three pixels");
-                        for (dx, c) in three.iter().enumerate() {
-                            sum += *c * TENT_FULL_WEIGHTS[8 - 3 * dy - dx] as f32;
-                        }
-                    }
-                } else {
-                    let cells = [
-                        centre - width - 1,
-                        centre - width,
-                        centre - width + 1,
-                        centre - 1,
-                        centre,
-                        centre + 1,
-                        centre + width - 1,
-                        centre + width,
-                        centre + width + 1,
-                    ];
-                    for (n, &c) in cells.iter().enumerate() {
-                        sum += self.contribution(c as u32, 8 - n);
+                for (dy, first) in [centre - width - 1, centre - 1, centre + width - 1]
+                    .into_iter()
+                    .enumerate()
+                {
+                    // `contribution` for three pixels of a row, checking bounds once.
+                    let colours: &[Vec3A; 3] = self.colours[first..first + 3]
+                        .try_into()
+                        .expect("three pixels");
+                    let index: &[u32; 3] = self.index[first..first + 3]
+                        .try_into()
+                        .expect("three pixels");
+                    for dx in 0..3 {
+                        let k = 8 - 3 * dy - dx;
+                        sum += (Vec3A::ZERO + colours[dx] * TENT_FULL_WEIGHTS[k] as f32)
+                            + self.mixed[index[dx] as usize][k];
                     }
                 }
                 *slot = Vec3::from(sum / FULL_PIXEL_WEIGHT as f32);
@@ -575,15 +551,15 @@ impl TentGrid {
         ((y - self.rect.y0) * (self.rect.x1 - self.rect.x0) + (x - self.rect.x0)) as u32
     }
 
-    /// What the pixel in `cell` contributes to its neighbour in direction `k`.
+    /// What the pixel in `cell` contributes to its neighbour in direction `k`: `0 + c·w`
+    /// for a uniform pixel of colour `c`, the stored sum for a mixed one. Both are formed
+    /// at once, without a test: a uniform pixel's entry in `mixed` is the shared zero one
+    /// and a mixed pixel's colour is zero, and neither `0 + c·w` nor a stored sum (sums
+    /// that start at `+0`) is ever `−0`, so adding the other's `+0` changes no bit.
     #[inline]
-    fn contribution(&self, cell: u32, k: usize) -> Vec3A {
-        let index = self.index[cell as usize];
-        if index == UNIFORM {
-            Vec3A::ZERO + self.colours[cell as usize] * TENT_FULL_WEIGHTS[k] as f32
-        } else {
-            self.mixed[index as usize][k]
-        }
+    fn contribution(&self, cell: usize, k: usize) -> Vec3A {
+        (Vec3A::ZERO + self.colours[cell] * TENT_FULL_WEIGHTS[k] as f32)
+            + self.mixed[self.index[cell] as usize][k]
     }
 }
 
