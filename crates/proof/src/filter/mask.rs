@@ -71,14 +71,21 @@ pub fn object_mask(setup: &ObjectSetup, d: &[i64; MAX_EDGES]) -> SubpixelMask {
         return SubpixelMask::FULL;
     }
     if wide {
-        // Rare: an edge longer than the 32-bit path allows.
-        let mut mask = SubpixelMask::FULL;
-        for (edge, &dk) in setup.edges.iter().zip(d) {
-            mask = mask & edge_mask(edge, dk);
-        }
-        return mask;
+        return object_mask_wide(setup, d);
     }
     simd::crossing_mask(&crossing[..n])
+}
+
+/// Rare: [`object_mask`] with an edge longer than the 32-bit path allows. Out of line, so
+/// that the common path stays small.
+#[cold]
+#[inline(never)]
+fn object_mask_wide(setup: &ObjectSetup, d: &[i64; MAX_EDGES]) -> SubpixelMask {
+    let mut mask = SubpixelMask::FULL;
+    for (edge, &dk) in setup.edges.iter().zip(d) {
+        mask = mask & edge_mask(edge, dk);
+    }
+    mask
 }
 
 /// The narrow path's three numbers for an edge that crosses the pixel: the value at
@@ -114,6 +121,7 @@ mod simd {
     }
 
     #[cfg(target_arch = "x86_64")]
+    #[inline]
     pub fn crossing_mask(edges: &[(i32, i32, i32)]) -> super::SubpixelMask {
         use std::sync::OnceLock;
         static AVX2: OnceLock<bool> = OnceLock::new();

@@ -413,7 +413,8 @@ pub struct TentGrid {
     /// Per pixel: its contributions' index in `mixed` if mixed, else 0 (`mixed[0]` is zero).
     index: Vec<u32>,
     mixed: Vec<[Vec3A; 9]>,
-    /// The colour of flat regions (the background), as bits.
+    /// The colour of flat regions (the background), and as bits.
+    flat_colour: Vec3A,
     flat: [u32; 3],
     /// What a pixel whose nine pixels all show the flat colour gathers.
     flat_value: Vec3,
@@ -433,6 +434,7 @@ impl TentGrid {
         self.index.reserve(area);
         self.mixed.clear();
         self.mixed.push([Vec3A::ZERO; 9]);
+        self.flat_colour = Vec3A::from(flat);
         self.flat = flat.to_array().map(f32::to_bits);
         // What a neighbourhood of nine flat pixels gathers: the same operations as
         // `gather_row`'s general path on the same inputs.
@@ -461,6 +463,16 @@ impl TentGrid {
             }
             _ => self.push_mixed(fragments),
         }
+    }
+
+    /// The next pixel, which the caller knows shows exactly the flat colour everywhere:
+    /// what [`TentGrid::push`] does with its one fragment, without looking at it.
+    #[inline]
+    pub fn push_flat(&mut self) {
+        let p = self.colours.len();
+        self.flat_bits[p / 64] |= 1 << (p % 64);
+        self.colours.push(self.flat_colour);
+        self.index.push(0);
     }
 
     #[inline(never)]
@@ -580,4 +592,93 @@ const FULL_PIXEL_WEIGHT: u32 = 16384;
 /// Whether a filter needs the neighbours' fragments.
 pub fn needs_neighbours(kind: FilterKind) -> bool {
     kind == FilterKind::Tent
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The tent filter's nine sums as first written: per fragment the weight towards each
+    /// neighbour by definition ([`tent_weight`]), added as `Vec3` only where it is not 0.
+    fn contributions_by_definition(fragments: &[Fragment]) -> [Vec3; 9] {
+        let mut out = [Vec3::ZERO; 9];
+        for f in fragments {
+            for (k, slot) in out.iter_mut().enumerate() {
+                let w = tent_weight(f.mask, k as i32 % 3 - 1, k as i32 / 3 - 1);
+                if w != 0 {
+                    *slot += f.colour * w as f32;
+                }
+            }
+        }
+        out
+    }
+
+    fn colour() -> impl Strategy<Value = f32> {
+        prop_oneof![
+            Just(0.0f32),
+            Just(-0.0f32),
+            0.0f32..2.0,
+            0.0f32..1e36,
+            -1.0f32..1.0,
+        ]
+    }
+
+    fn fragments() -> impl Strategy<Value = Vec<Fragment>> {
+        // A partition of the 64 subpixels into up to six parts (subpixel → part), or any
+        // masks at all (overlapping, not covering).
+        let partition = (1usize..=6, prop::collection::vec(0usize..6, 64)).prop_map(|(n, part)| {
+            let mut masks = vec![0u64; n];
+            for (bit, p) in part.iter().enumerate() {
+                masks[p % n] |= 1 << bit;
+            }
+            masks
+        });
+        let any = prop::collection::vec(any::<u64>(), 1..5);
+        (
+            prop_oneof![partition, any],
+            prop::collection::vec((colour(), colour(), colour()), 6),
+        )
+            .prop_map(|(masks, colours)| {
+                masks
+                    .into_iter()
+                    .filter(|&m| m != 0)
+                    .zip(colours)
+                    .map(|(m, (r, g, b))| Fragment {
+                        mask: SubpixelMask(m),
+                        colour: Vec3::new(r, g, b),
+                    })
+                    .collect()
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+
+        #[test]
+        fn tent_weights_are_the_definition(mask in any::<u64>()) {
+            let weights = tent_weights(SubpixelMask(mask));
+            for (k, &w) in weights.iter().enumerate() {
+                prop_assert_eq!(w, tent_weight(SubpixelMask(mask), k as i32 % 3 - 1, k as i32 / 3 - 1));
+            }
+        }
+
+        #[test]
+        fn tent_contributions_are_the_definition_bit_for_bit(fragments in fragments()) {
+            let fast = tent_contributions(&fragments);
+            let reference = contributions_by_definition(&fragments);
+            for (a, b) in fast.iter().zip(&reference) {
+                prop_assert_eq!(
+                    Vec3::from(*a).to_array().map(f32::to_bits),
+                    b.to_array().map(f32::to_bits)
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn full_weights_are_the_whole_pixel() {
+        assert_eq!(tent_weights(SubpixelMask::FULL), TENT_FULL_WEIGHTS);
+        assert_eq!(TENT_FULL_WEIGHTS.iter().sum::<u32>(), FULL_PIXEL_WEIGHT);
+    }
 }

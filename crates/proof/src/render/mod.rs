@@ -458,6 +458,12 @@ fn render_tile(
     }
     for (p, bounds) in s.visible_start.windows(2).enumerate() {
         let range = bounds[0]..bounds[1];
+        if tent && range.is_empty() {
+            // Nothing visible: the background, composited as `uniform_pixel` does, which is
+            // the colour the grid was reset with.
+            s.tent.push_flat();
+            continue;
+        }
         let single;
         let fragments: &[Fragment] =
             match uniform_pixel(setup, &s.visible[range.clone()], &s.colours[range.clone()]) {
