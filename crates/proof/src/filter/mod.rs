@@ -528,12 +528,17 @@ impl TentGrid {
             let f = windows(&self.flat_bits);
             let all = f[0] & f[1] & f[2];
             let flat = all & all >> 1 & all >> 2;
-            for b in 0..n {
-                let slot = &mut out[(start - x0) as usize + b];
-                if flat >> b & 1 == 1 {
-                    *slot = self.flat_value;
+            let out = &mut out[(start - x0) as usize..][..n];
+            let mut b = 0;
+            while b < n {
+                // A run of flat neighbourhoods at once.
+                let run = ((flat >> b).trailing_ones() as usize).min(n - b);
+                if run > 0 {
+                    out[b..b + run].fill(self.flat_value);
+                    b += run;
                     continue;
                 }
+                let slot = &mut out[b];
                 let centre = row + x + b;
                 let mut sum = Vec3A::ZERO;
                 for (dy, first) in [centre - width - 1, centre - 1, centre + width - 1]
@@ -554,6 +559,7 @@ impl TentGrid {
                     }
                 }
                 *slot = Vec3::from(sum / FULL_PIXEL_WEIGHT as f32);
+                b += 1;
             }
         }
     }
