@@ -171,7 +171,8 @@ impl Resolver {
         for ((entry, mask), colour) in entries.by_ref() {
             let opacity = setup.luts.opacity(entry.object);
             // As `add` decides (a NaN opacity is not opaque).
-            if !(opacity >= 1.0) {
+            let opaque = opacity >= 1.0;
+            if !opaque {
                 if !open.is_empty() {
                     self.open.push(Open {
                         mask: open,
@@ -508,12 +509,11 @@ impl TentGrid {
     /// rectangle: the same inputs through the same operations give the same bits.
     pub fn gather_row(&self, j: i32, x0: i32, x1: i32, out: &mut [Vec3]) {
         let r = self.rect;
-        let (lo, hi) = if j > r.y0 && j + 1 < r.y1 {
-            (x0.max(r.x0 + 1), x1.min(r.x1 - 1).max(x0.max(r.x0 + 1)))
-        } else {
-            (x1, x1)
-        };
-        for i in (x0..lo.min(x1)).chain(hi.max(lo.min(x1))..x1) {
+        // Pixels `lo..hi` (within `x0..x1`) have all eight neighbours in the rectangle.
+        let inner = j > r.y0 && j + 1 < r.y1;
+        let lo = if inner { x0.max(r.x0 + 1).min(x1) } else { x1 };
+        let hi = if inner { x1.min(r.x1 - 1).max(lo) } else { x1 };
+        for i in (x0..lo).chain(hi..x1) {
             out[(i - x0) as usize] = self.gather(i, j);
         }
         let width = self.width;
@@ -685,6 +685,7 @@ mod tests {
     #[test]
     fn full_weights_are_the_whole_pixel() {
         assert_eq!(tent_weights(SubpixelMask::FULL), TENT_FULL_WEIGHTS);
+        assert_eq!(tent_sums(SubpixelMask::FULL), TENT_FULL_SUMS);
         assert_eq!(TENT_FULL_WEIGHTS.iter().sum::<u32>(), FULL_PIXEL_WEIGHT);
     }
 }

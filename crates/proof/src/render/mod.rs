@@ -416,7 +416,7 @@ fn render_tile(
     s.visible.clear();
     s.visible_start.clear();
     s.visible_start.reserve(n + 1);
-    for (row, j) in s.lists[..n].chunks_exact(ew).zip(ext.y0..) {
+    for (row, j) in s.lists[..n].chunks_exact(ew.max(1)).zip(ext.y0..) {
         let row_in_tile = j >= tile.y0 && j < tile.y1;
         for (list, i) in row.iter().zip(ext.x0..) {
             s.visible_start.push(s.visible.len());
