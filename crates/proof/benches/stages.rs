@@ -24,9 +24,9 @@ fn stages(c: &mut Criterion) {
     let w = setup.width as i32;
     // The filter stage's visibility pass and the shading stage's inputs, computed once.
     let mut visible: Vec<Vec<_>> = Vec::with_capacity(lists.len());
-    for list in &lists {
+    for (p, list) in lists.iter().enumerate() {
         let mut v = Vec::new();
-        visible_entries(&setup, list, &mut v);
+        visible_entries(&setup, list, p as i32 % w, p as i32 / w, &mut v);
         visible.push(v);
     }
     let colours: Vec<Vec<_>> = visible
@@ -60,9 +60,15 @@ fn stages(c: &mut Criterion) {
         b.iter(|| {
             let mut out = Vec::new();
             let mut n = 0;
-            for list in &lists {
+            for (p, list) in lists.iter().enumerate() {
                 out.clear();
-                n += visible_entries(&setup, black_box(list), &mut out);
+                n += visible_entries(
+                    &setup,
+                    black_box(list),
+                    p as i32 % w,
+                    p as i32 / w,
+                    &mut out,
+                );
             }
             n
         })

@@ -18,33 +18,41 @@ pub mod mask;
 use glam::{Vec3, Vec3A};
 
 use crate::geometry::FrameSetup;
+use crate::opp::comparator::Listed;
 use crate::opp::{Coverage, Entry, PixelRect, SubpixelMask};
 use crate::scene::FilterKind;
 use mask::{centre_inside, object_mask};
 
-/// The filter stage's visibility pass over one pixel's list: appends the entries that can
-/// still be seen (some subpixel of theirs not yet hidden by opaque entries in front) with
-/// their masks, and returns how many entries it walked before the pixel was fully covered.
+/// The filter stage's visibility pass over the list of pixel `(i, j)`: appends the entries
+/// that can still be seen (some subpixel of theirs not yet hidden by opaque entries in
+/// front) with their masks, and returns how many entries it walked before the pixel was
+/// fully covered. The entries it walks are emitted whole ([`Listed::emit`]) as it goes.
 #[inline]
-pub fn visible_entries(
+pub fn visible_entries<L: Listed>(
     setup: &FrameSetup,
-    list: &[Entry],
+    list: &[L],
+    i: i32,
+    j: i32,
     out: &mut Vec<(Entry, SubpixelMask)>,
 ) -> usize {
     if setup.intersection_aa {
         // Any entry may be in front at some subpixel: all that cover one are visible.
         out.extend(
             list.iter()
-                .map(|e| (*e, entry_mask(setup, e)))
+                .map(|e| {
+                    let e = e.emit(setup, i, j);
+                    (e, entry_mask(setup, &e))
+                })
                 .filter(|(_, m)| !m.is_empty()),
         );
         return list.len();
     }
     let mut open = SubpixelMask::FULL;
-    for (walked, entry) in list.iter().enumerate() {
-        let mask = entry_mask(setup, entry);
+    for (walked, item) in list.iter().enumerate() {
+        let entry = item.emit(setup, i, j);
+        let mask = entry_mask(setup, &entry);
         if !(mask & open).is_empty() {
-            out.push((*entry, mask));
+            out.push((entry, mask));
             if setup.luts.is_opaque(entry.object) {
                 open = open & !mask;
             }

@@ -7,13 +7,15 @@
 //! simulator's stream comparator uses [`precedes`] and [`cuts_list`] to produce it in time.
 //! With intersection anti-aliasing (beyond the paper) the rule keeps more: see
 //! [`build_list_subpixel`]. A [`PixelList`] gathers one pixel's list entry by entry, with the
-//! comparator's early cut and, under a memory budget, a cap on its length.
+//! comparator's early cut and, under a memory budget, a cap on its length; it keeps only
+//! what the rule reads of each entry (a [`Candidate`]), and the rest of the entry is emitted
+//! for the entries the filter stage walks. The rule functions take either (see [`Listed`]).
 
 use std::cmp::Ordering;
 
 use super::coverage::Coverage;
 use super::primitive::{ObjectSetup, MAX_EDGES};
-use super::{emit_entry, entry_depth};
+use super::{distances_at, emit_entry, entry_depth};
 use crate::geometry::FrameSetup;
 
 /// Numbers the objects (primitives) of one frame; also the index of its LUT entries.
@@ -35,6 +37,82 @@ pub struct Entry {
     pub distances: [i64; MAX_EDGES],
 }
 
+/// What the comparator keeps of an entry while a pixel's list is gathered: the object, its
+/// coverage class and its depth at the pixel centre — all the list rule reads. The rest of
+/// the entry (the interpolated attribute, the edge distances) is a function of the object
+/// and the pixel, so the renderer emits it ([`Listed::emit`]) only for the entries the
+/// filter stage walks, not for those the rule or the visibility pass discards.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    pub object: ObjectId,
+    pub coverage: Coverage,
+    /// As [`Entry::depth`].
+    pub depth: f32,
+}
+
+/// An item of a pixel's list: an [`Entry`], or the [`Candidate`] the renderer gathers.
+pub trait Listed: Copy {
+    fn object(&self) -> ObjectId;
+    fn coverage(&self) -> Coverage;
+    fn depth(&self) -> f32;
+    /// The whole entry of pixel `(i, j)`: what the object processor emits there.
+    fn emit(&self, setup: &FrameSetup, i: i32, j: i32) -> Entry;
+}
+
+impl Listed for Entry {
+    #[inline]
+    fn object(&self) -> ObjectId {
+        self.object
+    }
+    #[inline]
+    fn coverage(&self) -> Coverage {
+        self.coverage
+    }
+    #[inline]
+    fn depth(&self) -> f32 {
+        self.depth
+    }
+    #[inline]
+    fn emit(&self, _: &FrameSetup, _: i32, _: i32) -> Entry {
+        *self
+    }
+}
+
+impl Listed for Candidate {
+    #[inline]
+    fn object(&self) -> ObjectId {
+        self.object
+    }
+    #[inline]
+    fn coverage(&self) -> Coverage {
+        self.coverage
+    }
+    #[inline]
+    fn depth(&self) -> f32 {
+        self.depth
+    }
+    /// [`emit_entry`] with the distances at the pixel centre (exact integers, so the same
+    /// as the scan's incremental ones).
+    #[inline]
+    fn emit(&self, setup: &FrameSetup, i: i32, j: i32) -> Entry {
+        let object = &setup.objects[self.object.0 as usize];
+        emit_entry(
+            self.object,
+            object,
+            self.coverage,
+            i,
+            j,
+            &distances_at(object, i, j),
+        )
+    }
+}
+
+/// An item's place in the comparator's order ([`sort_key`]).
+#[inline]
+fn key_of<L: Listed>(e: &L) -> u64 {
+    sort_key(e.depth(), e.object().0)
+}
+
 /// The comparator's decision: does `a` come before `b` in a list? Closer first; equal depths
 /// by object id, so no result depends on order or thread count.
 #[inline]
@@ -43,8 +121,8 @@ pub fn precedes(a: &Entry, b: &Entry) -> bool {
 }
 
 #[inline]
-pub fn order(a: &Entry, b: &Entry) -> Ordering {
-    sort_key(a.depth, a.object.0).cmp(&sort_key(b.depth, b.object.0))
+pub fn order<L: Listed>(a: &L, b: &L) -> Ordering {
+    key_of(a).cmp(&key_of(b))
 }
 
 /// The comparator's order as one integer, so that comparing keys is comparing (depth, id)
@@ -64,17 +142,17 @@ pub fn sort_key(depth: f32, id: u32) -> u64 {
 
 /// Does this entry end the list — an opaque object covering the whole pixel?
 #[inline]
-pub fn cuts_list(entry: &Entry, opaque: bool) -> bool {
-    opaque && entry.coverage == Coverage::Full
+pub fn cuts_list<L: Listed>(entry: &L, opaque: bool) -> bool {
+    opaque && entry.coverage() == Coverage::Full
 }
 
 /// Applies the list rule to entries gathered in any order.
-pub fn build_list(entries: &mut Vec<Entry>, is_opaque: impl Fn(ObjectId) -> bool) {
-    entries.retain(|e| e.coverage != Coverage::None);
-    entries.sort_unstable_by(order);
+pub fn build_list<L: Listed>(entries: &mut Vec<L>, is_opaque: impl Fn(ObjectId) -> bool) {
+    entries.retain(|e| e.coverage() != Coverage::None);
+    entries.sort_unstable_by_key(key_of);
     if let Some(cut) = entries
         .iter()
-        .position(|e| cuts_list(e, is_opaque(e.object)))
+        .position(|e| cuts_list(e, is_opaque(e.object())))
     {
         entries.truncate(cut + 1);
     }
@@ -118,25 +196,25 @@ pub fn behind_everywhere(depth: f32, reach: f32, far: f32) -> bool {
 /// every object whose class is not `None`, sorted by (depth, id), without those that lie
 /// behind an opaque `Full` entry at every subpixel — an entry after such an entry in depth
 /// order may still be in front of it at some subpixel, where the two intersect.
-pub fn build_list_subpixel(
-    entries: &mut Vec<Entry>,
+pub fn build_list_subpixel<L: Listed>(
+    entries: &mut Vec<L>,
     is_opaque: impl Fn(ObjectId) -> bool,
     reach: impl Fn(ObjectId) -> f32,
 ) {
-    entries.retain(|e| e.coverage != Coverage::None);
-    entries.sort_unstable_by(order);
+    entries.retain(|e| e.coverage() != Coverage::None);
+    entries.sort_unstable_by_key(key_of);
     let far = entries
         .iter()
-        .filter(|e| cuts_list(e, is_opaque(e.object)))
-        .map(|e| e.depth + reach(e.object))
+        .filter(|e| cuts_list(*e, is_opaque(e.object())))
+        .map(|e| e.depth() + reach(e.object()))
         .fold(f32::INFINITY, f32::min);
-    entries.retain(|e| !behind_everywhere(e.depth, reach(e.object), far));
+    entries.retain(|e| !behind_everywhere(e.depth(), reach(e.object()), far));
 }
 
 /// Cuts a list being gathered to its `cap` closest entries by (depth, id), in no particular
 /// order; returns how many it dropped. Linear time, so a list that is cut every `cap`
 /// insertions costs O(1) per entry.
-pub fn keep_closest(list: &mut Vec<Entry>, cap: usize) -> usize {
+pub fn keep_closest<L: Listed>(list: &mut Vec<L>, cap: usize) -> usize {
     if list.len() <= cap {
         return 0;
     }
@@ -145,16 +223,16 @@ pub fn keep_closest(list: &mut Vec<Entry>, cap: usize) -> usize {
         list.clear();
         return dropped;
     }
-    list.select_nth_unstable_by(cap - 1, order);
+    list.select_nth_unstable_by_key(cap - 1, key_of);
     list.truncate(cap);
     dropped
 }
 
 /// The list rule the frame asks for: the paper's, or the per-subpixel one.
-pub fn apply_list_rule(setup: &FrameSetup, entries: &mut Vec<Entry>) {
+pub fn apply_list_rule<L: Listed>(setup: &FrameSetup, entries: &mut Vec<L>) {
     // One entry or none: nothing to sort or cut (the OPs emit no `None` entries, and
     // `build_list` would keep a lone entry).
-    if entries.len() <= 1 && entries.iter().all(|e| e.coverage != Coverage::None) {
+    if entries.len() <= 1 && entries.iter().all(|e| e.coverage() != Coverage::None) {
         return;
     }
     if setup.intersection_aa {
@@ -171,7 +249,7 @@ pub fn apply_list_rule(setup: &FrameSetup, entries: &mut Vec<Entry>) {
 /// One pixel's list while it is gathered, with what its comparator knows beyond it.
 #[derive(Clone, Debug)]
 pub struct PixelList {
-    pub entries: Vec<Entry>,
+    pub entries: Vec<Candidate>,
     /// The comparator's early cut: the closest opaque `Full` entry so far, as (depth, id) —
     /// or, with intersection anti-aliasing, as (its farthest depth over the pixel, id).
     cut: (f32, u32),
@@ -234,10 +312,8 @@ impl PixelList {
             // rule is "drop what lies behind the cut, then sort" (keys are unique).
             let cut = sort_key(self.cut.0, self.cut.1);
             if self.entries.len() > 1 {
-                self.entries
-                    .retain(|e| sort_key(e.depth, e.object.0) <= cut);
-                self.entries
-                    .sort_unstable_by_key(|e| sort_key(e.depth, e.object.0));
+                self.entries.retain(|e| key_of(e) <= cut);
+                self.entries.sort_unstable_by_key(key_of);
             }
             if self.entries.len() > cap {
                 self.dropped += (self.entries.len() - cap) as u64;
@@ -268,19 +344,11 @@ pub struct Offer<'a> {
 }
 
 impl Offer<'_> {
-    /// Adds the entry to the list of pixel `(i, j)` (centre distances `d`) unless the
+    /// Adds the entry (as a [`Candidate`]) to the list of pixel `(i, j)` unless the
     /// early cut or the cap rules it out (counting it as dropped if it is the cap); cuts
     /// the list to `cap` when it reaches `2·cap`.
     #[inline(always)]
-    pub fn gather(
-        &self,
-        setup: &FrameSetup,
-        cap: usize,
-        list: &mut PixelList,
-        i: i32,
-        j: i32,
-        d: &[i64; MAX_EDGES],
-    ) {
+    pub fn gather(&self, setup: &FrameSetup, cap: usize, list: &mut PixelList, i: i32, j: i32) {
         // The comparator's early cut looks at the depth alone: interpolate the rest only
         // for entries that stay. What `cuts_list` decides: opaque and covering the pixel.
         let depth = entry_depth(self.object, i, j);
@@ -309,8 +377,11 @@ impl Offer<'_> {
                 }
             }
         }
-        let entry = emit_entry(ObjectId(self.id), self.object, self.coverage, i, j, d);
-        list.entries.push(entry);
+        list.entries.push(Candidate {
+            object: ObjectId(self.id),
+            coverage: self.coverage,
+            depth,
+        });
         if list.entries.len() >= cap.saturating_mul(2) {
             list.bound_to(setup, cap);
         }
@@ -319,10 +390,10 @@ impl Offer<'_> {
 
 /// Removes the entries that lie behind `far` (an opaque `Full` entry's farthest depth over
 /// the pixel) at every subpixel.
-fn retain_in_front(setup: &FrameSetup, far: f32, list: &mut Vec<Entry>) {
+fn retain_in_front<L: Listed>(setup: &FrameSetup, far: f32, list: &mut Vec<L>) {
     list.retain(|e| {
-        let reach = depth_reach(&setup.objects[e.object.0 as usize]);
-        !behind_everywhere(e.depth, reach, far)
+        let reach = depth_reach(&setup.objects[e.object().0 as usize]);
+        !behind_everywhere(e.depth(), reach, far)
     });
 }
 

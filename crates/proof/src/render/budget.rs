@@ -22,7 +22,7 @@ use glam::Vec3;
 use super::TILE;
 use crate::geometry::lut::ObjectLut;
 use crate::geometry::FrameSetup;
-use crate::opp::comparator::PixelList;
+use crate::opp::comparator::{Candidate, PixelList};
 use crate::opp::{Entry, ObjectSetup, SubpixelMask};
 use crate::scene::Scene;
 use crate::shade::fast_phong::FastPhongSetup;
@@ -50,11 +50,11 @@ pub struct Plan {
     pub over_budget: bool,
 }
 
-/// Bytes of one pixel's buffers per unit of list cap: a list fills to `2·cap` entries before
-/// it is cut, and up to `cap` entries reach the filter stage's visibility buffer (entry,
-/// mask) and the shading stage's colours.
+/// Bytes of one pixel's buffers per unit of list cap: a list fills to `2·cap` candidates
+/// before it is cut, and up to `cap` entries reach the filter stage's visibility buffer
+/// (entry, mask) and the shading stage's colours.
 const BYTES_PER_CAP: usize =
-    2 * size_of::<Entry>() + size_of::<(Entry, SubpixelMask)>() + size_of::<Vec3>();
+    2 * size_of::<Candidate>() + size_of::<(Entry, SubpixelMask)>() + size_of::<Vec3>();
 
 /// Bytes of one pixel's buffers whatever the cap: the gathered list (its header, the early
 /// cut, the count of dropped entries), the visibility index, the tent grid's cell and mixed

@@ -32,7 +32,7 @@ use rayon::prelude::*;
 use crate::filter::{box_filter, needs_neighbours, visible_entries, Fragment, Resolver, TentGrid};
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor, FrameSetup};
-use crate::opp::comparator::{apply_list_rule, depth_reach, Offer, PixelList};
+use crate::opp::comparator::{apply_list_rule, depth_reach, Listed, Offer, PixelList};
 use crate::opp::coverage::{classify, grown, refined};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::{
@@ -405,7 +405,7 @@ impl Scan<'_> {
                         covered_in_tile += counted;
                         full += counted & u64::from(coverage == Coverage::Full);
                         offer.coverage = coverage;
-                        offer.gather(setup, self.cap, list, i, j, &d);
+                        offer.gather(setup, self.cap, list, i, j);
                     }
                     step_right(object, &mut d);
                 }
@@ -433,9 +433,14 @@ pub fn opp_lists(setup: &FrameSetup) -> Vec<Vec<Entry>> {
             SCRATCH.with_borrow_mut(|s| {
                 let mut stats = FrameStats::default();
                 tile_lists(setup, usize::MAX, *tile, *tile, bin, s, &mut stats);
+                let tw = (tile.x1 - tile.x0) as usize;
                 s.lists[..tile.area() as usize]
                     .iter()
-                    .map(|l| l.entries.clone())
+                    .enumerate()
+                    .map(|(k, l)| {
+                        let (i, j) = (tile.x0 + (k % tw) as i32, tile.y0 + (k / tw) as i32);
+                        l.entries.iter().map(|c| c.emit(setup, i, j)).collect()
+                    })
                     .collect()
             })
         })
@@ -508,7 +513,7 @@ fn render_tile(
         for (list, i) in row.iter().zip(ext.x0..) {
             s.visible_start.push(s.visible.len());
             let list = &list.entries;
-            let walked = visible_entries(setup, list, &mut s.visible);
+            let walked = visible_entries(setup, list, i, j, &mut s.visible);
             if row_in_tile && i >= tile.x0 && i < tile.x1 {
                 stats.entries_hidden += (list.len() - walked) as u64;
             }
@@ -670,7 +675,7 @@ pub fn frame_from_lists(setup: &FrameSetup, lists: &[Vec<Entry>]) -> (FrameBuffe
             stats.count_list(list.len());
             visible.clear();
             stats.entries_hidden +=
-                (list.len() - visible_entries(setup, list, &mut visible)) as u64;
+                (list.len() - visible_entries(setup, list, i, j, &mut visible)) as u64;
             stats.entries_shaded += visible.len() as u64;
             colours.clear();
             colours.extend(
@@ -742,8 +747,9 @@ pub fn pixel_list_capped(setup: &FrameSetup, i: i32, j: i32, cap: usize) -> (Vec
             opaque: setup.luts.objects[id].opaque,
             reach: setup.intersection_aa.then(|| depth_reach(object)),
         };
-        offer.gather(setup, cap, &mut list, i, j, &d);
+        offer.gather(setup, cap, &mut list, i, j);
     }
     list.finish(setup, cap);
-    (list.entries, list.dropped)
+    let entries = list.entries.iter().map(|c| c.emit(setup, i, j)).collect();
+    (entries, list.dropped)
 }
