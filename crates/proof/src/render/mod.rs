@@ -40,7 +40,7 @@ use crate::opp::{
 };
 use crate::opp::{ObjectSetup, MAX_EDGES};
 use crate::scene::{ClassifierKind, Scene};
-use crate::shade::shade_visible;
+use crate::shade::{shade_pixels, shade_visible};
 use crate::stats::{BudgetStats, FrameStats};
 use budget::Plan;
 
@@ -431,19 +431,13 @@ fn render_tile(
 
     // Shading stage: the visible entries.
     let t = Instant::now();
-    s.colours.clear();
-    let mut p = 0;
-    for j in ext.y0..ext.y1 {
-        for i in ext.x0..ext.x1 {
-            let range = s.visible_start[p]..s.visible_start[p + 1];
-            for (entry, mask) in &s.visible[range.clone()] {
-                s.colours.push(shade_visible(setup, entry, *mask, i, j));
-            }
-            if in_tile(i, j) {
-                stats.entries_shaded += range.len() as u64;
-            }
-            p += 1;
-        }
+    shade_pixels(setup, ext, &s.visible, &s.visible_start, &mut s.colours);
+    // Counted for the tile's own pixels (the apron's belong to its neighbours): a row of
+    // them is one run of `visible`.
+    for j in tile.y0..tile.y1 {
+        let p0 = index(tile.x0, j);
+        let p1 = p0 + (tile.x1 - tile.x0) as usize;
+        stats.entries_shaded += (s.visible_start[p1] - s.visible_start[p0]) as u64;
     }
     stats.time_ms.shading = ms(t);
 

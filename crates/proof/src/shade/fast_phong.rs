@@ -334,9 +334,7 @@ pub fn setup(
     let nv = DVec3::from(object.attr.map(|p| p.dy as f64));
     let depth = eval64(&object.depth, x, y) as f32;
     let p = ctx.world_position(x as f32, y as f32, depth);
-    let v = ctx
-        .view_dir
-        .unwrap_or_else(|| (ctx.eye - p).normalize_or_zero());
+    let v = ctx.view_at(p);
     let normalize = ctx.settings.normalize;
     let series = |b: Vec3| taylor_dot(b.as_dvec3(), n0, nu, nv, normalize).quantise();
     let facing = ctx

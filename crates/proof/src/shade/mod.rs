@@ -10,6 +10,16 @@
 //! `I_{t+1} = k·I·(N·B)^m + I_t`: the ambient processor first, then per light a diffuse
 //! processor (`B = L`, `m = 1`) and a specular one (`B = H`). The geometry processor uses
 //! the same chain for Gouraud vertex colours and flat colours, so the math exists once.
+//!
+//! **Batches.** The stage works on a [`Batch`] of entries held as a structure of arrays,
+//! the way the paper's shading pipelines take one entry per slot: [`shade_pixels`]
+//! shades a tile's visible entries [`BATCH`] at a time, and a single entry
+//! ([`shade_visible`], [`illuminate`]) is a batch of one. Each step of the chain is a loop
+//! over the lanes of one scalar function (world position, `V`, `H`, a light-source
+//! processor), which the compiler vectorises; IEEE-754 add, multiply, divide and square
+//! root are exactly rounded and no step is fused or reordered, so every lane gives the bits
+//! the scalar function gives. Only `x^m` stays one call per lane, in a loop of its own so
+//! that the calls overlap.
 
 pub mod fast_phong;
 pub mod power;
@@ -18,9 +28,12 @@ use glam::{DMat4, DVec4, Vec3};
 
 use crate::geometry::lut::{AttrKind, Luts};
 use crate::geometry::FrameSetup;
-use crate::opp::{Entry, SubpixelMask};
+use crate::opp::{Entry, PixelRect, SubpixelMask};
 use crate::scene::{Light, Material, Projection, Scene, ShadingPosition, ShadingSettings};
 use power::Power;
+
+/// Entries per batch of [`shade_pixels`].
+pub const BATCH: usize = 64;
 
 /// A light prepared for the light-source processors.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,19 +50,41 @@ pub enum PreparedLight {
 }
 
 impl PreparedLight {
+    pub fn intensity(&self) -> Vec3 {
+        match *self {
+            PreparedLight::Directional { intensity, .. }
+            | PreparedLight::Point { intensity, .. } => intensity,
+        }
+    }
+
+    /// The unit vector from world point `p` towards the light.
+    #[inline]
+    pub fn to_light(&self, p: Vec3) -> Vec3 {
+        match *self {
+            PreparedLight::Directional { l, .. } => l,
+            PreparedLight::Point { position, .. } => towards(position, p),
+        }
+    }
+
     /// At world point `p`, seen from direction `v`: the unit vector towards the light, the
     /// highlight vector `H = normalize(L + V)`, and the intensity.
     #[inline]
     pub fn at(&self, p: Vec3, v: Vec3) -> (Vec3, Vec3, Vec3) {
-        let (l, intensity) = match *self {
-            PreparedLight::Directional { l, intensity } => (l, intensity),
-            PreparedLight::Point {
-                position,
-                intensity,
-            } => ((position - p).normalize_or_zero(), intensity),
-        };
-        (l, (l + v).normalize_or_zero(), intensity)
+        let l = self.to_light(p);
+        (l, highlight(l, v), self.intensity())
     }
+}
+
+/// The unit vector from `p` towards `target` (zero if they coincide).
+#[inline]
+fn towards(target: Vec3, p: Vec3) -> Vec3 {
+    (target - p).normalize_or_zero()
+}
+
+/// The highlight vector `H = normalize(L + V)`.
+#[inline]
+pub fn highlight(l: Vec3, v: Vec3) -> Vec3 {
+    (l + v).normalize_or_zero()
 }
 
 /// Everything the shading stage needs besides the entry and its LUT row.
@@ -103,9 +138,27 @@ impl ShadingContext {
 
     /// The world-space point seen at screen `(x, y)` at `depth`: the paper's light-source
     /// processors receive `x, y, z` (§5.2.2), and this is exact on the object's plane.
+    #[inline]
     pub fn world_position(&self, x: f32, y: f32, depth: f32) -> Vec3 {
         let p = self.screen_to_world * DVec4::new(x as f64, y as f64, depth as f64, 1.0);
         (p.truncate() / p.w).as_vec3()
+    }
+
+    /// The unit vector from world point `p` towards the viewer, `V`.
+    #[inline]
+    pub fn view_at(&self, p: Vec3) -> Vec3 {
+        self.view_dir.unwrap_or_else(|| towards(self.eye, p))
+    }
+
+    /// The normal the model uses with viewing direction `v`: turned towards the viewer if
+    /// the scene is two-sided.
+    #[inline]
+    fn facing(&self, n: Vec3, v: Vec3) -> Vec3 {
+        if self.settings.two_sided && n.dot(v) < 0.0 {
+            -n
+        } else {
+            n
+        }
     }
 }
 
@@ -120,12 +173,25 @@ pub fn light_source_processor(
     power: &Power,
 ) -> Vec3 {
     let x = n_dot_b.max(0.0);
-    // 0^m = 0 for m > 0 and k·0 + I = I (all terms are finite and non-negative), so a
-    // surface turned away needs no power at all.
-    if x == 0.0 && m > 0.0 {
+    if adds_nothing(x, m) {
         return acc;
     }
-    k_times_intensity * power.pow(x, m) + acc
+    add_term(acc, k_times_intensity, power.pow(x, m))
+}
+
+/// Whether a light-source processor with clamped input `x` leaves its input as it is:
+/// `0^m = 0` for `m > 0` and `k·0 + I = I` (all terms are finite and non-negative), so a
+/// surface turned away needs no power at all.
+#[inline]
+fn adds_nothing(x: f32, m: f32) -> bool {
+    // `&`, not `&&`: no branch, so that a loop over lanes can select instead.
+    (x == 0.0) & (m > 0.0)
+}
+
+/// The light-source processor's sum, once `x^m` is known.
+#[inline]
+fn add_term(acc: Vec3, k_times_intensity: Vec3, x_pow_m: f32) -> Vec3 {
+    k_times_intensity * x_pow_m + acc
 }
 
 /// The illumination model at world point `p` with normal `n` (used as given: the caller
@@ -137,22 +203,160 @@ pub fn illuminate(
     p: Vec3,
     n: Vec3,
 ) -> Vec3 {
-    let v = ctx
-        .view_dir
-        .unwrap_or_else(|| (ctx.eye - p).normalize_or_zero());
-    let n = if ctx.settings.two_sided && n.dot(v) < 0.0 {
-        -n
-    } else {
-        n
-    };
-    // Ambient processor: k_d · I_a + 0.
-    let mut i = material.kd * ctx.settings.ambient;
-    for light in &ctx.lights {
-        let (l, h, intensity) = light.at(p, v);
-        i = light_source_processor(i, material.kd * intensity, n.dot(l), 1.0, &Power::Exact);
-        i = light_source_processor(i, material.ks * intensity, n.dot(h), material.m, power);
+    let mut batch = Batch::<1>::default();
+    batch.push_lane(p, n, material, 0);
+    batch.illuminate(ctx, std::slice::from_ref(power));
+    batch.acc.get(0)
+}
+
+/// `if c { a } else { b }` without a branch, so that a loop over lanes vectorises.
+#[inline(always)]
+fn select(c: bool, a: Vec3, b: Vec3) -> Vec3 {
+    let mask = (c as u32).wrapping_neg();
+    let pick = |a: f32, b: f32| f32::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask));
+    Vec3::new(pick(a.x, b.x), pick(a.y, b.y), pick(a.z, b.z))
+}
+
+/// Three `f32` per lane, one array per component.
+#[derive(Clone, Copy)]
+struct Lanes3<const N: usize> {
+    x: [f32; N],
+    y: [f32; N],
+    z: [f32; N],
+}
+
+impl<const N: usize> Default for Lanes3<N> {
+    fn default() -> Self {
+        Lanes3 {
+            x: [0.0; N],
+            y: [0.0; N],
+            z: [0.0; N],
+        }
     }
-    i
+}
+
+impl<const N: usize> Lanes3<N> {
+    #[inline(always)]
+    fn get(&self, k: usize) -> Vec3 {
+        Vec3::new(self.x[k], self.y[k], self.z[k])
+    }
+
+    #[inline(always)]
+    fn set(&mut self, k: usize, v: Vec3) {
+        self.x[k] = v.x;
+        self.y[k] = v.y;
+        self.z[k] = v.z;
+    }
+}
+
+/// Up to `N` entries in the light-source processors, lane by lane.
+struct Batch<const N: usize> {
+    len: usize,
+    /// Screen `(x, y, depth)` when pushed, then the world position.
+    p: Lanes3<N>,
+    /// The normal: as interpolated when pushed, then as the model uses it.
+    n: Lanes3<N>,
+    /// `V`, towards the viewer.
+    v: Lanes3<N>,
+    /// The material: `k_d`, `k_s`, `m`, and which of the powers raises to `m`.
+    kd: Lanes3<N>,
+    ks: [f32; N],
+    m: [f32; N],
+    material: [u32; N],
+    /// The light-source processors' running sum `I_t`.
+    acc: Lanes3<N>,
+    /// A specular processor's clamped `N·H`, and `(N·H)^m` where it is needed.
+    x: [f32; N],
+    x_pow_m: [f32; N],
+    /// The slot each lane's colour goes to.
+    slot: [usize; N],
+}
+
+impl<const N: usize> Default for Batch<N> {
+    fn default() -> Self {
+        Batch {
+            len: 0,
+            p: Lanes3::default(),
+            n: Lanes3::default(),
+            v: Lanes3::default(),
+            kd: Lanes3::default(),
+            ks: [0.0; N],
+            m: [0.0; N],
+            material: [0; N],
+            acc: Lanes3::default(),
+            x: [0.0; N],
+            x_pow_m: [0.0; N],
+            slot: [0; N],
+        }
+    }
+}
+
+impl<const N: usize> Batch<N> {
+    fn push_lane(&mut self, p: Vec3, n: Vec3, material: &Material, index: u32) {
+        let k = self.len;
+        self.p.set(k, p);
+        self.n.set(k, n);
+        self.kd.set(k, material.kd);
+        self.ks[k] = material.ks;
+        self.m[k] = material.m;
+        self.material[k] = index;
+        self.len += 1;
+    }
+
+    /// Runs the chain of light-source processors on every lane: world positions and
+    /// normals in `p` and `n`, colours (unclamped) out in `acc`. `powers` is indexed by
+    /// the lanes' `material`.
+    fn illuminate(&mut self, ctx: &ShadingContext, powers: &[Power]) {
+        // The vector steps run over all `N` lanes, a fixed count the compiler vectorises
+        // without bounds checks; lanes past `len` hold stale values nobody reads.
+        match ctx.view_dir {
+            Some(v) => (0..N).for_each(|k| self.v.set(k, v)),
+            None => (0..N).for_each(|k| self.v.set(k, towards(ctx.eye, self.p.get(k)))),
+        }
+        if ctx.settings.two_sided {
+            for k in 0..N {
+                self.n.set(k, ctx.facing(self.n.get(k), self.v.get(k)));
+            }
+        }
+        // Ambient processor: k_d · I_a + 0.
+        for k in 0..N {
+            self.acc.set(k, self.kd.get(k) * ctx.settings.ambient);
+        }
+        for light in &ctx.lights {
+            match *light {
+                PreparedLight::Directional { l, intensity } => self.light(powers, intensity, |_| l),
+                PreparedLight::Point {
+                    position,
+                    intensity,
+                } => self.light(powers, intensity, |p| towards(position, p)),
+            }
+        }
+    }
+
+    /// One light's diffuse and specular processors on every lane; `to_light` is
+    /// [`PreparedLight::to_light`], matched once for the batch.
+    #[inline(always)]
+    fn light(&mut self, powers: &[Power], intensity: Vec3, to_light: impl Fn(Vec3) -> Vec3) {
+        for k in 0..N {
+            let (n, l) = (self.n.get(k), to_light(self.p.get(k)));
+            let kd = self.kd.get(k) * intensity;
+            let acc = light_source_processor(self.acc.get(k), kd, n.dot(l), 1.0, &Power::Exact);
+            self.acc.set(k, acc);
+            self.x[k] = n.dot(highlight(l, self.v.get(k))).max(0.0);
+        }
+        // The specular processors' powers: one call per lane, independent of each other.
+        for k in 0..self.len {
+            if !adds_nothing(self.x[k], self.m[k]) {
+                self.x_pow_m[k] = powers[self.material[k] as usize].pow(self.x[k], self.m[k]);
+            }
+        }
+        for k in 0..N {
+            let acc = self.acc.get(k);
+            let sum = add_term(acc, self.ks[k] * intensity, self.x_pow_m[k]);
+            self.acc
+                .set(k, select(adds_nothing(self.x[k], self.m[k]), acc, sum));
+        }
+    }
 }
 
 /// The colour of a list entry that the filter stage can see, with `mask` its subpixels:
@@ -164,25 +368,37 @@ pub fn shade_visible(
     i: i32,
     j: i32,
 ) -> Vec3 {
-    if setup.shading.settings.position == ShadingPosition::Centre
-        || mask.is_full()
-        || mask.is_empty()
-    {
-        return shade_entry(&setup.shading, &setup.luts, entry, i, j);
+    let mut colour = [Vec3::ZERO];
+    let mut stage = Stage::<1>::new(&setup.shading, &setup.luts);
+    stage.shade_visible(setup, entry, mask, i, j, 0, &mut colour);
+    stage.flush(&mut colour);
+    colour[0]
+}
+
+/// [`shade_visible`] for every visible entry of the pixels of `rect`, in batches of
+/// [`BATCH`]: pixel `p` (row-major in `rect`) sees `visible[start[p]..start[p + 1]]`, and
+/// `colours` becomes the colour of each entry of `visible`.
+pub fn shade_pixels(
+    setup: &FrameSetup,
+    rect: PixelRect,
+    visible: &[(Entry, SubpixelMask)],
+    start: &[usize],
+    colours: &mut Vec<Vec3>,
+) {
+    colours.clear();
+    colours.resize(visible.len(), Vec3::ZERO);
+    let mut stage = Stage::<BATCH>::new(&setup.shading, &setup.luts);
+    let mut p = 0;
+    for j in rect.y0..rect.y1 {
+        for i in rect.x0..rect.x1 {
+            let first = start[p];
+            for (k, (entry, mask)) in visible[first..start[p + 1]].iter().enumerate() {
+                stage.shade_visible(setup, entry, *mask, i, j, first + k, colours);
+            }
+            p += 1;
+        }
     }
-    let (cx, cy) = mask_centroid(mask);
-    let (x, y) = (i as f32 + cx, j as f32 + cy);
-    let object = &setup.objects[entry.object.0 as usize];
-    let at_centroid = Entry {
-        depth: object.depth.eval(x, y),
-        // A fast-Phong object's attribute is its colour, from its own quadratics.
-        attr: match &object.fast_phong {
-            Some(f) => f.colour_at_point(x, y),
-            None => object.attr.map(|p| p.eval(x, y)),
-        },
-        ..*entry
-    };
-    shade_at(&setup.shading, &setup.luts, &at_centroid, x, y)
+    stage.flush(colours);
 }
 
 /// The mean position of a mask's subpixel centres within the pixel, in pixels.
@@ -201,26 +417,101 @@ pub fn mask_centroid(mask: SubpixelMask) -> (f32, f32) {
 
 /// The colour of one list entry at pixel `(i, j)`, evaluated at the pixel centre.
 pub fn shade_entry(ctx: &ShadingContext, luts: &Luts, entry: &Entry, i: i32, j: i32) -> Vec3 {
-    shade_at(ctx, luts, entry, i as f32 + 0.5, j as f32 + 0.5)
+    let mut colour = [Vec3::ZERO];
+    let mut stage = Stage::<1>::new(ctx, luts);
+    stage.shade_at(entry, i as f32 + 0.5, j as f32 + 0.5, 0, &mut colour);
+    stage.flush(&mut colour);
+    colour[0]
 }
 
-/// The colour of an entry whose depth and attribute are those at screen point `(x, y)`.
-fn shade_at(ctx: &ShadingContext, luts: &Luts, entry: &Entry, x: f32, y: f32) -> Vec3 {
-    let lut = &luts.objects[entry.object.0 as usize];
-    let attr = Vec3::from(entry.attr);
-    let colour = match lut.attr {
-        AttrKind::Colour => attr,
-        AttrKind::Normal => {
-            let material = &luts.materials[lut.material as usize];
-            let power = &luts.powers[lut.material as usize];
-            let p = ctx.world_position(x, y, entry.depth);
-            let n = if ctx.settings.normalize {
-                attr.normalize_or_zero()
-            } else {
-                attr
-            };
-            illuminate(ctx, material, power, p, n)
+/// The shading stage on a stream of entries: colours pass at once, normals wait in a
+/// batch for the light-source processors.
+struct Stage<'a, const N: usize> {
+    ctx: &'a ShadingContext,
+    luts: &'a Luts,
+    batch: Batch<N>,
+}
+
+impl<'a, const N: usize> Stage<'a, N> {
+    fn new(ctx: &'a ShadingContext, luts: &'a Luts) -> Self {
+        Stage {
+            ctx,
+            luts,
+            batch: Batch::default(),
         }
-    };
-    colour.clamp(Vec3::ZERO, Vec3::ONE)
+    }
+
+    /// [`shade_visible`] into `colours[slot]`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn shade_visible(
+        &mut self,
+        setup: &FrameSetup,
+        entry: &Entry,
+        mask: SubpixelMask,
+        i: i32,
+        j: i32,
+        slot: usize,
+        colours: &mut [Vec3],
+    ) {
+        if setup.shading.settings.position == ShadingPosition::Centre
+            || mask.is_full()
+            || mask.is_empty()
+        {
+            return self.shade_at(entry, i as f32 + 0.5, j as f32 + 0.5, slot, colours);
+        }
+        let (cx, cy) = mask_centroid(mask);
+        let (x, y) = (i as f32 + cx, j as f32 + cy);
+        let object = &setup.objects[entry.object.0 as usize];
+        let at_centroid = Entry {
+            depth: object.depth.eval(x, y),
+            // A fast-Phong object's attribute is its colour, from its own quadratics.
+            attr: match &object.fast_phong {
+                Some(f) => f.colour_at_point(x, y),
+                None => object.attr.map(|p| p.eval(x, y)),
+            },
+            ..*entry
+        };
+        self.shade_at(&at_centroid, x, y, slot, colours);
+    }
+
+    /// The colour of an entry whose depth and attribute are those at screen point
+    /// `(x, y)`, into `colours[slot]` (now, or when the batch is flushed).
+    #[inline]
+    fn shade_at(&mut self, entry: &Entry, x: f32, y: f32, slot: usize, colours: &mut [Vec3]) {
+        let lut = &self.luts.objects[entry.object.0 as usize];
+        let attr = Vec3::from(entry.attr);
+        match lut.attr {
+            AttrKind::Colour => colours[slot] = attr.clamp(Vec3::ZERO, Vec3::ONE),
+            AttrKind::Normal => {
+                let material = &self.luts.materials[lut.material as usize];
+                let k = self.batch.len;
+                self.batch.slot[k] = slot;
+                self.batch
+                    .push_lane(Vec3::new(x, y, entry.depth), attr, material, lut.material);
+                if self.batch.len == N {
+                    self.flush(colours);
+                }
+            }
+        }
+    }
+
+    /// Shades the batch's entries into their slots and empties it.
+    fn flush(&mut self, colours: &mut [Vec3]) {
+        let (ctx, b) = (self.ctx, &mut self.batch);
+        for k in 0..N {
+            let s = b.p.get(k);
+            b.p.set(k, ctx.world_position(s.x, s.y, s.z));
+        }
+        if ctx.settings.normalize {
+            for k in 0..N {
+                b.n.set(k, b.n.get(k).normalize_or_zero());
+            }
+        }
+        b.illuminate(ctx, &self.luts.powers);
+        for k in 0..b.len {
+            colours[b.slot[k]] = b.acc.get(k).clamp(Vec3::ZERO, Vec3::ONE);
+        }
+        b.len = 0;
+    }
 }
