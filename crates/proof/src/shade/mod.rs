@@ -194,6 +194,106 @@ fn add_term(acc: Vec3, k_times_intensity: Vec3, x_pow_m: f32) -> Vec3 {
     k_times_intensity * x_pow_m + acc
 }
 
+/// Per material and light, the [`negligible_specular`] `N·H`, computed when first asked;
+/// or never anything, which raises every specular term to the power.
+struct Negligible {
+    /// `[material * lights + light]`, NaN until computed.
+    table: Vec<f32>,
+    lights: usize,
+}
+
+impl Negligible {
+    fn new(materials: usize, lights: usize) -> Negligible {
+        Negligible {
+            table: vec![f32::NAN; materials * lights],
+            lights,
+        }
+    }
+
+    fn never() -> Negligible {
+        Negligible {
+            table: Vec::new(),
+            lights: 0,
+        }
+    }
+
+    /// The value for `material` and `light`, from `compute` the first time; `-1` (no
+    /// `N·H` is that small) if the table keeps none.
+    #[inline]
+    fn get(&mut self, material: u32, light: usize, compute: impl FnOnce() -> f32) -> f32 {
+        match self.table.get_mut(material as usize * self.lights + light) {
+            Some(t) if t.is_nan() => {
+                *t = compute();
+                *t
+            }
+            Some(t) => *t,
+            None => -1.0,
+        }
+    }
+}
+
+/// The largest `x` (`-1` if none) at or below which light `light`'s specular processor
+/// cannot change the sum it adds to, for a material `k_d`, `k_s`, `m` with exact powers:
+/// there `0` may stand in for `x^m` and `powf` need not be called.
+///
+/// Why. Every term of the chain is `≥ 0` (`k_d`, `k_s`, the intensities are, `x` is
+/// clamped, `x^m ≥ 0`), and rounding is monotone, so the running sum `I_t` of each
+/// component never falls below the ambient term `a = k_d·I_a` (a NaN stays NaN either
+/// way). Let `h` be half the gap from `a` to the next `f32` up: a sum `I ≥ a` gains nothing
+/// from any `t < h`, as `h ≤` half its own gap and `I + t` rounds back to `I`, exactly as
+/// `I + k·0` does. `powf` is assumed within a factor 2 of `x^m` (glibc's error is below
+/// one ulp, `2^-23` relative), plus one subnormal step: `powf(x, m) ≤ 2·T^m + 2^-149`
+/// for all `x ≤ T`. `T` is chosen (and checked in `f64`, with slack for `f64`'s own
+/// rounding) so that `k·(2·T^m + 2^-149) ≤ h/2` for each component; then the rounded
+/// term `fl(k·powf(x, m)) ≤ h/2 < h`. Anything unusual (a table power, `m ≤ 0`, a sum
+/// that may start below `2^-100`, a non-finite or negative factor) gets `-1`.
+fn negligible_specular(
+    ctx: &ShadingContext,
+    power: &Power,
+    kd: Vec3,
+    ks: f32,
+    m: f32,
+    light: usize,
+) -> f32 {
+    const NEVER: f32 = -1.0;
+    let intensity = ctx.lights[light].intensity();
+    let non_negative = |v: Vec3| v.is_finite() && v.min_element() >= 0.0;
+    if *power != Power::Exact
+        || !(m.is_finite() && m > 0.0)
+        || !ctx
+            .lights
+            .iter()
+            .all(|l| non_negative(kd * l.intensity()) && non_negative(ks * l.intensity()))
+    {
+        return NEVER;
+    }
+    let (floor, k) = (kd * ctx.settings.ambient, ks * intensity);
+    let mut limit = f64::INFINITY;
+    for c in 0..3 {
+        let a = floor[c];
+        let next = f32::from_bits(a.to_bits() + 1);
+        if !(a >= 2f32.powi(-100) && next.is_finite()) {
+            return NEVER;
+        }
+        let h = (next - a) as f64 / 2.0;
+        if k[c] > 0.0 {
+            limit = limit.min(h / 2.0 / k[c] as f64);
+        }
+    }
+    let tiny = 2f64.powi(-149);
+    if !limit.is_finite() || limit <= tiny {
+        return NEVER;
+    }
+    // At most 1: the assumption is checked there (and `N·H ≤ 1` for unit vectors).
+    let t = (((limit - tiny) / 4.0).powf(1.0 / m as f64) as f32).min(1.0);
+    let bound = 2.0 * (t as f64).powf(m as f64) * (1.0 + 1e-6) + tiny;
+    if t.is_finite() && bound <= limit {
+        t
+    } else {
+        NEVER
+    }
+}
+
 /// The illumination model at world point `p` with normal `n` (used as given: the caller
 /// decides about normalisation), by the chain of light-source processors.
 pub fn illuminate(
@@ -205,7 +305,7 @@ pub fn illuminate(
 ) -> Vec3 {
     let mut batch = Batch::<1>::default();
     batch.push_lane(p, n, material, 0);
-    batch.illuminate(ctx, std::slice::from_ref(power));
+    batch.illuminate(ctx, std::slice::from_ref(power), &mut Negligible::never());
     batch.acc.get(0)
 }
 
@@ -258,7 +358,8 @@ struct Batch<const N: usize> {
     n: Lanes3<N>,
     /// `V`, towards the viewer.
     v: Lanes3<N>,
-    /// The material: `k_d`, `k_s`, `m`, and which of the powers raises to `m`.
+    /// The material: `k_d`, `k_s`, `m`, and which of the powers raises to `m` (lanes with
+    /// the same `material` have the same `m`).
     kd: Lanes3<N>,
     ks: [f32; N],
     m: [f32; N],
@@ -306,7 +407,7 @@ impl<const N: usize> Batch<N> {
     /// Runs the chain of light-source processors on every lane: world positions and
     /// normals in `p` and `n`, colours (unclamped) out in `acc`. `powers` is indexed by
     /// the lanes' `material`.
-    fn illuminate(&mut self, ctx: &ShadingContext, powers: &[Power]) {
+    fn illuminate(&mut self, ctx: &ShadingContext, powers: &[Power], negligible: &mut Negligible) {
         // The vector steps run over all `N` lanes, a fixed count the compiler vectorises
         // without bounds checks; lanes past `len` hold stale values nobody reads.
         match ctx.view_dir {
@@ -322,13 +423,20 @@ impl<const N: usize> Batch<N> {
         for k in 0..N {
             self.acc.set(k, self.kd.get(k) * ctx.settings.ambient);
         }
-        for light in &ctx.lights {
+        for (index, light) in ctx.lights.iter().enumerate() {
+            let mut negligible = |material: u32, kd: Vec3, ks: f32, m: f32| {
+                negligible.get(material, index, || {
+                    negligible_specular(ctx, &powers[material as usize], kd, ks, m, index)
+                })
+            };
             match *light {
-                PreparedLight::Directional { l, intensity } => self.light(powers, intensity, |_| l),
+                PreparedLight::Directional { l, intensity } => {
+                    self.light(powers, intensity, |_| l, &mut negligible)
+                }
                 PreparedLight::Point {
                     position,
                     intensity,
-                } => self.light(powers, intensity, |p| towards(position, p)),
+                } => self.light(powers, intensity, |p| towards(position, p), &mut negligible),
             }
         }
     }
@@ -336,7 +444,13 @@ impl<const N: usize> Batch<N> {
     /// One light's diffuse and specular processors on every lane; `to_light` is
     /// [`PreparedLight::to_light`], matched once for the batch.
     #[inline(always)]
-    fn light(&mut self, powers: &[Power], intensity: Vec3, to_light: impl Fn(Vec3) -> Vec3) {
+    fn light(
+        &mut self,
+        powers: &[Power],
+        intensity: Vec3,
+        to_light: impl Fn(Vec3) -> Vec3,
+        negligible: &mut impl FnMut(u32, Vec3, f32, f32) -> f32,
+    ) {
         for k in 0..N {
             let (n, l) = (self.n.get(k), to_light(self.p.get(k)));
             let kd = self.kd.get(k) * intensity;
@@ -344,11 +458,30 @@ impl<const N: usize> Batch<N> {
             self.acc.set(k, acc);
             self.x[k] = n.dot(highlight(l, self.v.get(k))).max(0.0);
         }
-        // The specular processors' powers: one call per lane, independent of each other.
-        for k in 0..self.len {
-            if !adds_nothing(self.x[k], self.m[k]) {
-                self.x_pow_m[k] = powers[self.material[k] as usize].pow(self.x[k], self.m[k]);
+        // The specular processors' powers: one call per lane, independent of each other,
+        // over runs of lanes with one material (usually the whole batch), so that which
+        // power and which `m` is decided once per run. At or below the run's negligible
+        // `N·H` the term cannot change the sum, and `0` stands in for `x^m`.
+        let len = self.len.min(N);
+        let mut k = 0;
+        while k < len {
+            let material = self.material[k];
+            let run = k + self.material[k..len]
+                .iter()
+                .take_while(|&&i| i == material)
+                .count();
+            let (power, m) = (&powers[material as usize], self.m[k]);
+            let negligible = negligible(material, self.kd.get(k), self.ks[k], m);
+            for k in k..run {
+                if !adds_nothing(self.x[k], m) {
+                    self.x_pow_m[k] = if self.x[k] <= negligible {
+                        0.0
+                    } else {
+                        power.pow(self.x[k], m)
+                    };
+                }
             }
+            k = run;
         }
         for k in 0..N {
             let acc = self.acc.get(k);
@@ -430,6 +563,7 @@ struct Stage<'a, const N: usize> {
     ctx: &'a ShadingContext,
     luts: &'a Luts,
     batch: Batch<N>,
+    negligible: Negligible,
 }
 
 impl<'a, const N: usize> Stage<'a, N> {
@@ -438,6 +572,12 @@ impl<'a, const N: usize> Stage<'a, N> {
             ctx,
             luts,
             batch: Batch::default(),
+            // A batch of one is the reference path: it raises every term to the power.
+            negligible: if N > 1 {
+                Negligible::new(luts.materials.len(), ctx.lights.len())
+            } else {
+                Negligible::never()
+            },
         }
     }
 
@@ -508,10 +648,110 @@ impl<'a, const N: usize> Stage<'a, N> {
                 b.n.set(k, b.n.get(k).normalize_or_zero());
             }
         }
-        b.illuminate(ctx, &self.luts.powers);
+        b.illuminate(ctx, &self.luts.powers, &mut self.negligible);
         for k in 0..b.len {
             colours[b.slot[k]] = b.acc.get(k).clamp(Vec3::ZERO, Vec3::ONE);
         }
         b.len = 0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::geometry_processor;
+    use crate::opp::{Coverage, ObjectId, MAX_EDGES};
+    use crate::scene::{default_scene, PowerMode, Scene};
+
+    /// The batched stage (vector steps, negligible specular terms left out) gives the bits
+    /// of the batch of one (every term raised to the power), entry by entry: object 0 with
+    /// normals all around (many near the highlight, many near grazing), `per_pixel` entries
+    /// in every pixel.
+    fn check(scene: &Scene, per_pixel: usize) {
+        let setup = geometry_processor(scene);
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let screen = setup.screen();
+        let (mut visible, mut start) = (Vec::new(), vec![0]);
+        for _ in 0..screen.area() {
+            for _ in 0..per_pixel {
+                let entry = Entry {
+                    object: ObjectId(0),
+                    coverage: Coverage::Full,
+                    depth: next(),
+                    attr: [next() * 2.0 - 1.0, next() * 2.0 - 1.0, next() * 2.0 - 1.0],
+                    distances: [0; MAX_EDGES],
+                };
+                visible.push((entry, SubpixelMask::FULL));
+            }
+            start.push(visible.len());
+        }
+        let mut batched = Vec::new();
+        shade_pixels(&setup, screen, &visible, &start, &mut batched);
+        for (p, range) in start.windows(2).enumerate() {
+            let (i, j) = (
+                (p as u32 % setup.width) as i32,
+                (p as u32 / setup.width) as i32,
+            );
+            for k in range[0]..range[1] {
+                let (entry, mask) = &visible[k];
+                let single = shade_visible(&setup, entry, *mask, i, j);
+                assert_eq!(
+                    batched[k].to_array().map(f32::to_bits),
+                    single.to_array().map(f32::to_bits),
+                    "entry {k} at ({i}, {j})"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn batches_equal_single_entries_bit_for_bit() {
+        let variants: [fn(&mut Scene); 7] = [
+            |_| {},
+            |s| s.shading.normalize = false,
+            |s| s.shading.viewer_at_infinity = true,
+            |s| s.shading.two_sided = false,
+            // A component whose sum starts below 2^-100: nothing is left out there.
+            |s| s.shading.ambient = Vec3::new(0.0, 0.3, 1e-3),
+            |s| s.shading.power = PowerMode::Table(64),
+            |s| s.models[0].material.m = 3.0,
+        ];
+        for variant in variants {
+            let mut scene = default_scene();
+            (scene.image.width, scene.image.height) = (48, 40);
+            variant(&mut scene);
+            check(&scene, 3);
+        }
+    }
+
+    /// The assumption behind [`negligible_specular`], checked for every `f32` in `[0, 1]`
+    /// and the exponents of the repository's scenes and tests: `powf(x, m) ≤ 2·x^m +
+    /// 2^-149`. Slow (about 10^9 calls per exponent): `cargo test --release -p proof --lib
+    /// -- --ignored powf_within_a_factor_two`.
+    #[test]
+    #[ignore]
+    fn powf_within_a_factor_two() {
+        for m in [20.0f32, 30.0, 40.0] {
+            let mut worst = 0.0f64;
+            for bits in 0..=1.0f32.to_bits() {
+                let x = f32::from_bits(bits);
+                let exact = (x as f64).powi(m as i32);
+                let p = x.powf(m) as f64;
+                assert!(
+                    p <= 2.0 * exact * (1.0 + 1e-12) + 2f64.powi(-149),
+                    "{x}^{m}"
+                );
+                if exact >= f32::MIN_POSITIVE as f64 {
+                    worst = worst.max((p - exact).abs() / exact);
+                }
+            }
+            eprintln!("m = {m}: largest relative error of powf {worst:.3e}");
+        }
     }
 }
