@@ -407,6 +407,7 @@ impl<const N: usize> Batch<N> {
     /// Runs the chain of light-source processors on every lane: world positions and
     /// normals in `p` and `n`, colours (unclamped) out in `acc`. `powers` is indexed by
     /// the lanes' `material`.
+    #[inline(always)]
     fn illuminate(&mut self, ctx: &ShadingContext, powers: &[Power], negligible: &mut Negligible) {
         // The vector steps run over all `N` lanes, a fixed count the compiler vectorises
         // without bounds checks; lanes past `len` hold stale values nobody reads.
@@ -638,6 +639,25 @@ impl<'a, const N: usize> Stage<'a, N> {
 
     /// Shades the batch's entries into their slots and empties it.
     fn flush(&mut self, colours: &mut [Vec3]) {
+        #[cfg(target_arch = "x86_64")]
+        if N > 1 && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: `flush_avx2` only requires AVX2, and the CPU has it (just detected).
+            return unsafe { self.flush_avx2(colours) };
+        }
+        self.flush_lanes(colours)
+    }
+
+    /// [`Stage::flush`] compiled for 8-lane vectors. Same operations, same order: AVX2
+    /// adds no fused multiply-add (that is the separate `fma` feature, and Rust never
+    /// contracts), so the bits are those of the SSE2 build.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn flush_avx2(&mut self, colours: &mut [Vec3]) {
+        self.flush_lanes(colours)
+    }
+
+    #[inline(always)]
+    fn flush_lanes(&mut self, colours: &mut [Vec3]) {
         let (ctx, b) = (self.ctx, &mut self.batch);
         for k in 0..N {
             let s = b.p.get(k);
