@@ -522,14 +522,16 @@ pub fn shade_pixels(
     colours.clear();
     colours.resize(visible.len(), Vec3::ZERO);
     let mut stage = Stage::<BATCH>::new(&setup.shading, &setup.luts);
-    let mut p = 0;
-    for j in rect.y0..rect.y1 {
-        for i in rect.x0..rect.x1 {
-            let first = start[p];
-            for (k, (entry, mask)) in visible[first..start[p + 1]].iter().enumerate() {
-                stage.shade_visible(setup, entry, *mask, i, j, first + k, colours);
+    let w = (rect.x1 - rect.x0).max(0) as usize;
+    for (row, j) in (rect.y0..rect.y1).enumerate() {
+        let row_start = &start[row * w..=row * w + w];
+        if row_start[0] == row_start[w] {
+            continue; // Nothing visible in the whole row.
+        }
+        for (i, ends) in (rect.x0..).zip(row_start.windows(2)) {
+            for (slot, (entry, mask)) in (ends[0]..).zip(&visible[ends[0]..ends[1]]) {
+                stage.shade_visible(setup, entry, *mask, i, j, slot, colours);
             }
-            p += 1;
         }
     }
     stage.flush(colours);
