@@ -393,7 +393,11 @@ impl<const N: usize> Default for Batch<N> {
 }
 
 impl<const N: usize> Batch<N> {
+    /// A lane is a bit of a `u64` where the specular processors pick the lanes to raise.
+    const FITS: () = assert!(N <= 64);
+
     fn push_lane(&mut self, p: Vec3, n: Vec3, material: &Material, index: u32) {
+        let () = Self::FITS;
         let k = self.len;
         self.p.set(k, p);
         self.n.set(k, n);
@@ -473,14 +477,17 @@ impl<const N: usize> Batch<N> {
                 .count();
             let (power, m) = (&powers[material as usize], self.m[k]);
             let negligible = negligible(material, self.kd.get(k), self.ks[k], m);
+            // One bit per lane that needs the power, so that the calls follow each other.
+            let mut needed = 0u64;
             for k in k..run {
-                if !adds_nothing(self.x[k], m) {
-                    self.x_pow_m[k] = if self.x[k] <= negligible {
-                        0.0
-                    } else {
-                        power.pow(self.x[k], m)
-                    };
-                }
+                self.x_pow_m[k] = 0.0;
+                let x = self.x[k];
+                needed |= ((!adds_nothing(x, m) & (x > negligible)) as u64) << k;
+            }
+            while needed != 0 {
+                let k = needed.trailing_zeros() as usize;
+                self.x_pow_m[k] = power.pow(self.x[k], m);
+                needed &= needed - 1;
             }
             k = run;
         }
@@ -671,8 +678,11 @@ impl<'a, const N: usize> Stage<'a, N> {
             }
         }
         b.illuminate(ctx, &self.luts.powers, &mut self.negligible);
+        for k in 0..N {
+            b.acc.set(k, b.acc.get(k).clamp(Vec3::ZERO, Vec3::ONE));
+        }
         for k in 0..b.len {
-            colours[b.slot[k]] = b.acc.get(k).clamp(Vec3::ZERO, Vec3::ONE);
+            colours[b.slot[k]] = b.acc.get(k);
         }
         b.len = 0;
     }
