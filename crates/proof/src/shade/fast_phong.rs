@@ -19,7 +19,7 @@
 //! the centroid: the view vector `V` (unless the viewer is at infinity, when it is constant
 //! anyway), a point light's `L`, and hence `H = normalize(L + V)`. The two-sided flip is per
 //! pixel, as Phong's: the sign of `V·N` with the pixel's own `V` is that of a quadratic
-//! (see [`facing_series`]), one more exact fixed-point evaluation, and turning `N` only
+//! (see `facing_series`), one more exact fixed-point evaluation, and turning `N` only
 //! negates `B·N/|N|`. For directional lights and a viewer at infinity the only approximation
 //! is the Taylor series. With `normalize = false` the function is the linear `B·N` and the
 //! "series" is exact: the appendix experiment.

@@ -11,15 +11,17 @@
 //! processor (`B = L`, `m = 1`) and a specular one (`B = H`). The geometry processor uses
 //! the same chain for Gouraud vertex colours and flat colours, so the math exists once.
 //!
-//! **Batches.** The stage works on a [`Batch`] of entries held as a structure of arrays,
-//! the way the paper's shading pipelines take one entry per slot: [`shade_pixels`]
-//! shades a tile's visible entries [`BATCH`] at a time, and a single entry
+//! **Batches.** The stage works on a batch of entries held as a structure of arrays:
+//! [`shade_pixels`] shades a tile's visible entries [`BATCH`] at a time, and a single entry
 //! ([`shade_visible`], [`illuminate`]) is a batch of one. Each step of the chain is a loop
 //! over the lanes of one scalar function (world position, `V`, `H`, a light-source
-//! processor), which the compiler vectorises; IEEE-754 add, multiply, divide and square
-//! root are exactly rounded and no step is fused or reordered, so every lane gives the bits
-//! the scalar function gives. Only `x^m` stays one call per lane, in a loop of its own so
-//! that the calls overlap.
+//! processor), which the compiler vectorises (with 8-lane AVX2 where the CPU has it);
+//! IEEE-754 add, multiply, divide and square root are exactly rounded and no step is fused
+//! or reordered, so every lane gives the bits the scalar function gives. Only `x^m` stays
+//! one `powf` call per lane, in a loop of its own, and a batch of [`BATCH`] leaves out the
+//! specular terms too small to change the colour's bits (see `negligible_specular`); the
+//! batch of one raises every term, so the renderer and `frame_from_lists` (the
+//! simulator's frame) compare the two.
 
 pub mod fast_phong;
 pub mod power;
