@@ -19,7 +19,7 @@
 //! the centroid: the view vector `V` (unless the viewer is at infinity, when it is constant
 //! anyway), a point light's `L`, and hence `H = normalize(L + V)`. The two-sided flip is per
 //! pixel, as Phong's: the sign of `V·N` with the pixel's own `V` is that of a quadratic
-//! (see [`facing_series`]), one more exact fixed-point evaluation, and turning `N` only
+//! (see `facing_series`), one more exact fixed-point evaluation, and turning `N` only
 //! negates `B·N/|N|`. For directional lights and a viewer at infinity the only approximation
 //! is the Taylor series. With `normalize = false` the function is the linear `B·N` and the
 //! "series" is exact: the appendix experiment.
@@ -334,9 +334,7 @@ pub fn setup(
     let nv = DVec3::from(object.attr.map(|p| p.dy as f64));
     let depth = eval64(&object.depth, x, y) as f32;
     let p = ctx.world_position(x as f32, y as f32, depth);
-    let v = ctx
-        .view_dir
-        .unwrap_or_else(|| (ctx.eye - p).normalize_or_zero());
+    let v = ctx.view_at(p);
     let normalize = ctx.settings.normalize;
     let series = |b: Vec3| taylor_dot(b.as_dvec3(), n0, nu, nv, normalize).quantise();
     let facing = ctx

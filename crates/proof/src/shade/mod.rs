@@ -10,6 +10,18 @@
 //! `I_{t+1} = k·I·(N·B)^m + I_t`: the ambient processor first, then per light a diffuse
 //! processor (`B = L`, `m = 1`) and a specular one (`B = H`). The geometry processor uses
 //! the same chain for Gouraud vertex colours and flat colours, so the math exists once.
+//!
+//! **Batches.** The stage works on a batch of entries held as a structure of arrays:
+//! [`shade_pixels`] shades a tile's visible entries [`BATCH`] at a time, and a single entry
+//! ([`shade_visible`], [`illuminate`]) is a batch of one. Each step of the chain is a loop
+//! over the lanes of one scalar function (world position, `V`, `H`, a light-source
+//! processor), which the compiler vectorises (with 8-lane AVX2 where the CPU has it);
+//! IEEE-754 add, multiply, divide and square root are exactly rounded and no step is fused
+//! or reordered, so every lane gives the bits the scalar function gives. Only `x^m` stays
+//! one `powf` call per lane, in a loop of its own, and a batch of [`BATCH`] leaves out the
+//! specular terms too small to change the colour's bits (see `negligible_specular`); the
+//! batch of one raises every term, so the renderer and `frame_from_lists` (the
+//! simulator's frame) compare the two.
 
 pub mod fast_phong;
 pub mod power;
@@ -18,9 +30,12 @@ use glam::{DMat4, DVec4, Vec3};
 
 use crate::geometry::lut::{AttrKind, Luts};
 use crate::geometry::FrameSetup;
-use crate::opp::{Entry, SubpixelMask};
+use crate::opp::{Entry, PixelRect, SubpixelMask};
 use crate::scene::{Light, Material, Projection, Scene, ShadingPosition, ShadingSettings};
 use power::Power;
+
+/// Entries per batch of [`shade_pixels`].
+pub const BATCH: usize = 64;
 
 /// A light prepared for the light-source processors.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,19 +52,41 @@ pub enum PreparedLight {
 }
 
 impl PreparedLight {
+    pub fn intensity(&self) -> Vec3 {
+        match *self {
+            PreparedLight::Directional { intensity, .. }
+            | PreparedLight::Point { intensity, .. } => intensity,
+        }
+    }
+
+    /// The unit vector from world point `p` towards the light.
+    #[inline]
+    pub fn to_light(&self, p: Vec3) -> Vec3 {
+        match *self {
+            PreparedLight::Directional { l, .. } => l,
+            PreparedLight::Point { position, .. } => towards(position, p),
+        }
+    }
+
     /// At world point `p`, seen from direction `v`: the unit vector towards the light, the
     /// highlight vector `H = normalize(L + V)`, and the intensity.
     #[inline]
     pub fn at(&self, p: Vec3, v: Vec3) -> (Vec3, Vec3, Vec3) {
-        let (l, intensity) = match *self {
-            PreparedLight::Directional { l, intensity } => (l, intensity),
-            PreparedLight::Point {
-                position,
-                intensity,
-            } => ((position - p).normalize_or_zero(), intensity),
-        };
-        (l, (l + v).normalize_or_zero(), intensity)
+        let l = self.to_light(p);
+        (l, highlight(l, v), self.intensity())
     }
+}
+
+/// The unit vector from `p` towards `target` (zero if they coincide).
+#[inline]
+fn towards(target: Vec3, p: Vec3) -> Vec3 {
+    (target - p).normalize_or_zero()
+}
+
+/// The highlight vector `H = normalize(L + V)`.
+#[inline]
+pub fn highlight(l: Vec3, v: Vec3) -> Vec3 {
+    (l + v).normalize_or_zero()
 }
 
 /// Everything the shading stage needs besides the entry and its LUT row.
@@ -103,9 +140,27 @@ impl ShadingContext {
 
     /// The world-space point seen at screen `(x, y)` at `depth`: the paper's light-source
     /// processors receive `x, y, z` (§5.2.2), and this is exact on the object's plane.
+    #[inline]
     pub fn world_position(&self, x: f32, y: f32, depth: f32) -> Vec3 {
         let p = self.screen_to_world * DVec4::new(x as f64, y as f64, depth as f64, 1.0);
         (p.truncate() / p.w).as_vec3()
+    }
+
+    /// The unit vector from world point `p` towards the viewer, `V`.
+    #[inline]
+    pub fn view_at(&self, p: Vec3) -> Vec3 {
+        self.view_dir.unwrap_or_else(|| towards(self.eye, p))
+    }
+
+    /// The normal the model uses with viewing direction `v`: turned towards the viewer if
+    /// the scene is two-sided.
+    #[inline]
+    fn facing(&self, n: Vec3, v: Vec3) -> Vec3 {
+        if self.settings.two_sided && n.dot(v) < 0.0 {
+            -n
+        } else {
+            n
+        }
     }
 }
 
@@ -120,12 +175,125 @@ pub fn light_source_processor(
     power: &Power,
 ) -> Vec3 {
     let x = n_dot_b.max(0.0);
-    // 0^m = 0 for m > 0 and k·0 + I = I (all terms are finite and non-negative), so a
-    // surface turned away needs no power at all.
-    if x == 0.0 && m > 0.0 {
+    if adds_nothing(x, m) {
         return acc;
     }
-    k_times_intensity * power.pow(x, m) + acc
+    add_term(acc, k_times_intensity, power.pow(x, m))
+}
+
+/// Whether a light-source processor with clamped input `x` leaves its input as it is:
+/// `0^m = 0` for `m > 0` and `k·0 + I = I` (all terms are finite and non-negative), so a
+/// surface turned away needs no power at all.
+#[inline]
+fn adds_nothing(x: f32, m: f32) -> bool {
+    // `&`, not `&&`: no branch, so that a loop over lanes can select instead.
+    (x == 0.0) & (m > 0.0)
+}
+
+/// The light-source processor's sum, once `x^m` is known.
+#[inline]
+fn add_term(acc: Vec3, k_times_intensity: Vec3, x_pow_m: f32) -> Vec3 {
+    k_times_intensity * x_pow_m + acc
+}
+
+/// Per material and light, the [`negligible_specular`] `N·H`, computed when first asked;
+/// or never anything, which raises every specular term to the power.
+struct Negligible {
+    /// `[material * lights + light]`, NaN until computed.
+    table: Vec<f32>,
+    lights: usize,
+}
+
+impl Negligible {
+    fn new(materials: usize, lights: usize) -> Negligible {
+        Negligible {
+            table: vec![f32::NAN; materials * lights],
+            lights,
+        }
+    }
+
+    fn never() -> Negligible {
+        Negligible {
+            table: Vec::new(),
+            lights: 0,
+        }
+    }
+
+    /// The value for `material` and `light`, from `compute` the first time; `-1` (no
+    /// `N·H` is that small) if the table keeps none.
+    #[inline]
+    fn get(&mut self, material: u32, light: usize, compute: impl FnOnce() -> f32) -> f32 {
+        match self.table.get_mut(material as usize * self.lights + light) {
+            Some(t) if t.is_nan() => {
+                *t = compute();
+                *t
+            }
+            Some(t) => *t,
+            None => -1.0,
+        }
+    }
+}
+
+/// The largest `x` (`-1` if none) at or below which light `light`'s specular processor
+/// cannot change the sum it adds to, for a material `k_d`, `k_s`, `m` with exact powers:
+/// there `0` may stand in for `x^m` and `powf` need not be called.
+///
+/// Why. Every term of the chain is `≥ 0` (`k_d`, `k_s`, the intensities are, `x` is
+/// clamped, `x^m ≥ 0`), and rounding is monotone, so the running sum `I_t` of each
+/// component never falls below the ambient term `a = k_d·I_a` (a NaN stays NaN either
+/// way). Let `h` be half the gap from `a` to the next `f32` up: a sum `I ≥ a` gains nothing
+/// from any `t < h`, as `h ≤` half its own gap and `I + t` rounds back to `I`, exactly as
+/// `I + k·0` does. `powf` is assumed within a factor 2 of `x^m` (glibc's error is below
+/// one ulp, `2^-23` relative), plus one subnormal step: `powf(x, m) ≤ 2·T^m + 2^-149`
+/// for all `x ≤ T`. `T` is chosen (and checked in `f64`, with slack for `f64`'s own
+/// rounding) so that `k·(2·T^m + 2^-149) ≤ h/2` for each component; then the rounded
+/// term `fl(k·powf(x, m)) ≤ h/2 < h`. Anything unusual (a table power, `m ≤ 0`, a sum
+/// that may start below `2^-100`, a non-finite or negative factor) gets `-1`.
+fn negligible_specular(
+    ctx: &ShadingContext,
+    power: &Power,
+    kd: Vec3,
+    ks: f32,
+    m: f32,
+    light: usize,
+) -> f32 {
+    const NEVER: f32 = -1.0;
+    let intensity = ctx.lights[light].intensity();
+    let non_negative = |v: Vec3| v.is_finite() && v.min_element() >= 0.0;
+    if *power != Power::Exact
+        || !(m.is_finite() && m > 0.0)
+        || !ctx
+            .lights
+            .iter()
+            .all(|l| non_negative(kd * l.intensity()) && non_negative(ks * l.intensity()))
+    {
+        return NEVER;
+    }
+    let (floor, k) = (kd * ctx.settings.ambient, ks * intensity);
+    let mut limit = f64::INFINITY;
+    for c in 0..3 {
+        let a = floor[c];
+        let next = f32::from_bits(a.to_bits() + 1);
+        if !(a >= 2f32.powi(-100) && next.is_finite()) {
+            return NEVER;
+        }
+        let h = (next - a) as f64 / 2.0;
+        if k[c] > 0.0 {
+            limit = limit.min(h / 2.0 / k[c] as f64);
+        }
+    }
+    let tiny = 2f64.powi(-149);
+    if !limit.is_finite() || limit <= tiny {
+        return NEVER;
+    }
+    // At most 1: the assumption is checked there (and `N·H ≤ 1` for unit vectors).
+    let t = (((limit - tiny) / 4.0).powf(1.0 / m as f64) as f32).min(1.0);
+    let bound = 2.0 * (t as f64).powf(m as f64) * (1.0 + 1e-6) + tiny;
+    if t.is_finite() && bound <= limit {
+        t
+    } else {
+        NEVER
+    }
 }
 
 /// The illumination model at world point `p` with normal `n` (used as given: the caller
@@ -137,22 +305,201 @@ pub fn illuminate(
     p: Vec3,
     n: Vec3,
 ) -> Vec3 {
-    let v = ctx
-        .view_dir
-        .unwrap_or_else(|| (ctx.eye - p).normalize_or_zero());
-    let n = if ctx.settings.two_sided && n.dot(v) < 0.0 {
-        -n
-    } else {
-        n
-    };
-    // Ambient processor: k_d · I_a + 0.
-    let mut i = material.kd * ctx.settings.ambient;
-    for light in &ctx.lights {
-        let (l, h, intensity) = light.at(p, v);
-        i = light_source_processor(i, material.kd * intensity, n.dot(l), 1.0, &Power::Exact);
-        i = light_source_processor(i, material.ks * intensity, n.dot(h), material.m, power);
+    let mut batch = Batch::<1>::default();
+    batch.push_lane(p, n, material, 0);
+    batch.illuminate(ctx, std::slice::from_ref(power), &mut Negligible::never());
+    batch.acc.get(0)
+}
+
+/// `if c { a } else { b }` without a branch, so that a loop over lanes vectorises.
+#[inline(always)]
+fn select(c: bool, a: Vec3, b: Vec3) -> Vec3 {
+    let mask = (c as u32).wrapping_neg();
+    let pick = |a: f32, b: f32| f32::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask));
+    Vec3::new(pick(a.x, b.x), pick(a.y, b.y), pick(a.z, b.z))
+}
+
+/// Three `f32` per lane, one array per component.
+#[derive(Clone, Copy)]
+struct Lanes3<const N: usize> {
+    x: [f32; N],
+    y: [f32; N],
+    z: [f32; N],
+}
+
+impl<const N: usize> Default for Lanes3<N> {
+    fn default() -> Self {
+        Lanes3 {
+            x: [0.0; N],
+            y: [0.0; N],
+            z: [0.0; N],
+        }
     }
-    i
+}
+
+impl<const N: usize> Lanes3<N> {
+    #[inline(always)]
+    fn get(&self, k: usize) -> Vec3 {
+        Vec3::new(self.x[k], self.y[k], self.z[k])
+    }
+
+    #[inline(always)]
+    fn set(&mut self, k: usize, v: Vec3) {
+        self.x[k] = v.x;
+        self.y[k] = v.y;
+        self.z[k] = v.z;
+    }
+}
+
+/// Up to `N` entries in the light-source processors, lane by lane.
+struct Batch<const N: usize> {
+    len: usize,
+    /// Screen `(x, y, depth)` when pushed, then the world position.
+    p: Lanes3<N>,
+    /// The normal: as interpolated when pushed, then as the model uses it.
+    n: Lanes3<N>,
+    /// `V`, towards the viewer.
+    v: Lanes3<N>,
+    /// The material: `k_d`, `k_s`, `m`, and which of the powers raises to `m` (lanes with
+    /// the same `material` have the same `m`).
+    kd: Lanes3<N>,
+    ks: [f32; N],
+    m: [f32; N],
+    material: [u32; N],
+    /// The light-source processors' running sum `I_t`.
+    acc: Lanes3<N>,
+    /// A specular processor's clamped `N·H`, and `(N·H)^m` where it is needed.
+    x: [f32; N],
+    x_pow_m: [f32; N],
+    /// The slot each lane's colour goes to.
+    slot: [usize; N],
+}
+
+impl<const N: usize> Default for Batch<N> {
+    fn default() -> Self {
+        Batch {
+            len: 0,
+            p: Lanes3::default(),
+            n: Lanes3::default(),
+            v: Lanes3::default(),
+            kd: Lanes3::default(),
+            ks: [0.0; N],
+            m: [0.0; N],
+            material: [0; N],
+            acc: Lanes3::default(),
+            x: [0.0; N],
+            x_pow_m: [0.0; N],
+            slot: [0; N],
+        }
+    }
+}
+
+impl<const N: usize> Batch<N> {
+    /// A lane is a bit of a `u64` where the specular processors pick the lanes to raise.
+    const FITS: () = assert!(N <= 64);
+
+    fn push_lane(&mut self, p: Vec3, n: Vec3, material: &Material, index: u32) {
+        let () = Self::FITS;
+        let k = self.len;
+        self.p.set(k, p);
+        self.n.set(k, n);
+        self.kd.set(k, material.kd);
+        self.ks[k] = material.ks;
+        self.m[k] = material.m;
+        self.material[k] = index;
+        self.len += 1;
+    }
+
+    /// Runs the chain of light-source processors on every lane: world positions and
+    /// normals in `p` and `n`, colours (unclamped) out in `acc`. `powers` is indexed by
+    /// the lanes' `material`.
+    #[inline(always)]
+    fn illuminate(&mut self, ctx: &ShadingContext, powers: &[Power], negligible: &mut Negligible) {
+        // The vector steps run over all `N` lanes, a fixed count the compiler vectorises
+        // without bounds checks; lanes past `len` hold stale values nobody reads.
+        match ctx.view_dir {
+            Some(v) => (0..N).for_each(|k| self.v.set(k, v)),
+            None => (0..N).for_each(|k| self.v.set(k, towards(ctx.eye, self.p.get(k)))),
+        }
+        if ctx.settings.two_sided {
+            for k in 0..N {
+                self.n.set(k, ctx.facing(self.n.get(k), self.v.get(k)));
+            }
+        }
+        // Ambient processor: k_d · I_a + 0.
+        for k in 0..N {
+            self.acc.set(k, self.kd.get(k) * ctx.settings.ambient);
+        }
+        for (index, light) in ctx.lights.iter().enumerate() {
+            let mut negligible = |material: u32, kd: Vec3, ks: f32, m: f32| {
+                negligible.get(material, index, || {
+                    negligible_specular(ctx, &powers[material as usize], kd, ks, m, index)
+                })
+            };
+            match *light {
+                PreparedLight::Directional { l, intensity } => {
+                    self.light(powers, intensity, |_| l, &mut negligible)
+                }
+                PreparedLight::Point {
+                    position,
+                    intensity,
+                } => self.light(powers, intensity, |p| towards(position, p), &mut negligible),
+            }
+        }
+    }
+
+    /// One light's diffuse and specular processors on every lane; `to_light` is
+    /// [`PreparedLight::to_light`], matched once for the batch.
+    #[inline(always)]
+    fn light(
+        &mut self,
+        powers: &[Power],
+        intensity: Vec3,
+        to_light: impl Fn(Vec3) -> Vec3,
+        negligible: &mut impl FnMut(u32, Vec3, f32, f32) -> f32,
+    ) {
+        for k in 0..N {
+            let (n, l) = (self.n.get(k), to_light(self.p.get(k)));
+            let kd = self.kd.get(k) * intensity;
+            let acc = light_source_processor(self.acc.get(k), kd, n.dot(l), 1.0, &Power::Exact);
+            self.acc.set(k, acc);
+            self.x[k] = n.dot(highlight(l, self.v.get(k))).max(0.0);
+        }
+        // The specular processors' powers: one call per lane, independent of each other,
+        // over runs of lanes with one material (usually the whole batch), so that which
+        // power and which `m` is decided once per run. At or below the run's negligible
+        // `N·H` the term cannot change the sum, and `0` stands in for `x^m`.
+        let len = self.len.min(N);
+        let mut k = 0;
+        while k < len {
+            let material = self.material[k];
+            let run = k + self.material[k..len]
+                .iter()
+                .take_while(|&&i| i == material)
+                .count();
+            let (power, m) = (&powers[material as usize], self.m[k]);
+            let negligible = negligible(material, self.kd.get(k), self.ks[k], m);
+            // One bit per lane that needs the power, so that the calls follow each other.
+            let mut needed = 0u64;
+            for k in k..run {
+                self.x_pow_m[k] = 0.0;
+                let x = self.x[k];
+                needed |= ((!adds_nothing(x, m) & (x > negligible)) as u64) << k;
+            }
+            while needed != 0 {
+                let k = needed.trailing_zeros() as usize;
+                self.x_pow_m[k] = power.pow(self.x[k], m);
+                needed &= needed - 1;
+            }
+            k = run;
+        }
+        for k in 0..N {
+            let acc = self.acc.get(k);
+            let sum = add_term(acc, self.ks[k] * intensity, self.x_pow_m[k]);
+            self.acc
+                .set(k, select(adds_nothing(self.x[k], self.m[k]), acc, sum));
+        }
+    }
 }
 
 /// The colour of a list entry that the filter stage can see, with `mask` its subpixels:
@@ -164,25 +511,39 @@ pub fn shade_visible(
     i: i32,
     j: i32,
 ) -> Vec3 {
-    if setup.shading.settings.position == ShadingPosition::Centre
-        || mask.is_full()
-        || mask.is_empty()
-    {
-        return shade_entry(&setup.shading, &setup.luts, entry, i, j);
+    let mut colour = [Vec3::ZERO];
+    let mut stage = Stage::<1>::new(&setup.shading, &setup.luts);
+    stage.shade_visible(setup, entry, mask, i, j, 0, &mut colour);
+    stage.flush(&mut colour);
+    colour[0]
+}
+
+/// [`shade_visible`] for every visible entry of the pixels of `rect`, in batches of
+/// [`BATCH`]: pixel `p` (row-major in `rect`) sees `visible[start[p]..start[p + 1]]`, and
+/// `colours` becomes the colour of each entry of `visible`.
+pub fn shade_pixels(
+    setup: &FrameSetup,
+    rect: PixelRect,
+    visible: &[(Entry, SubpixelMask)],
+    start: &[usize],
+    colours: &mut Vec<Vec3>,
+) {
+    colours.clear();
+    colours.resize(visible.len(), Vec3::ZERO);
+    let mut stage = Stage::<BATCH>::new(&setup.shading, &setup.luts);
+    let w = (rect.x1 - rect.x0).max(0) as usize;
+    for (row, j) in (rect.y0..rect.y1).enumerate() {
+        let row_start = &start[row * w..=row * w + w];
+        if row_start[0] == row_start[w] {
+            continue; // Nothing visible in the whole row.
+        }
+        for (i, ends) in (rect.x0..).zip(row_start.windows(2)) {
+            for (slot, (entry, mask)) in (ends[0]..).zip(&visible[ends[0]..ends[1]]) {
+                stage.shade_visible(setup, entry, *mask, i, j, slot, colours);
+            }
+        }
     }
-    let (cx, cy) = mask_centroid(mask);
-    let (x, y) = (i as f32 + cx, j as f32 + cy);
-    let object = &setup.objects[entry.object.0 as usize];
-    let at_centroid = Entry {
-        depth: object.depth.eval(x, y),
-        // A fast-Phong object's attribute is its colour, from its own quadratics.
-        attr: match &object.fast_phong {
-            Some(f) => f.colour_at_point(x, y),
-            None => object.attr.map(|p| p.eval(x, y)),
-        },
-        ..*entry
-    };
-    shade_at(&setup.shading, &setup.luts, &at_centroid, x, y)
+    stage.flush(colours);
 }
 
 /// The mean position of a mask's subpixel centres within the pixel, in pixels.
@@ -201,26 +562,230 @@ pub fn mask_centroid(mask: SubpixelMask) -> (f32, f32) {
 
 /// The colour of one list entry at pixel `(i, j)`, evaluated at the pixel centre.
 pub fn shade_entry(ctx: &ShadingContext, luts: &Luts, entry: &Entry, i: i32, j: i32) -> Vec3 {
-    shade_at(ctx, luts, entry, i as f32 + 0.5, j as f32 + 0.5)
+    let mut colour = [Vec3::ZERO];
+    let mut stage = Stage::<1>::new(ctx, luts);
+    stage.shade_at(entry, i as f32 + 0.5, j as f32 + 0.5, 0, &mut colour);
+    stage.flush(&mut colour);
+    colour[0]
 }
 
-/// The colour of an entry whose depth and attribute are those at screen point `(x, y)`.
-fn shade_at(ctx: &ShadingContext, luts: &Luts, entry: &Entry, x: f32, y: f32) -> Vec3 {
-    let lut = &luts.objects[entry.object.0 as usize];
-    let attr = Vec3::from(entry.attr);
-    let colour = match lut.attr {
-        AttrKind::Colour => attr,
-        AttrKind::Normal => {
-            let material = &luts.materials[lut.material as usize];
-            let power = &luts.powers[lut.material as usize];
-            let p = ctx.world_position(x, y, entry.depth);
-            let n = if ctx.settings.normalize {
-                attr.normalize_or_zero()
+/// The shading stage on a stream of entries: colours pass at once, normals wait in a
+/// batch for the light-source processors.
+struct Stage<'a, const N: usize> {
+    ctx: &'a ShadingContext,
+    luts: &'a Luts,
+    batch: Batch<N>,
+    negligible: Negligible,
+}
+
+impl<'a, const N: usize> Stage<'a, N> {
+    fn new(ctx: &'a ShadingContext, luts: &'a Luts) -> Self {
+        Stage {
+            ctx,
+            luts,
+            batch: Batch::default(),
+            // A batch of one is the reference path: it raises every term to the power.
+            negligible: if N > 1 {
+                Negligible::new(luts.materials.len(), ctx.lights.len())
             } else {
-                attr
-            };
-            illuminate(ctx, material, power, p, n)
+                Negligible::never()
+            },
         }
-    };
-    colour.clamp(Vec3::ZERO, Vec3::ONE)
+    }
+
+    /// [`shade_visible`] into `colours[slot]`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn shade_visible(
+        &mut self,
+        setup: &FrameSetup,
+        entry: &Entry,
+        mask: SubpixelMask,
+        i: i32,
+        j: i32,
+        slot: usize,
+        colours: &mut [Vec3],
+    ) {
+        if setup.shading.settings.position == ShadingPosition::Centre
+            || mask.is_full()
+            || mask.is_empty()
+        {
+            return self.shade_at(entry, i as f32 + 0.5, j as f32 + 0.5, slot, colours);
+        }
+        let (cx, cy) = mask_centroid(mask);
+        let (x, y) = (i as f32 + cx, j as f32 + cy);
+        let object = &setup.objects[entry.object.0 as usize];
+        let at_centroid = Entry {
+            depth: object.depth.eval(x, y),
+            // A fast-Phong object's attribute is its colour, from its own quadratics.
+            attr: match &object.fast_phong {
+                Some(f) => f.colour_at_point(x, y),
+                None => object.attr.map(|p| p.eval(x, y)),
+            },
+            ..*entry
+        };
+        self.shade_at(&at_centroid, x, y, slot, colours);
+    }
+
+    /// The colour of an entry whose depth and attribute are those at screen point
+    /// `(x, y)`, into `colours[slot]` (now, or when the batch is flushed).
+    #[inline]
+    fn shade_at(&mut self, entry: &Entry, x: f32, y: f32, slot: usize, colours: &mut [Vec3]) {
+        let lut = &self.luts.objects[entry.object.0 as usize];
+        let attr = Vec3::from(entry.attr);
+        match lut.attr {
+            AttrKind::Colour => colours[slot] = attr.clamp(Vec3::ZERO, Vec3::ONE),
+            AttrKind::Normal => {
+                let material = &self.luts.materials[lut.material as usize];
+                let k = self.batch.len;
+                self.batch.slot[k] = slot;
+                self.batch
+                    .push_lane(Vec3::new(x, y, entry.depth), attr, material, lut.material);
+                if self.batch.len == N {
+                    self.flush(colours);
+                }
+            }
+        }
+    }
+
+    /// Shades the batch's entries into their slots and empties it.
+    fn flush(&mut self, colours: &mut [Vec3]) {
+        #[cfg(target_arch = "x86_64")]
+        if N > 1 && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: `flush_avx2` only requires AVX2, and the CPU has it (just detected).
+            return unsafe { self.flush_avx2(colours) };
+        }
+        self.flush_lanes(colours)
+    }
+
+    /// [`Stage::flush`] compiled for 8-lane vectors. Same operations, same order: AVX2
+    /// adds no fused multiply-add (that is the separate `fma` feature, and Rust never
+    /// contracts), so the bits are those of the SSE2 build.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn flush_avx2(&mut self, colours: &mut [Vec3]) {
+        self.flush_lanes(colours)
+    }
+
+    #[inline(always)]
+    fn flush_lanes(&mut self, colours: &mut [Vec3]) {
+        let (ctx, b) = (self.ctx, &mut self.batch);
+        for k in 0..N {
+            let s = b.p.get(k);
+            b.p.set(k, ctx.world_position(s.x, s.y, s.z));
+        }
+        if ctx.settings.normalize {
+            for k in 0..N {
+                b.n.set(k, b.n.get(k).normalize_or_zero());
+            }
+        }
+        b.illuminate(ctx, &self.luts.powers, &mut self.negligible);
+        for k in 0..N {
+            b.acc.set(k, b.acc.get(k).clamp(Vec3::ZERO, Vec3::ONE));
+        }
+        for k in 0..b.len {
+            colours[b.slot[k]] = b.acc.get(k);
+        }
+        b.len = 0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::geometry_processor;
+    use crate::opp::{Coverage, ObjectId, MAX_EDGES};
+    use crate::scene::{default_scene, PowerMode, Scene};
+
+    /// The batched stage (vector steps, negligible specular terms left out) gives the bits
+    /// of the batch of one (every term raised to the power), entry by entry: object 0 with
+    /// normals all around (many near the highlight, many near grazing), `per_pixel` entries
+    /// in every pixel.
+    fn check(scene: &Scene, per_pixel: usize) {
+        let setup = geometry_processor(scene);
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let screen = setup.screen();
+        let (mut visible, mut start) = (Vec::new(), vec![0]);
+        for _ in 0..screen.area() {
+            for _ in 0..per_pixel {
+                let entry = Entry {
+                    object: ObjectId(0),
+                    coverage: Coverage::Full,
+                    depth: next(),
+                    attr: [next() * 2.0 - 1.0, next() * 2.0 - 1.0, next() * 2.0 - 1.0],
+                    distances: [0; MAX_EDGES],
+                };
+                visible.push((entry, SubpixelMask::FULL));
+            }
+            start.push(visible.len());
+        }
+        let mut batched = Vec::new();
+        shade_pixels(&setup, screen, &visible, &start, &mut batched);
+        for (p, range) in start.windows(2).enumerate() {
+            let (i, j) = (
+                (p as u32 % setup.width) as i32,
+                (p as u32 / setup.width) as i32,
+            );
+            for k in range[0]..range[1] {
+                let (entry, mask) = &visible[k];
+                let single = shade_visible(&setup, entry, *mask, i, j);
+                assert_eq!(
+                    batched[k].to_array().map(f32::to_bits),
+                    single.to_array().map(f32::to_bits),
+                    "entry {k} at ({i}, {j})"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn batches_equal_single_entries_bit_for_bit() {
+        let variants: [fn(&mut Scene); 7] = [
+            |_| {},
+            |s| s.shading.normalize = false,
+            |s| s.shading.viewer_at_infinity = true,
+            |s| s.shading.two_sided = false,
+            // A component whose sum starts below 2^-100: nothing is left out there.
+            |s| s.shading.ambient = Vec3::new(0.0, 0.3, 1e-3),
+            |s| s.shading.power = PowerMode::Table(64),
+            |s| s.models[0].material.m = 3.0,
+        ];
+        for variant in variants {
+            let mut scene = default_scene();
+            (scene.image.width, scene.image.height) = (48, 40);
+            variant(&mut scene);
+            check(&scene, 3);
+        }
+    }
+
+    /// The assumption behind [`negligible_specular`], checked for every `f32` in `[0, 1]`
+    /// and the exponents of the repository's scenes and tests: `powf(x, m) ≤ 2·x^m +
+    /// 2^-149`. Slow (about 10^9 calls per exponent): `cargo test --release -p proof --lib
+    /// -- --ignored powf_within_a_factor_two`.
+    #[test]
+    #[ignore]
+    fn powf_within_a_factor_two() {
+        for m in [20.0f32, 30.0, 40.0] {
+            let mut worst = 0.0f64;
+            for bits in 0..=1.0f32.to_bits() {
+                let x = f32::from_bits(bits);
+                let exact = (x as f64).powi(m as i32);
+                let p = x.powf(m) as f64;
+                assert!(
+                    p <= 2.0 * exact * (1.0 + 1e-12) + 2f64.powi(-149),
+                    "{x}^{m}"
+                );
+                if exact >= f32::MIN_POSITIVE as f64 {
+                    worst = worst.max((p - exact).abs() / exact);
+                }
+            }
+            eprintln!("m = {m}: largest relative error of powf {worst:.3e}");
+        }
+    }
 }
