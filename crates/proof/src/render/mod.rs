@@ -496,7 +496,6 @@ fn render_tile(
     .intersect(&setup.screen());
     let ew = (ext.x1 - ext.x0) as usize;
     let n = ext.area() as usize;
-    let in_tile = |i: i32, j: i32| i >= tile.x0 && i < tile.x1 && j >= tile.y0 && j < tile.y1;
 
     // Object processor pipeline: each object's pixels, then the list rule per pixel.
     let t = Instant::now();
@@ -528,7 +527,7 @@ fn render_tile(
     // Counted for the tile's own pixels (the apron's belong to its neighbours): a row of
     // them is one run of `visible`.
     for j in tile.y0..tile.y1 {
-        let p0 = index(tile.x0, j);
+        let p0 = (j - ext.y0) as usize * ew + (tile.x0 - ext.x0) as usize;
         let p1 = p0 + (tile.x1 - tile.x0) as usize;
         stats.entries_shaded += (s.visible_start[p1] - s.visible_start[p0]) as u64;
     }
