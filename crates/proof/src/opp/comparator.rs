@@ -42,12 +42,21 @@ pub struct Entry {
 /// the entry (the interpolated attribute, the edge distances) is a function of the object
 /// and the pixel, so the renderer emits it ([`Listed::emit`]) only for the entries the
 /// filter stage walks, not for those the rule or the visibility pass discards.
+///
+/// The object and depth are kept as their [`sort_key`], so sorting compares one integer.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Candidate {
-    pub object: ObjectId,
+    key: u64,
     pub coverage: Coverage,
-    /// As [`Entry::depth`].
-    pub depth: f32,
+}
+
+impl Candidate {
+    pub fn new(object: ObjectId, coverage: Coverage, depth: f32) -> Candidate {
+        Candidate {
+            key: sort_key(depth, object.0),
+            coverage,
+        }
+    }
 }
 
 /// An item of a pixel's list: an [`Entry`], or the [`Candidate`] the renderer gathers.
@@ -55,6 +64,11 @@ pub trait Listed: Copy {
     fn object(&self) -> ObjectId;
     fn coverage(&self) -> Coverage;
     fn depth(&self) -> f32;
+    /// The item's place in the comparator's order ([`sort_key`]).
+    #[inline]
+    fn key(&self) -> u64 {
+        sort_key(self.depth(), self.object().0)
+    }
     /// The whole entry of pixel `(i, j)`: what the object processor emits there.
     fn emit(&self, setup: &FrameSetup, i: i32, j: i32) -> Entry;
 }
@@ -81,7 +95,7 @@ impl Listed for Entry {
 impl Listed for Candidate {
     #[inline]
     fn object(&self) -> ObjectId {
-        self.object
+        ObjectId(self.key as u32)
     }
     #[inline]
     fn coverage(&self) -> Coverage {
@@ -89,28 +103,26 @@ impl Listed for Candidate {
     }
     #[inline]
     fn depth(&self) -> f32 {
-        self.depth
+        depth_of_key(self.key)
+    }
+    #[inline]
+    fn key(&self) -> u64 {
+        self.key
     }
     /// [`emit_entry`] with the distances at the pixel centre (exact integers, so the same
     /// as the scan's incremental ones).
     #[inline]
     fn emit(&self, setup: &FrameSetup, i: i32, j: i32) -> Entry {
-        let object = &setup.objects[self.object.0 as usize];
-        emit_entry(
-            self.object,
-            object,
-            self.coverage,
-            i,
-            j,
-            &distances_at(object, i, j),
-        )
+        let id = self.object();
+        let object = &setup.objects[id.0 as usize];
+        emit_entry(id, object, self.coverage, i, j, &distances_at(object, i, j))
     }
 }
 
 /// An item's place in the comparator's order ([`sort_key`]).
 #[inline]
 fn key_of<L: Listed>(e: &L) -> u64 {
-    sort_key(e.depth(), e.object().0)
+    e.key()
 }
 
 /// The comparator's decision: does `a` come before `b` in a list? Closer first; equal depths
@@ -138,6 +150,17 @@ pub fn sort_key(depth: f32, id: u32) -> u64 {
         bits | 0x8000_0000
     };
     (ranked as u64) << 32 | id as u64
+}
+
+/// The depth a [`sort_key`] was made from (the inverse of its ranking).
+#[inline]
+pub fn depth_of_key(key: u64) -> f32 {
+    let ranked = (key >> 32) as u32;
+    f32::from_bits(if ranked >> 31 == 1 {
+        ranked & 0x7fff_ffff
+    } else {
+        !ranked
+    })
 }
 
 /// Does this entry end the list — an opaque object covering the whole pixel?
@@ -296,7 +319,7 @@ impl PixelList {
             if cut_off > 0 && cap > 0 {
                 // `keep_closest` leaves the farthest kept entry last.
                 let last = self.entries[cap - 1];
-                let limit = (last.depth, last.object.0);
+                let limit = (last.depth(), last.object().0);
                 if behind(self.bound, limit) {
                     self.bound = limit;
                 }
@@ -377,11 +400,8 @@ impl Offer<'_> {
                 }
             }
         }
-        list.entries.push(Candidate {
-            object: ObjectId(self.id),
-            coverage: self.coverage,
-            depth,
-        });
+        list.entries
+            .push(Candidate::new(ObjectId(self.id), self.coverage, depth));
         if list.entries.len() >= cap.saturating_mul(2) {
             list.bound_to(setup, cap);
         }
@@ -429,6 +449,7 @@ mod tests {
         for &a in &depths {
             for &b in &depths {
                 for (ia, ib) in [(0, 0), (0, 1), (1, 0), (7, u32::MAX)] {
+                    assert_eq!(depth_of_key(sort_key(a, ia)).to_bits(), a.to_bits());
                     let expected = a.total_cmp(&b).then(ia.cmp(&ib));
                     assert_eq!(
                         sort_key(a, ia).cmp(&sort_key(b, ib)),
