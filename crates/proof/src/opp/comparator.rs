@@ -273,13 +273,16 @@ pub fn apply_list_rule<L: Listed>(setup: &FrameSetup, entries: &mut Vec<L>) {
 #[derive(Clone, Debug)]
 pub struct PixelList {
     pub entries: Vec<Candidate>,
-    /// The comparator's early cut: the closest opaque `Full` entry so far, as (depth, id) —
-    /// or, with intersection anti-aliasing, as (its farthest depth over the pixel, id).
-    cut: (f32, u32),
-    /// Under the paper's rule: an entry behind this (depth, id) cannot be on the list. It
-    /// is the cut, or, once the list has been cut to its cap, the farthest entry kept if
-    /// that is closer.
-    bound: (f32, u32),
+    /// The comparator's early cut under the paper's rule: the [`sort_key`] of the closest
+    /// opaque `Full` entry so far.
+    cut: u64,
+    /// The early cut with intersection anti-aliasing: the farthest depth over the pixel of
+    /// the opaque `Full` entry whose farthest depth is closest.
+    far: f32,
+    /// Under the paper's rule: an entry whose key is greater cannot be on the list. It is
+    /// the cut, or, once the list has been cut to its cap, the farthest entry kept if that
+    /// is closer.
+    bound: u64,
     /// Entries dropped for the cap.
     pub dropped: u64,
 }
@@ -288,8 +291,9 @@ impl Default for PixelList {
     fn default() -> PixelList {
         PixelList {
             entries: Vec::new(),
-            cut: (f32::INFINITY, u32::MAX),
-            bound: (f32::INFINITY, u32::MAX),
+            cut: NO_CUT,
+            far: f32::INFINITY,
+            bound: NO_CUT,
             dropped: 0,
         }
     }
@@ -299,8 +303,9 @@ impl PixelList {
     /// Empties the list for the next tile, keeping its allocation.
     pub fn clear(&mut self) {
         self.entries.clear();
-        self.cut = (f32::INFINITY, u32::MAX);
-        self.bound = self.cut;
+        self.cut = NO_CUT;
+        self.far = f32::INFINITY;
+        self.bound = NO_CUT;
         self.dropped = 0;
     }
 
@@ -311,18 +316,14 @@ impl PixelList {
     #[cold]
     fn bound_to(&mut self, setup: &FrameSetup, cap: usize) {
         if setup.intersection_aa {
-            retain_in_front(setup, self.cut.0, &mut self.entries);
+            retain_in_front(setup, self.far, &mut self.entries);
             self.dropped += keep_closest(&mut self.entries, cap) as u64;
         } else {
             let cut_off = keep_closest(&mut self.entries, cap);
             self.dropped += cut_off as u64;
             if cut_off > 0 && cap > 0 {
                 // `keep_closest` leaves the farthest kept entry last.
-                let last = self.entries[cap - 1];
-                let limit = (last.depth(), last.object().0);
-                if behind(self.bound, limit) {
-                    self.bound = limit;
-                }
+                self.bound = self.bound.min(self.entries[cap - 1].key);
             }
         }
     }
@@ -333,7 +334,7 @@ impl PixelList {
             // Nothing dropped: the bound is the cut, the closest opaque `Full` entry
             // offered, so the rule's cut is known. The OPs offer no `None` entries, so the
             // rule is "drop what lies behind the cut, then sort" (keys are unique).
-            let cut = sort_key(self.cut.0, self.cut.1);
+            let cut = self.cut;
             if self.entries.len() > 1 {
                 self.entries.retain(|e| key_of(e) <= cut);
                 self.entries.sort_unstable_by_key(key_of);
@@ -346,7 +347,7 @@ impl PixelList {
         }
         if setup.intersection_aa && self.dropped > 0 {
             // The cut entry itself may have been dropped: the rule alone would not see it.
-            retain_in_front(setup, self.cut.0, &mut self.entries);
+            retain_in_front(setup, self.far, &mut self.entries);
         }
         apply_list_rule(setup, &mut self.entries);
         if self.entries.len() > cap {
@@ -375,12 +376,12 @@ impl Offer<'_> {
         // The comparator's early cut looks at the depth alone: interpolate the rest only
         // for entries that stay. What `cuts_list` decides: opaque and covering the pixel.
         let depth = entry_depth(self.object, i, j);
+        let key = sort_key(depth, self.id);
         let cuts = self.opaque && self.coverage == Coverage::Full;
         match self.reach {
             None => {
-                let key = (depth, self.id);
-                if behind(key, list.bound) {
-                    if !behind(key, list.cut) {
+                if key > list.bound {
+                    if key <= list.cut {
                         list.dropped += 1;
                     }
                     return;
@@ -392,16 +393,18 @@ impl Offer<'_> {
                 }
             }
             Some(reach) => {
-                if behind_everywhere(depth, reach, list.cut.0) {
+                if behind_everywhere(depth, reach, list.far) {
                     return;
                 }
-                if cuts && depth + reach < list.cut.0 {
-                    list.cut = (depth + reach, self.id);
+                if cuts && depth + reach < list.far {
+                    list.far = depth + reach;
                 }
             }
         }
-        list.entries
-            .push(Candidate::new(ObjectId(self.id), self.coverage, depth));
+        list.entries.push(Candidate {
+            key,
+            coverage: self.coverage,
+        });
         if list.entries.len() >= cap.saturating_mul(2) {
             list.bound_to(setup, cap);
         }
@@ -417,11 +420,8 @@ fn retain_in_front<L: Listed>(setup: &FrameSetup, far: f32, list: &mut Vec<L>) {
     });
 }
 
-/// Whether `key` comes after `cut` in the comparator's order (depth, then id).
-#[inline]
-fn behind(key: (f32, u32), cut: (f32, u32)) -> bool {
-    sort_key(key.0, key.1) > sort_key(cut.0, cut.1)
-}
+/// The key of no cut yet, `sort_key(∞, u32::MAX)`: what a list's comparator starts with.
+const NO_CUT: u64 = (0xff80_0000u64 << 32) | u32::MAX as u64;
 
 #[cfg(test)]
 mod tests {
@@ -450,6 +450,7 @@ mod tests {
             for &b in &depths {
                 for (ia, ib) in [(0, 0), (0, 1), (1, 0), (7, u32::MAX)] {
                     assert_eq!(depth_of_key(sort_key(a, ia)).to_bits(), a.to_bits());
+                    assert_eq!(sort_key(f32::INFINITY, u32::MAX), NO_CUT);
                     let expected = a.total_cmp(&b).then(ia.cmp(&ib));
                     assert_eq!(
                         sort_key(a, ia).cmp(&sort_key(b, ib)),
