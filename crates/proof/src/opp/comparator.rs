@@ -334,10 +334,11 @@ impl PixelList {
             // Nothing dropped: the bound is the cut, the closest opaque `Full` entry
             // offered, so the rule's cut is known. The OPs offer no `None` entries, so the
             // rule is "drop what lies behind the cut, then sort" (keys are unique).
-            let cut = self.cut;
             if self.entries.len() > 1 {
-                self.entries.retain(|e| key_of(e) <= cut);
-                self.entries.sort_unstable_by_key(key_of);
+                sort_candidates(&mut self.entries);
+                // What lies behind the cut is now the end of the list.
+                let kept = self.entries.partition_point(|e| e.key <= self.cut);
+                self.entries.truncate(kept);
             }
             if self.entries.len() > cap {
                 self.dropped += (self.entries.len() - cap) as u64;
@@ -411,6 +412,30 @@ impl Offer<'_> {
     }
 }
 
+/// Lists up to this long are sorted by rank, without branches on the data.
+const RANK_SORT_MAX: usize = 8;
+
+/// Sorts candidates into the comparator's order. A short list (most are) is sorted by rank:
+/// each candidate's place is the number of keys smaller than its own (keys are unique),
+/// counted without a branch, where an insertion sort mispredicts about once per element.
+#[inline]
+fn sort_candidates(list: &mut [Candidate]) {
+    let n = list.len();
+    if n > RANK_SORT_MAX {
+        list.sort_unstable_by_key(|c| c.key);
+        return;
+    }
+    let mut sorted = [Candidate {
+        key: 0,
+        coverage: Coverage::None,
+    }; RANK_SORT_MAX];
+    for c in list.iter() {
+        let rank: usize = list.iter().map(|o| usize::from(o.key < c.key)).sum();
+        sorted[rank] = *c;
+    }
+    list.copy_from_slice(&sorted[..n]);
+}
+
 /// Removes the entries that lie behind `far` (an opaque `Full` entry's farthest depth over
 /// the pixel) at every subpixel.
 fn retain_in_front<L: Listed>(setup: &FrameSetup, far: f32, list: &mut Vec<L>) {
@@ -458,6 +483,41 @@ mod tests {
                         "{a} {ia} {b} {ib}"
                     );
                 }
+            }
+        }
+    }
+
+    /// The rank sort gives the order a comparison sort gives, for every length up to past
+    /// its limit, on keys with equal depths and awkward ids.
+    #[test]
+    fn candidates_sort_as_the_comparator_orders() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for n in 0..=RANK_SORT_MAX + 4 {
+            for _ in 0..200 {
+                let mut ids: Vec<u32> = Vec::new();
+                while ids.len() < n {
+                    let id = (next() % 40) as u32;
+                    if !ids.contains(&id) {
+                        ids.push(id);
+                    }
+                }
+                let mut list: Vec<Candidate> = ids
+                    .iter()
+                    .map(|&id| {
+                        let depth = [0.0, -0.0, 0.25, 0.5, 1.0][(next() % 5) as usize];
+                        Candidate::new(ObjectId(id), Coverage::Partial, depth)
+                    })
+                    .collect();
+                let mut expected = list.clone();
+                expected.sort_by_key(|c| c.key);
+                sort_candidates(&mut list);
+                assert_eq!(list, expected);
             }
         }
     }
