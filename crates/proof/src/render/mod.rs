@@ -343,6 +343,10 @@ fn tile_lists(
     stats.count_lists(0, empty);
 }
 
+/// Rows of an object's bounding box at most this wide are classified whole rather than
+/// over their span ([`row_span`]).
+const NARROW_ROW: i32 = 4;
+
 /// What [`tile_lists`] scans objects over.
 struct Scan<'a> {
     setup: &'a FrameSetup,
@@ -388,7 +392,13 @@ impl Scan<'_> {
                     (0, 0)
                 };
                 let row_in_tile = (tx1 - tx0).max(0) as u64;
-                let (lo, hi) = row_span(object, &margin, j, r.x0, r.x1);
+                // A narrow row is classified whole: finding its span costs a 64-bit
+                // division per edge, more than classifying the few pixels it would skip.
+                let (lo, hi) = if r.x1 - r.x0 <= NARROW_ROW {
+                    (r.x0, r.x1)
+                } else {
+                    row_span(object, &margin, j, r.x0, r.x1)
+                };
                 if lo >= hi {
                     // Pixels outside the span are `None` for this classifier.
                     none += row_in_tile;
