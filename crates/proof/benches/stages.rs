@@ -9,7 +9,7 @@ use proof::filter::{visible_entries, Resolver};
 use proof::geometry::geometry_processor;
 use proof::render::{opp_lists, Renderer};
 use proof::scene::{builtin, default_scene, Scene};
-use proof::shade::shade_visible;
+use proof::shade::{shade_pixels, shade_visible};
 
 fn fine_teapot() -> Scene {
     let mut scene = default_scene();
@@ -45,15 +45,18 @@ fn stages(c: &mut Criterion) {
     c.bench_function("object_processor_pipeline", |b| {
         b.iter(|| opp_lists(black_box(&setup)))
     });
+    // The shading stage as the renderer runs it: every visible entry, in batches.
+    let flat: Vec<_> = visible.iter().flatten().copied().collect();
+    let mut start = vec![0];
+    start.extend(visible.iter().scan(0, |n, v| {
+        *n += v.len();
+        Some(*n)
+    }));
     c.bench_function("shading_stage", |b| {
+        let mut colours = Vec::new();
         b.iter(|| {
-            let mut n = 0.0f32;
-            for (p, v) in visible.iter().enumerate() {
-                for (e, m) in v {
-                    n += shade_visible(&setup, e, *m, p as i32 % w, p as i32 / w).x;
-                }
-            }
-            n
+            shade_pixels(&setup, setup.screen(), black_box(&flat), &start, &mut colours);
+            colours.len()
         })
     });
     c.bench_function("filter_stage_visibility", |b| {
