@@ -488,19 +488,11 @@ impl TentGrid {
     /// the weights are exact integers, so the result does not depend on the rectangle.
     #[inline]
     pub fn gather(&self, i: i32, j: i32) -> Vec3 {
-        let r = &self.rect;
-        let mut sum = Vec3A::ZERO;
-        let mut weight = 0u32;
-        for n in 0..9 {
-            let (x, y) = (i + n % 3 - 1, j + n / 3 - 1);
-            if x < r.x0 || x >= r.x1 || y < r.y0 || y >= r.y1 {
-                continue;
-            }
-            let k = (8 - n) as usize;
-            sum += self.contribution(self.cell(x, y) as usize, k);
-            weight += TENT_FULL_WEIGHTS[k];
-        }
-        Vec3::from(sum / weight as f32)
+        gather_across(i, j, |x, y| {
+            self.rect
+                .contains(x, y)
+                .then(|| (self, self.cell(x, y) as usize))
+        })
     }
 
     /// [`TentGrid::gather`] for pixels `x0..x1` of row `j`, into `out`. Pixels whose whole
@@ -564,8 +556,15 @@ impl TentGrid {
         }
     }
 
+    /// Whether the pixel in `cell` shows exactly the flat colour everywhere.
     #[inline]
-    fn cell(&self, x: i32, y: i32) -> u32 {
+    fn is_flat(&self, cell: usize) -> bool {
+        self.flat_bits[cell / 64] >> (cell % 64) & 1 == 1
+    }
+
+    /// The cell of pixel `(x, y)`, which must be in the rectangle.
+    #[inline]
+    pub fn cell(&self, x: i32, y: i32) -> u32 {
         ((y - self.rect.y0) * (self.rect.x1 - self.rect.x0) + (x - self.rect.x0)) as u32
     }
 
@@ -579,6 +578,37 @@ impl TentGrid {
         (Vec3A::ZERO + self.colours[cell] * TENT_FULL_WEIGHTS[k] as f32)
             + self.mixed[self.index[cell] as usize][k]
     }
+}
+
+/// [`TentGrid::gather`] for a pixel whose neighbours are spread over several grids (the
+/// tiles around it): `cell(x, y)` is a grid holding pixel `(x, y)` and the pixel's cell in
+/// it, or `None` where there is no pixel (outside the image). The same neighbours in the
+/// same order through the same operations as from one grid holding them all, so the same
+/// bits; a pixel whose nine pixels all show the flat colour gets the flat neighbourhood's
+/// result, as in [`TentGrid::gather_row`].
+#[inline(always)]
+pub fn gather_across<'a>(
+    i: i32,
+    j: i32,
+    cell: impl Fn(i32, i32) -> Option<(&'a TentGrid, usize)>,
+) -> Vec3 {
+    let cells: [Option<(&TentGrid, usize)>; 9] =
+        std::array::from_fn(|n| cell(i + n as i32 % 3 - 1, j + n as i32 / 3 - 1));
+    if let Some((g, _)) = cells[4] {
+        if cells.iter().all(|c| c.is_some_and(|(g, p)| g.is_flat(p))) {
+            return g.flat_value;
+        }
+    }
+    let mut sum = Vec3A::ZERO;
+    let mut weight = 0u32;
+    for (n, c) in cells.iter().enumerate() {
+        if let Some((g, p)) = *c {
+            let k = 8 - n;
+            sum += g.contribution(p, k);
+            weight += TENT_FULL_WEIGHTS[k];
+        }
+    }
+    Vec3::from(sum / weight as f32)
 }
 
 /// Bits `start..start + 64` of a bit set (bit `p` is bit `p % 64` of word `p / 64`).

@@ -2,8 +2,16 @@
 //! of OPs; a CPU renderer must bound it by memory instead).
 //!
 //! In: a budget in bytes, the frame's setup and the thread count. Out: a [`Plan`] — how many
-//! entries a pixel's list may keep (`list_cap`) and in how many passes the tiles are binned
-//! (`passes`) — such that the pixel stages' buffers fit in what the setup leaves over.
+//! entries a pixel's list may keep (`list_cap`), in how many passes the tiles are binned
+//! (`passes`) and whether the tiles resolve the tent filter's one-pixel apron (`apron`) —
+//! such that the pixel stages' buffers fit in what the setup leaves over.
+//!
+//! The tent filter reaches one pixel into the neighbouring tiles. Without an apron each tile
+//! keeps its tent grid until the frame's tiles are done, and the pixels along the tiles'
+//! borders are gathered from the grids around them; with one, each tile also resolves the
+//! pixels around it (13 % more pixels at 32×32) and keeps nothing. The plan keeps the grids
+//! only when they fit beside the rest in one pass without lowering the list cap the apron's
+//! plan would give, so the choice never changes a frame.
 //!
 //! Depth complexity is unbounded in real scenes (thousands of transparent layers, slivers
 //! that are partial everywhere), and the renderer keeps a tile's lists in memory at once. So
@@ -17,9 +25,10 @@
 
 use std::mem::size_of;
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 use super::TILE;
+use crate::filter::{needs_neighbours, TentGrid};
 use crate::geometry::lut::ObjectLut;
 use crate::geometry::FrameSetup;
 use crate::opp::comparator::PixelList;
@@ -48,6 +57,10 @@ pub struct Plan {
     /// Whether the budget was too small even for the minimum cap and one tile per pass:
     /// the renderer goes on with those, over budget (the caller should warn).
     pub over_budget: bool,
+    /// Whether each tile resolves a one-pixel apron around itself for the tent filter
+    /// (else the tiles' tent grids are kept for the frame and the tiles' border pixels
+    /// gathered across them). Always `false` for the other filters.
+    pub apron: bool,
 }
 
 /// Bytes of one pixel's buffers per unit of list cap: a list fills to `2·cap` entries before
@@ -70,7 +83,21 @@ const BYTES_PER_PIXEL: usize = size_of::<PixelList>()
 const FRAME_BYTES_PER_PIXEL: u64 = (2 * size_of::<Vec3>() + 3) as u64;
 
 /// Pixels of a tile with its one-pixel apron.
-const TILE_PIXELS: usize = ((TILE + 2) * (TILE + 2)) as usize;
+const APRON_TILE_PIXELS: usize = ((TILE + 2) * (TILE + 2)) as usize;
+
+/// Pixels of a tile alone.
+const TILE_PIXELS: usize = (TILE * TILE) as usize;
+
+/// Bytes per frame pixel of the tent grids kept for the frame when there is no apron, at
+/// most: a colour and an index per pixel, a bit, and every pixel mixed (nine sums), in a
+/// `Vec` that grew by doubling (twice that).
+const KEPT_GRID_BYTES_PER_PIXEL: u64 =
+    (size_of::<Vec3A>() + size_of::<u32>() + 1 + 2 * size_of::<[Vec3A; 9]>()) as u64;
+
+/// And per tile: the grid itself, its shared zero sums (twice, as above), two spare words
+/// of bits.
+const KEPT_GRID_BYTES_PER_TILE: u64 =
+    (size_of::<TentGrid>() + 2 * size_of::<[Vec3A; 9]>() + 2 * size_of::<u64>()) as u64;
 
 /// What the frame's setup occupies (objects, LUT entries, fast Phong coefficients).
 pub fn setup_bytes(setup: &FrameSetup) -> u64 {
@@ -113,10 +140,41 @@ pub fn scene_bytes(scene: &Scene) -> u64 {
 }
 
 /// The plan for a frame: the largest power-of-two list cap whose buffers, for `workers`
-/// tiles at once, fit in the budget beside the setup, the frame and the bins.
+/// tiles at once, fit in the budget beside the setup, the frame and the bins; for the tent
+/// filter, without an apron if the kept grids fit too (see the module's doc).
 pub fn plan(budget: u64, setup: &FrameSetup, workers: usize, bin_entries: u64) -> Plan {
+    let tent = needs_neighbours(setup.filter);
+    let with_apron = plan_tiles(budget, setup, workers, bin_entries, 0, APRON_TILE_PIXELS);
+    if !tent {
+        return with_apron;
+    }
+    let (columns, rows) = super::tile_grid(setup);
     let pixels = setup.width as u64 * setup.height as u64;
-    let fixed = setup_bytes(setup) + pixels * FRAME_BYTES_PER_PIXEL;
+    let kept =
+        pixels * KEPT_GRID_BYTES_PER_PIXEL + (columns * rows) as u64 * KEPT_GRID_BYTES_PER_TILE;
+    let without = plan_tiles(budget, setup, workers, bin_entries, kept, TILE_PIXELS);
+    let fits = |p: &Plan| p.passes == 1 && !p.over_budget;
+    if fits(&with_apron) && fits(&without) && without.list_cap == with_apron.list_cap {
+        without
+    } else {
+        Plan {
+            apron: true,
+            ..with_apron
+        }
+    }
+}
+
+/// [`plan`] with `kept` bytes kept for the whole frame and tiles of `tile_pixels` pixels.
+fn plan_tiles(
+    budget: u64,
+    setup: &FrameSetup,
+    workers: usize,
+    bin_entries: u64,
+    kept: u64,
+    tile_pixels: usize,
+) -> Plan {
+    let pixels = setup.width as u64 * setup.height as u64;
+    let fixed = setup_bytes(setup) + pixels * FRAME_BYTES_PER_PIXEL + kept;
     let left = budget.saturating_sub(fixed);
     // A quarter of what is left for the bins, the rest for the tiles' buffers.
     let bin_budget = (left / 4).max(1);
@@ -126,7 +184,7 @@ pub fn plan(budget: u64, setup: &FrameSetup, workers: usize, bin_entries: u64) -
     let passes = bin_bytes.div_ceil(bin_budget).clamp(1, tile_count.max(1));
     let tiles_budget = left - left / 4;
     let per_worker = tiles_budget / workers.max(1) as u64;
-    let per_pixel = per_worker / TILE_PIXELS as u64;
+    let per_pixel = per_worker / tile_pixels as u64;
     let cap = per_pixel.saturating_sub(BYTES_PER_PIXEL as u64) / BYTES_PER_CAP as u64;
     let over_budget = cap < MIN_LIST_CAP as u64 || bin_bytes.div_ceil(passes) > bin_budget;
     let cap = (cap as usize).clamp(MIN_LIST_CAP, MAX_LIST_CAP);
@@ -134,6 +192,7 @@ pub fn plan(budget: u64, setup: &FrameSetup, workers: usize, bin_entries: u64) -
         list_cap: 1 << cap.ilog2(),
         passes: passes as usize,
         over_budget,
+        apron: false,
     }
 }
 

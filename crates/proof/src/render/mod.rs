@@ -8,10 +8,14 @@
 //! pixels' lists object by object (stepping the edge distances incrementally along each
 //! scanline), then runs the filter stage's visibility pass, the shading stage on the entries
 //! that are still visible, and the filter. The tent filter reaches one pixel into the
-//! neighbours, so a tile also resolves a one-pixel apron around itself. Every pixel's list,
-//! colour and statistics are functions of that pixel alone (lists are built by an
-//! order-independent rule, sums run in a fixed order), so the frame is bit-identical for any
-//! thread count and tile size.
+//! neighbours: each tile keeps its tent grid and gathers the pixels whose neighbours are all
+//! its own; once the frame's tiles are done, the pixels along the tiles' borders are gathered
+//! from the grids around them, a tile per task (the same gather, neighbours in the same
+//! order). Where the budget cannot keep the grids ([`budget`]), a tile instead resolves a
+//! one-pixel apron around itself and gathers all its pixels. Every pixel's list, colour and
+//! statistics are functions of that pixel alone (lists are built by an order-independent
+//! rule, sums run in a fixed order), so the frame is bit-identical for any thread count, tile
+//! size and either way of filtering.
 //!
 //! Beyond the paper's list rule, the renderer stops walking a list once opaque entries in
 //! front cover all 64 subpixels: what lies behind cannot change the pixel, and is neither
@@ -29,7 +33,9 @@ use std::time::Instant;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::filter::{box_filter, needs_neighbours, visible_entries, Fragment, Resolver, TentGrid};
+use crate::filter::{
+    box_filter, gather_across, needs_neighbours, visible_entries, Fragment, Resolver, TentGrid,
+};
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor, FrameSetup};
 use crate::opp::comparator::{apply_list_rule, depth_reach, Offer, PixelList};
@@ -45,7 +51,8 @@ use crate::stats::{BudgetStats, FrameStats};
 use budget::Plan;
 
 /// Tile side in pixels. 32 beat 64 by 5–9 % on two threads (finer work for stealing; the
-/// one-pixel tent apron costs 13 % more pixels instead of 6 %), measured with `proof bench`.
+/// one-pixel tent apron, when there is one, costs 13 % more pixels instead of 6 %),
+/// measured with `proof bench`.
 pub const TILE: i32 = 32;
 
 /// A renderer with its own thread pool.
@@ -136,20 +143,26 @@ impl Renderer {
         let per_pass = tiles.len().div_ceil(plan.passes).max(1);
         for first in (0..tiles.len()).step_by(per_pass) {
             let pass = first..(first + per_pass).min(tiles.len());
-            let results: Vec<(Vec<Vec3>, FrameStats)> = self.pool.install(|| {
+            let results: Vec<TileOut> = self.pool.install(|| {
                 let bins = bin_objects(setup, &spans, pass.clone());
-                let results: Vec<_> = tiles[pass.clone()]
+                let mut results: Vec<TileOut> = tiles[pass.clone()]
                     .par_iter()
                     .zip(bins.par_iter())
                     .map(|(tile, bin)| {
                         SCRATCH.with_borrow_mut(|s| render_tile(setup, plan, *tile, bin, s))
                     })
                     .collect();
+                if needs_neighbours(setup.filter) && !plan.apron {
+                    // One pass holds every tile (the plan keeps grids only then).
+                    let t = Instant::now();
+                    gather_borders(setup, &tiles, &mut results);
+                    stats.time_ms.filter += ms(t);
+                }
                 copy_tiles(&mut frame, &tiles, pass.clone(), &results);
                 results
             });
-            for (_, tile_stats) in &results {
-                stats.add_counts(tile_stats);
+            for tile in &results {
+                stats.add_counts(&tile.stats);
             }
         }
         stats.budget = BudgetStats {
@@ -264,19 +277,106 @@ fn bin_objects(
     rows.into_iter().flatten().collect()
 }
 
+/// What [`render_tile`] hands back for a tile.
+struct TileOut {
+    /// The tile's pixels, row-major.
+    pixels: Vec<Vec3>,
+    stats: FrameStats,
+    /// Without an apron, the tile's tent grid; its border pixels are not yet gathered.
+    grid: Option<TentGrid>,
+}
+
+/// The tent filter for the pixels along the borders of the tiles (every tile of the frame,
+/// in `results`, each with its grid): each from the grids of the tiles its neighbours are
+/// in, a tile per task on the pool it runs in.
+fn gather_borders(setup: &FrameSetup, tiles: &[PixelRect], results: &mut [TileOut]) {
+    let grids: Vec<TentGrid> = results
+        .iter_mut()
+        .map(|r| r.grid.take().expect("a tile's grid"))
+        .collect();
+    let (columns, rows) = tile_grid(setup);
+    results
+        .par_iter_mut()
+        .zip(tiles)
+        .enumerate()
+        .for_each(|(t, (result, tile))| {
+            let (tx, ty) = (t as i32 % columns, t as i32 / columns);
+            // The grids of the tiles around this one, `(dy + 1)·3 + (dx + 1)`.
+            let around: [Option<&TentGrid>; 9] = std::array::from_fn(|n| {
+                let (x, y) = (tx + n as i32 % 3 - 1, ty + n as i32 / 3 - 1);
+                (x >= 0 && x < columns && y >= 0 && y < rows)
+                    .then(|| &grids[(y * columns + x) as usize])
+            });
+            let grid_of = |x: i32, y: i32| {
+                let dx = i32::from(x >= tile.x1) - i32::from(x < tile.x0);
+                let dy = i32::from(y >= tile.y1) - i32::from(y < tile.y0);
+                around[((dy + 1) * 3 + dx + 1) as usize]
+            };
+            let tw = (tile.x1 - tile.x0) as usize;
+            let out = &mut result.pixels;
+            let mut put = |i: i32, j: i32, c: Vec3| {
+                out[(j - tile.y0) as usize * tw + (i - tile.x0) as usize] = c;
+            };
+            // Along a top or bottom edge, each of the three rows around a pixel lies in one
+            // grid: the cell of `(x, y)` is that row's base plus `x`.
+            let (x0, x1, y0, y1) = (tile.x0, tile.x1, tile.y0, tile.y1);
+            for j in [y0, y1 - 1].into_iter().take(1 + usize::from(y1 - 1 > y0)) {
+                let rows: [Option<(&TentGrid, isize)>; 3] = std::array::from_fn(|d| {
+                    let y = j + d as i32 - 1;
+                    grid_of(x0, y).map(|g| (g, g.cell(x0, y) as isize - x0 as isize))
+                });
+                for i in x0 + 1..x1 - 1 {
+                    put(
+                        i,
+                        j,
+                        gather_across(i, j, |x, y| {
+                            rows[(y - j + 1) as usize]
+                                .map(|(g, base)| (g, (base + x as isize) as usize))
+                        }),
+                    );
+                }
+            }
+            // Along a left or right edge, each of the three columns: base plus `y` rows.
+            for i in [x0, x1 - 1].into_iter().take(1 + usize::from(x1 - 1 > x0)) {
+                let columns: [Option<(&TentGrid, isize, isize)>; 3] = std::array::from_fn(|d| {
+                    let x = i + d as i32 - 1;
+                    grid_of(x, y0).map(|g| {
+                        let stride = g.cell(x, y0 + 1) as isize - g.cell(x, y0) as isize;
+                        (g, g.cell(x, y0) as isize - y0 as isize * stride, stride)
+                    })
+                });
+                for j in y0 + 1..y1 - 1 {
+                    put(
+                        i,
+                        j,
+                        gather_across(i, j, |x, y| {
+                            columns[(x - i + 1) as usize]
+                                .map(|(g, base, stride)| (g, (base + y as isize * stride) as usize))
+                        }),
+                    );
+                }
+            }
+            // The corners (each of a tile less than two pixels wide or tall, too).
+            let cell = |x: i32, y: i32| grid_of(x, y).map(|g| (g, g.cell(x, y) as usize));
+            for (i, j) in [(x0, y0), (x1 - 1, y0), (x0, y1 - 1), (x1 - 1, y1 - 1)] {
+                put(i, j, gather_across(i, j, cell));
+            }
+        });
+}
+
 /// Copies the rendered tiles `pass` (their pixels, in `results`) into the frame, a row of
 /// the frame per task on the pool it runs in.
 fn copy_tiles(
     frame: &mut FrameBuffer,
     tiles: &[PixelRect],
     pass: std::ops::Range<usize>,
-    results: &[(Vec<Vec3>, FrameStats)],
+    results: &[TileOut],
 ) {
     let width = frame.width as usize;
     let (y0, y1) = (tiles[pass.start].y0, tiles[pass.end - 1].y1);
     let rows = &mut frame.pixels[y0 as usize * width..y1 as usize * width];
     rows.par_chunks_mut(width).zip(y0..y1).for_each(|(row, y)| {
-        for (tile, (pixels, _)) in tiles[pass.clone()].iter().zip(results) {
+        for (tile, TileOut { pixels, .. }) in tiles[pass.clone()].iter().zip(results) {
             if y >= tile.y0 && y < tile.y1 {
                 let w = (tile.x1 - tile.x0) as usize;
                 let from = (y - tile.y0) as usize * w;
@@ -288,7 +388,7 @@ fn copy_tiles(
 }
 
 /// The object processor pipeline over one tile: fills `s.lists` (row-major over `ext`, the
-/// tile and its apron) with each pixel's list under the frame's list rule, at most `cap`
+/// tile and its apron, if any) with each pixel's list under the frame's list rule, at most `cap`
 /// entries each, and counts the coverage classes, list lengths and dropped entries of the
 /// tile's own pixels into `stats`.
 fn tile_lists(
@@ -479,9 +579,9 @@ fn render_tile(
     tile: PixelRect,
     bin: &[u32],
     s: &mut TileScratch,
-) -> (Vec<Vec3>, FrameStats) {
+) -> TileOut {
     let mut stats = FrameStats::default();
-    let a = apron(setup);
+    let a = i32::from(plan.apron);
     let ext = PixelRect {
         x0: tile.x0 - a,
         y0: tile.y0 - a,
@@ -571,13 +671,28 @@ fn render_tile(
             out[(j - tile.y0) as usize * tw + (i - tile.x0) as usize] = box_filter(fragments);
         }
     }
-    if tent {
+    let mut grid = None;
+    if tent && plan.apron {
         for (j, row) in (tile.y0..tile.y1).zip(out.chunks_mut(tw)) {
             s.tent.gather_row(j, tile.x0, tile.x1, row);
         }
+    } else if tent {
+        // The pixels whose neighbours are all in the tile; [`gather_borders`] does the rest
+        // once the tiles around are done, from this grid and theirs.
+        if tw > 2 {
+            for (j, row) in (tile.y0 + 1..tile.y1 - 1).zip(out.chunks_mut(tw).skip(1)) {
+                s.tent
+                    .gather_row(j, tile.x0 + 1, tile.x1 - 1, &mut row[1..tw - 1]);
+            }
+        }
+        grid = Some(std::mem::take(&mut s.tent));
     }
     stats.time_ms.filter += ms(t);
-    (out, stats)
+    TileOut {
+        pixels: out,
+        stats,
+        grid,
+    }
 }
 
 /// The one fragment of a pixel that shows a single colour everywhere — nothing (the
