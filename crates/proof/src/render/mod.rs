@@ -61,6 +61,8 @@ pub struct Renderer {
     threads: usize,
     /// Memory budget in bytes (see [`budget`]).
     budget: u64,
+    /// For tests: the tent apron on or off whatever the plan says (off only in one pass).
+    force_apron: Option<bool>,
 }
 
 /// A rendered frame.
@@ -81,6 +83,7 @@ impl Renderer {
             pool,
             threads,
             budget: budget::DEFAULT_BUDGET_MIB << 20,
+            force_apron: None,
         }
     }
 
@@ -131,7 +134,14 @@ impl Renderer {
         let start = Instant::now();
         let tiles = tiles(setup);
         let spans = self.pool.install(|| object_spans(setup, apron(setup)));
-        let plan = budget::plan(self.budget, setup, self.threads, bin_entries(&spans));
+        let mut plan = budget::plan(self.budget, setup, self.threads, bin_entries(&spans));
+        if let (Some(apron), true) = (self.force_apron, needs_neighbours(setup.filter)) {
+            assert!(
+                apron || plan.passes == 1,
+                "tiles keep their grids only in one pass"
+            );
+            plan.apron = apron;
+        }
         let mut frame = FrameBuffer::new(setup.width, setup.height, setup.background);
         let mut stats = FrameStats {
             width: setup.width,
@@ -861,4 +871,58 @@ pub fn pixel_list_capped(setup: &FrameSetup, i: i32, j: i32, cap: usize) -> (Vec
     }
     list.finish(setup, cap);
     (list.entries, list.dropped)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::parse_scene;
+
+    /// With and without the apron, for tiles 32, 1 and 2 pixels wide and tall, opaque,
+    /// transparent and background pixels on the tiles' borders: the same frame as the
+    /// whole-frame grid of `frame_from_lists`, bit for bit, on 1 to 3 threads.
+    #[test]
+    fn the_tent_filter_across_tiles_is_the_apron_and_the_whole_frame() {
+        let text = r#"
+            [image]
+            width = 65
+            height = 34
+            background = [0.1, 0.2, 0.3]
+            [camera]
+            projection = "pixels"
+            [shading]
+            model = "unlit"
+            [filter]
+            kind = "tent"
+            [[objects]]
+            triangles = [[[-3.0, 2.5, 0.5], [70.0, 31.7, 0.5], [20.3, 40.0, 0.5]]]
+            material = { kd = [0.9, 0.4, 0.2] }
+            [[objects]]
+            triangles = [[[31.5, -2.0, 0.3], [64.6, 33.5, 0.3], [28.0, 33.2, 0.3]]]
+            material = { kd = [0.2, 0.7, 0.9], opacity = 0.4 }
+            [[objects]]
+            triangles = [[[0.0, 0.0, 0.7], [65.0, 0.0, 0.7], [0.0, 34.0, 0.7]]]
+            material = { kd = [0.5, 0.5, 0.1] }
+        "#;
+        let scene = parse_scene(text, std::path::Path::new("tiles.toml")).unwrap();
+        let setup = geometry_processor(&scene);
+        let (reference, _) = frame_from_lists(&setup, &opp_lists(&setup));
+        let bits = |f: &FrameBuffer| -> Vec<[u32; 3]> {
+            f.pixels
+                .iter()
+                .map(|p| p.to_array().map(f32::to_bits))
+                .collect()
+        };
+        for threads in 1..=3 {
+            for apron in [false, true] {
+                let mut renderer = Renderer::new(threads);
+                renderer.force_apron = Some(apron);
+                let frame = renderer.render_setup(&setup).frame;
+                assert!(
+                    bits(&frame) == bits(&reference),
+                    "{threads} threads, apron {apron}"
+                );
+            }
+        }
+    }
 }
