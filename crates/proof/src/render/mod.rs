@@ -50,9 +50,13 @@ use crate::shade::shade_visible;
 use crate::stats::{BudgetStats, FrameStats};
 use budget::Plan;
 
-/// Tile side in pixels. 32 beat 64 by 5–9 % on two threads (finer work for stealing; the
-/// one-pixel tent apron, when there is one, costs 13 % more pixels instead of 6 %),
-/// measured with `proof bench`.
+/// Tile side in pixels. With the apron, 32 beat 64 by 5–9 % on two threads (finer work for
+/// stealing; the apron cost 13 % more pixels instead of 6 %). Without it (the tent grids
+/// kept, see [`budget`]), 48 and 64 execute 1.0 % and 1.5 % fewer instructions than 32 on
+/// the fine teapot (302.3, 299.2, 297.7 M; bunny 1059, 1054, 1052 M: per-tile set-up of the
+/// objects a tile shares), but on two shared, loaded cores 32 still had the best median in
+/// most alternating `proof bench` rounds (fine teapot 33–51 ms against 35–47 and 38–47;
+/// bunny 50–109 ms against 102–129 and 107–145): stealing granularity wins there.
 pub const TILE: i32 = 32;
 
 /// A renderer with its own thread pool.
