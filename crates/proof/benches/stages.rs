@@ -55,7 +55,13 @@ fn stages(c: &mut Criterion) {
     c.bench_function("shading_stage", |b| {
         let mut colours = Vec::new();
         b.iter(|| {
-            shade_pixels(&setup, setup.screen(), black_box(&flat), &start, &mut colours);
+            shade_pixels(
+                &setup,
+                setup.screen(),
+                black_box(&flat),
+                &start,
+                &mut colours,
+            );
             colours.len()
         })
     });
