@@ -159,13 +159,22 @@ impl Renderer {
             let pass = first..(first + per_pass).min(tiles.len());
             let results: Vec<TileOut> = self.pool.install(|| {
                 let bins = bin_objects(setup, &spans, pass.clone());
-                let mut results: Vec<TileOut> = tiles[pass.clone()]
+                // Busiest tiles first (by objects binned), so that the last tiles the
+                // threads take are light ones and none is left alone with a heavy one.
+                let mut order: Vec<usize> = (0..bins.len()).collect();
+                order.sort_by_key(|&k| std::cmp::Reverse(bins[k].len()));
+                let mut done: Vec<(usize, TileOut)> = order
                     .par_iter()
-                    .zip(bins.par_iter())
-                    .map(|(tile, bin)| {
-                        SCRATCH.with_borrow_mut(|s| render_tile(setup, plan, *tile, bin, s))
+                    .with_max_len(1)
+                    .map(|&k| {
+                        let tile = tiles[pass.start + k];
+                        let out = SCRATCH
+                            .with_borrow_mut(|s| render_tile(setup, plan, tile, &bins[k], s));
+                        (k, out)
                     })
                     .collect();
+                done.sort_unstable_by_key(|(k, _)| *k);
+                let mut results: Vec<TileOut> = done.into_iter().map(|(_, out)| out).collect();
                 if needs_neighbours(setup.filter) && !plan.apron {
                     // One pass holds every tile (the plan keeps grids only then).
                     let t = Instant::now();
