@@ -74,8 +74,9 @@ const BYTES_PER_CAP: usize =
 /// fragments, the tile's output.
 const BYTES_PER_PIXEL: usize = size_of::<PixelList>()
     + size_of::<usize>()
-    + size_of::<(Vec3, u32)>()
-    + size_of::<[Vec3; 9]>()
+    + size_of::<Vec3A>()
+    + size_of::<u32>()
+    + size_of::<[Vec3A; 9]>()
     + size_of::<Vec3>();
 
 /// Bytes per frame-buffer pixel: the frame, the tiles' results before they are copied into
