@@ -131,6 +131,15 @@ const CHUNK: usize = 2048;
 
 /// Runs the geometry processor over the whole scene.
 pub fn geometry_processor(scene: &Scene) -> FrameSetup {
+    geometry_processor_into(scene, Vec::new())
+}
+
+/// [`geometry_processor`], filling `objects` (emptied first) for the frame's objects: a
+/// renderer hands back the previous frame's, so a big scene's setup (300 MB for a million
+/// triangles, beyond what the allocator keeps between frames) is not mapped afresh and
+/// paid in page faults every frame.
+pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> FrameSetup {
+    objects.clear();
     let (w, h) = (scene.image.width, scene.image.height);
     let world_to_clip = camera::world_to_clip(&scene.camera, w, h);
     let clip_to_screen = camera::viewport(w, h);
@@ -150,7 +159,6 @@ pub fn geometry_processor(scene: &Scene) -> FrameSetup {
     };
 
     let mut luts = Luts::default();
-    let mut objects = Vec::new();
     let mut stats = GeometryStats::default();
     for (index, model) in scene.models.iter().enumerate() {
         let material = model.material.clone();

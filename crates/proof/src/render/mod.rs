@@ -39,7 +39,7 @@ use crate::filter::{
     box_filter, gather_across, needs_neighbours, visible_entries, Fragment, Resolver, TentGrid,
 };
 use crate::frame::FrameBuffer;
-use crate::geometry::{geometry_processor, FrameSetup};
+use crate::geometry::{geometry_processor_into, FrameSetup};
 use crate::opp::comparator::{apply_list_rule, depth_reach, Listed, Offer, PixelList};
 use crate::opp::coverage::{classify, grown, refined};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
@@ -69,6 +69,9 @@ pub struct Renderer {
     budget: u64,
     /// For tests: the tent apron on or off whatever the plan says (off only in one pass).
     force_apron: Option<bool>,
+    /// The last frame's object setups, emptied, for the next frame to fill
+    /// ([`geometry_processor_into`]).
+    recycled: std::sync::Mutex<Vec<ObjectSetup>>,
 }
 
 /// A rendered frame.
@@ -90,6 +93,7 @@ impl Renderer {
             threads,
             budget: budget::DEFAULT_BUDGET_MIB << 20,
             force_apron: None,
+            recycled: std::sync::Mutex::default(),
         }
     }
 
@@ -121,13 +125,20 @@ impl Renderer {
 
     /// Geometry processor, then the pixel stages.
     pub fn render(&self, scene: &Scene) -> Rendered {
-        self.render_with_setup(scene).0
+        let (rendered, setup) = self.render_with_setup(scene);
+        let mut objects = setup.objects;
+        objects.clear();
+        *self.recycled.lock().unwrap_or_else(|e| e.into_inner()) = objects;
+        rendered
     }
 
     /// [`Renderer::render`], also handing back the frame's setup (for picking, statistics).
     pub fn render_with_setup(&self, scene: &Scene) -> (Rendered, FrameSetup) {
         let start = Instant::now();
-        let setup = self.pool.install(|| geometry_processor(scene));
+        let objects = std::mem::take(&mut *self.recycled.lock().unwrap_or_else(|e| e.into_inner()));
+        let setup = self
+            .pool
+            .install(|| geometry_processor_into(scene, objects));
         let geometry_ms = ms(start);
         let mut out = self.render_setup(&setup);
         out.stats.time_ms.geometry = geometry_ms;
