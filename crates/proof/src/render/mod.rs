@@ -911,6 +911,7 @@ pub fn pixel_list_capped(setup: &FrameSetup, i: i32, j: i32, cap: usize) -> (Vec
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::geometry_processor;
     use crate::scene::parse_scene;
 
     /// With and without the apron, for tiles 32, 1 and 2 pixels wide and tall, opaque,
