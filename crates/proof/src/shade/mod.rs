@@ -764,16 +764,14 @@ mod tests {
         }
     }
 
-    /// The assumption behind [`negligible_specular`], checked for every `f32` in `[0, 1]`
-    /// and the exponents of the repository's scenes and tests: `powf(x, m) ≤ 2·x^m +
-    /// 2^-149`. Slow (about 10^9 calls per exponent): `cargo test --release -p proof --lib
-    /// -- --ignored powf_within_a_factor_two`.
-    #[test]
-    #[ignore]
-    fn powf_within_a_factor_two() {
+    /// The assumption behind [`negligible_specular`], `powf(x, m) ≤ 2·x^m + 2^-149`, for
+    /// the exponents of the repository's scenes and tests, on every `step`-th `f32` of
+    /// `[0, 1]` (and 1 itself).
+    fn check_powf_within_a_factor_two(step: u32) {
         for m in [20.0f32, 30.0, 40.0] {
             let mut worst = 0.0f64;
-            for bits in 0..=1.0f32.to_bits() {
+            let top = 1.0f32.to_bits();
+            for bits in (0..=top).step_by(step as usize).chain([top]) {
                 let x = f32::from_bits(bits);
                 let exact = (x as f64).powi(m as i32);
                 let p = x.powf(m) as f64;
@@ -787,5 +785,20 @@ mod tests {
             }
             eprintln!("m = {m}: largest relative error of powf {worst:.3e}");
         }
+    }
+
+    /// The assumption on one `f32` in 4099 of `[0, 1]` (about 260 000 per exponent).
+    #[test]
+    fn powf_within_a_factor_two_sampled() {
+        check_powf_within_a_factor_two(4099);
+    }
+
+    /// The assumption on every `f32` of `[0, 1]`: about 10^9 calls per exponent, 47 s in
+    /// release, so run by hand: `cargo test --release -p proof --lib -- --ignored
+    /// powf_within_a_factor_two`.
+    #[test]
+    #[ignore = "exhaustive, 47 s in release; the sampled test runs always"]
+    fn powf_within_a_factor_two() {
+        check_powf_within_a_factor_two(1);
     }
 }
