@@ -119,12 +119,6 @@ impl Listed for Candidate {
     }
 }
 
-/// An item's place in the comparator's order ([`sort_key`]).
-#[inline]
-fn key_of<L: Listed>(e: &L) -> u64 {
-    e.key()
-}
-
 /// The comparator's decision: does `a` come before `b` in a list? Closer first; equal depths
 /// by object id, so no result depends on order or thread count.
 #[inline]
@@ -134,7 +128,7 @@ pub fn precedes(a: &Entry, b: &Entry) -> bool {
 
 #[inline]
 pub fn order<L: Listed>(a: &L, b: &L) -> Ordering {
-    key_of(a).cmp(&key_of(b))
+    a.key().cmp(&b.key())
 }
 
 /// The comparator's order as one integer, so that comparing keys is comparing (depth, id)
@@ -172,7 +166,7 @@ pub fn cuts_list<L: Listed>(entry: &L, opaque: bool) -> bool {
 /// Applies the list rule to entries gathered in any order.
 pub fn build_list<L: Listed>(entries: &mut Vec<L>, is_opaque: impl Fn(ObjectId) -> bool) {
     entries.retain(|e| e.coverage() != Coverage::None);
-    entries.sort_unstable_by_key(key_of);
+    entries.sort_unstable_by_key(L::key);
     if let Some(cut) = entries
         .iter()
         .position(|e| cuts_list(e, is_opaque(e.object())))
@@ -225,7 +219,7 @@ pub fn build_list_subpixel<L: Listed>(
     reach: impl Fn(ObjectId) -> f32,
 ) {
     entries.retain(|e| e.coverage() != Coverage::None);
-    entries.sort_unstable_by_key(key_of);
+    entries.sort_unstable_by_key(L::key);
     let far = entries
         .iter()
         .filter(|e| cuts_list(*e, is_opaque(e.object())))
@@ -246,7 +240,7 @@ pub fn keep_closest<L: Listed>(list: &mut Vec<L>, cap: usize) -> usize {
         list.clear();
         return dropped;
     }
-    list.select_nth_unstable_by_key(cap - 1, key_of);
+    list.select_nth_unstable_by_key(cap - 1, L::key);
     list.truncate(cap);
     dropped
 }
@@ -333,24 +327,19 @@ impl PixelList {
         if !setup.intersection_aa && self.dropped == 0 {
             // Nothing dropped: the bound is the cut, the closest opaque `Full` entry
             // offered, so the rule's cut is known. The OPs offer no `None` entries, so the
-            // rule is "drop what lies behind the cut, then sort" (keys are unique).
+            // rule is "sort, then drop what lies behind the cut" (keys are unique).
             if self.entries.len() > 1 {
                 sort_candidates(&mut self.entries);
-                // What lies behind the cut is now the end of the list.
                 let kept = self.entries.partition_point(|e| e.key <= self.cut);
                 self.entries.truncate(kept);
             }
-            if self.entries.len() > cap {
-                self.dropped += (self.entries.len() - cap) as u64;
-                self.entries.truncate(cap);
+        } else {
+            if setup.intersection_aa && self.dropped > 0 {
+                // The cut entry itself may have been dropped: the rule alone would not see it.
+                retain_in_front(setup, self.far, &mut self.entries);
             }
-            return;
+            apply_list_rule(setup, &mut self.entries);
         }
-        if setup.intersection_aa && self.dropped > 0 {
-            // The cut entry itself may have been dropped: the rule alone would not see it.
-            retain_in_front(setup, self.far, &mut self.entries);
-        }
-        apply_list_rule(setup, &mut self.entries);
         if self.entries.len() > cap {
             self.dropped += (self.entries.len() - cap) as u64;
             self.entries.truncate(cap);

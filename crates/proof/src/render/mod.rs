@@ -9,15 +9,15 @@
 //! scanline; a list holds what the rule reads, [`crate::opp::comparator::Candidate`]s), then
 //! runs the filter stage's visibility pass (which emits the whole entry of each entry it
 //! walks), the shading stage on the entries that are still visible, and the filter. The
-//! threads take the busiest tiles first, one tile per task. The tent filter reaches one pixel into the
-//! neighbours: each tile keeps its tent grid and gathers the pixels whose neighbours are all
-//! its own; once the frame's tiles are done, the pixels along the tiles' borders are gathered
-//! from the grids around them, a tile per task (the same gather, neighbours in the same
-//! order). Where the budget cannot keep the grids ([`budget`]), a tile instead resolves a
-//! one-pixel apron around itself and gathers all its pixels. Every pixel's list, colour and
-//! statistics are functions of that pixel alone (lists are built by an order-independent
-//! rule, sums run in a fixed order), so the frame is bit-identical for any thread count, tile
-//! size and either way of filtering.
+//! threads take the busiest tiles first, one tile per task. The tent filter reaches one
+//! pixel into the neighbours: each tile keeps its tent grid and gathers the pixels whose
+//! neighbours are all its own; once the frame's tiles are done, the pixels along the tiles'
+//! borders are gathered from the grids around them, a tile per task (the same gather,
+//! neighbours in the same order). Where the budget cannot keep the grids ([`budget`]), a
+//! tile instead resolves a one-pixel apron around itself and gathers all its pixels. Every
+//! pixel's list, colour and statistics are functions of that pixel alone (lists are built
+//! by an order-independent rule, sums run in a fixed order), so the frame is bit-identical
+//! for any thread count, tile size and either way of filtering.
 //!
 //! Beyond the paper's list rule, the renderer stops walking a list once opaque entries in
 //! front cover all 64 subpixels: what lies behind cannot change the pixel, and is neither
@@ -411,14 +411,19 @@ fn copy_tiles(
     let width = frame.width as usize;
     let (y0, y1) = (tiles[pass.start].y0, tiles[pass.end - 1].y1);
     let rows = &mut frame.pixels[y0 as usize * width..y1 as usize * width];
+    let columns = width.div_ceil(TILE as usize);
     rows.par_chunks_mut(width).zip(y0..y1).for_each(|(row, y)| {
-        for (tile, TileOut { pixels, .. }) in tiles[pass.clone()].iter().zip(results) {
-            if y >= tile.y0 && y < tile.y1 {
-                let w = (tile.x1 - tile.x0) as usize;
-                let from = (y - tile.y0) as usize * w;
-                row[tile.x0 as usize..tile.x0 as usize + w]
-                    .copy_from_slice(&pixels[from..from + w]);
-            }
+        // The pass's tiles of this row of the frame (tiles are row-major).
+        let first = (y / TILE) as usize * columns;
+        let these = first.max(pass.start)..(first + columns).min(pass.end);
+        for (tile, out) in tiles[these.clone()]
+            .iter()
+            .zip(&results[these.start - pass.start..])
+        {
+            let w = (tile.x1 - tile.x0) as usize;
+            let from = (y - tile.y0) as usize * w;
+            row[tile.x0 as usize..tile.x0 as usize + w]
+                .copy_from_slice(&out.pixels[from..from + w]);
         }
     });
 }
@@ -943,19 +948,13 @@ mod tests {
         let scene = parse_scene(text, std::path::Path::new("tiles.toml")).unwrap();
         let setup = geometry_processor(&scene);
         let (reference, _) = frame_from_lists(&setup, &opp_lists(&setup));
-        let bits = |f: &FrameBuffer| -> Vec<[u32; 3]> {
-            f.pixels
-                .iter()
-                .map(|p| p.to_array().map(f32::to_bits))
-                .collect()
-        };
         for threads in 1..=3 {
             for apron in [false, true] {
                 let mut renderer = Renderer::new(threads);
                 renderer.force_apron = Some(apron);
                 let frame = renderer.render_setup(&setup).frame;
                 assert!(
-                    bits(&frame) == bits(&reference),
+                    frame.bits() == reference.bits(),
                     "{threads} threads, apron {apron}"
                 );
             }
