@@ -134,12 +134,12 @@ pub fn geometry_processor(scene: &Scene) -> FrameSetup {
     geometry_processor_into(scene, Vec::new())
 }
 
-/// [`geometry_processor`], filling `objects` (emptied first) for the frame's objects: a
-/// renderer hands back the previous frame's, so a big scene's setup (300 MB for a million
-/// triangles, beyond what the allocator keeps between frames) is not mapped afresh and
-/// paid in page faults every frame.
+/// [`geometry_processor`], with `objects` (the previous frame's, or empty) as the storage
+/// for the frame's objects: a renderer hands back the previous frame's, so a big scene's
+/// setup (300 MB for a million triangles, beyond what the allocator keeps between frames)
+/// is not mapped afresh and paid in page faults every frame, and the objects are moved into
+/// its slots in parallel rather than pushed one by one.
 pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> FrameSetup {
-    objects.clear();
     let (w, h) = (scene.image.width, scene.image.height);
     let world_to_clip = camera::world_to_clip(&scene.camera, w, h);
     let clip_to_screen = camera::viewport(w, h);
@@ -160,6 +160,8 @@ pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> 
 
     let mut luts = Luts::default();
     let mut stats = GeometryStats::default();
+    // Every model's chunks of objects, in model and primitive order, each with its ids.
+    let mut chunks: Vec<(ChunkOutput, ModelIds)> = Vec::new();
     for (index, model) in scene.models.iter().enumerate() {
         let material = model.material.clone();
         luts.powers.push(match scene.shading.power {
@@ -183,23 +185,13 @@ pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> 
             model: index as u32,
             opaque: model.material.opacity >= 1.0,
         };
-        let chunks = model_objects(scene, model, &shading, &luts.powers[index], &transform);
-        let count: usize = chunks.iter().map(|(o, _)| o.len()).sum();
-        objects.reserve(count);
-        luts.objects.reserve(count);
-        for (chunk_objects, chunk_stats) in chunks {
-            stats.add(&chunk_stats);
-            for (setup, attr) in chunk_objects {
-                objects.push(setup);
-                luts.objects.push(ObjectLut {
-                    material: ids.material,
-                    model: ids.model,
-                    attr,
-                    opaque: ids.opaque,
-                });
-            }
-        }
+        let model_chunks = model_objects(scene, model, &shading, &luts.powers[index], &transform);
+        chunks.extend(model_chunks.into_iter().map(|chunk| (chunk, ids)));
     }
+    for ((_, chunk_stats), _) in &chunks {
+        stats.add(chunk_stats);
+    }
+    luts.objects = place_objects(&mut objects, chunks);
     stats.objects = objects.len() as u64;
     FrameSetup {
         width: w,
@@ -215,6 +207,51 @@ pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> 
     }
 }
 
+/// Moves the chunks' objects into `objects` in order, reusing its slots (it is resized to
+/// the frame's count first, growing only when the frame has more objects than the last),
+/// a chunk per task on the pool it runs in; returns the objects' LUT rows.
+fn place_objects(
+    objects: &mut Vec<ObjectSetup>,
+    chunks: Vec<(ChunkOutput, ModelIds)>,
+) -> Vec<ObjectLut> {
+    let count: usize = chunks.iter().map(|((o, _), _)| o.len()).sum();
+    let Some((first, _)) = chunks.iter().find_map(|((o, _), _)| o.first()) else {
+        objects.clear();
+        return Vec::new();
+    };
+    objects.truncate(count);
+    // A placeholder for the new slots, overwritten below.
+    objects.resize(count, first.clone());
+    let placeholder = ObjectLut {
+        material: 0,
+        model: 0,
+        attr: AttrKind::Colour,
+        opaque: true,
+    };
+    let mut luts = vec![placeholder; count];
+    let mut jobs = Vec::with_capacity(chunks.len());
+    let (mut setups, mut rows) = (&mut objects[..], &mut luts[..]);
+    for ((chunk, _), ids) in chunks {
+        let (these, rest) = std::mem::take(&mut setups).split_at_mut(chunk.len());
+        let (these_rows, rest_rows) = std::mem::take(&mut rows).split_at_mut(chunk.len());
+        (setups, rows) = (rest, rest_rows);
+        jobs.push((these, these_rows, chunk, ids));
+    }
+    jobs.into_par_iter().for_each(|(setups, rows, chunk, ids)| {
+        for ((slot, row), (setup, attr)) in setups.iter_mut().zip(rows).zip(chunk) {
+            *slot = setup;
+            *row = ObjectLut {
+                material: ids.material,
+                model: ids.model,
+                attr,
+                opaque: ids.opaque,
+            };
+        }
+    });
+    luts
+}
+
+#[derive(Clone, Copy)]
 struct ModelIds {
     material: u32,
     model: u32,
@@ -232,10 +269,11 @@ fn model_objects(
     t: &ModelTransform,
 ) -> Vec<ChunkOutput> {
     let mesh = &model.mesh;
-    let model_normals = mesh
-        .normals
-        .clone()
-        .unwrap_or_else(|| mesh.smooth_normals());
+    // Scene files fill in smooth normals when they load a mesh without them.
+    let model_normals: std::borrow::Cow<[Vec3]> = match &mesh.normals {
+        Some(normals) => normals.into(),
+        None => mesh.smooth_normals().into(),
+    };
     // Vertices are shared by several triangles: transform, light and project each once.
     let vertices: Vec<Vertex> = mesh
         .positions

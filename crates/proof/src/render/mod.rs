@@ -69,7 +69,7 @@ pub struct Renderer {
     budget: u64,
     /// For tests: the tent apron on or off whatever the plan says (off only in one pass).
     force_apron: Option<bool>,
-    /// The last frame's object setups, emptied, for the next frame to fill
+    /// The last frame's object setups, for the next frame to overwrite
     /// ([`geometry_processor_into`]).
     recycled: std::sync::Mutex<Vec<ObjectSetup>>,
 }
@@ -126,8 +126,7 @@ impl Renderer {
     /// Geometry processor, then the pixel stages.
     pub fn render(&self, scene: &Scene) -> Rendered {
         let (rendered, setup) = self.render_with_setup(scene);
-        let mut objects = setup.objects;
-        objects.clear();
+        let objects = setup.objects;
         *self.recycled.lock().unwrap_or_else(|e| e.into_inner()) = objects;
         rendered
     }
