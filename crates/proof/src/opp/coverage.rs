@@ -62,15 +62,23 @@ pub fn classify(
 /// the same amount.
 #[inline]
 pub fn grown(setup: &ObjectSetup, d: &[i64; MAX_EDGES]) -> Coverage {
-    let mut full = true;
-    for (k, &dk) in d.iter().enumerate() {
-        let g = setup.grow[k];
-        if dk + g < 0 {
-            return Coverage::None;
-        }
-        full &= dk - g >= 0;
+    against_margins(d, &setup.grow)
+}
+
+/// `None` when the centre distances `d` fall short of `−margin` on some edge, `Full` when
+/// they reach `margin` on every edge, else `Partial`. Every edge is tested, without an early
+/// exit, so that the four compares run side by side in vector lanes.
+#[inline(always)]
+fn against_margins(d: &[i64; MAX_EDGES], margin: &[i64; MAX_EDGES]) -> Coverage {
+    let mut outside = false;
+    let mut inside = true;
+    for (&dk, &m) in d.iter().zip(margin) {
+        outside |= dk + m < 0;
+        inside &= dk - m >= 0;
     }
-    if full {
+    if outside {
+        Coverage::None
+    } else if inside {
         Coverage::Full
     } else {
         Coverage::Partial
@@ -88,17 +96,5 @@ pub fn refined(setup: &ObjectSetup, i: i32, j: i32, d: &[i64; MAX_EDGES]) -> Cov
     if last(i) < lo.x || first(i) > hi.x || last(j) < lo.y || first(j) > hi.y {
         return Coverage::None;
     }
-    let mut full = true;
-    for (k, &dk) in d.iter().enumerate() {
-        let reach = setup.reach[k];
-        if dk + reach < 0 {
-            return Coverage::None;
-        }
-        full &= dk - reach >= 0;
-    }
-    if full {
-        Coverage::Full
-    } else {
-        Coverage::Partial
-    }
+    against_margins(d, &setup.reach)
 }

@@ -461,7 +461,9 @@ fn tile_lists(
         }),
     }
     let ew = (ext.x1 - ext.x0) as usize;
-    let mut empty = 0;
+    // Summed in locals: the histogram's stores would otherwise make the compiler keep
+    // these in memory, a store-to-load chain through every pixel.
+    let (mut empty, mut dropped, mut truncated) = (0, 0, 0);
     for (row, j) in lists.chunks_mut(ew).zip(ext.y0..ext.y1) {
         let row_in_tile = j >= tile.y0 && j < tile.y1;
         for (list, i) in row.iter_mut().zip(ext.x0..ext.x1) {
@@ -475,12 +477,14 @@ fn tile_lists(
                 } else {
                     stats.count_list(list.entries.len());
                 }
-                stats.budget.entries_dropped += list.dropped;
-                stats.budget.pixels_truncated += u64::from(list.dropped > 0);
+                dropped += list.dropped;
+                truncated += u64::from(list.dropped > 0);
             }
         }
     }
     stats.count_lists(0, empty);
+    stats.budget.entries_dropped += dropped;
+    stats.budget.pixels_truncated += truncated;
 }
 
 /// Rows of an object's bounding box at most this wide are classified whole rather than
@@ -657,6 +661,7 @@ fn render_tile(
     s.visible.clear();
     s.visible_start.clear();
     s.visible_start.reserve(n + 1);
+    let mut hidden = 0;
     for (row, j) in s.lists[..n].chunks_exact(ew.max(1)).zip(ext.y0..) {
         let row_in_tile = j >= tile.y0 && j < tile.y1;
         for (list, i) in row.iter().zip(ext.x0..) {
@@ -664,10 +669,11 @@ fn render_tile(
             let list = &list.entries;
             let walked = visible_entries(setup, list, i, j, &mut s.visible);
             if row_in_tile && i >= tile.x0 && i < tile.x1 {
-                stats.entries_hidden += (list.len() - walked) as u64;
+                hidden += (list.len() - walked) as u64;
             }
         }
     }
+    stats.entries_hidden += hidden;
     s.visible_start.push(s.visible.len());
     stats.time_ms.filter = ms(t);
 
