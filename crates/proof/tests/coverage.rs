@@ -9,7 +9,8 @@ use std::path::Path;
 
 use proof::filter::mask::object_mask;
 use proof::geometry::{geometry_processor, FrameSetup};
-use proof::opp::{distances_at, Coverage};
+use proof::opp::coverage::{against_margins, refined, refined_box};
+use proof::opp::{distances_at, Coverage, PixelRect};
 use proof::scene::{parse_scene, ClassifierKind};
 use proptest::prelude::*;
 
@@ -182,6 +183,52 @@ fn classification_is_good_natured_on_random_triangles() {
         false_partials > 0,
         "the grown triangle is known to over-include; the test must see it"
     );
+}
+
+/// `refined_box` keeps exactly the pixels (of a rectangle around each object) where the
+/// refined classifier gets past its bounding-box test: outside it `refined` says `None`,
+/// and inside it `refined` is the edge test alone.
+#[test]
+fn the_refined_box_is_where_refined_tests_the_edges() {
+    let mut rng = Lcg(7);
+    let tris: Vec<[[f64; 3]; 3]> = (0..300)
+        .map(|_| {
+            let scale = [0.2, 1.0, 4.0, 15.0][(rng.next() * 4.0) as usize];
+            let (cx, cy) = (2.0 + rng.next() * 28.0, 2.0 + rng.next() * 28.0);
+            [0, 1, 2].map(|_| {
+                [
+                    cx + (rng.next() - 0.5) * scale,
+                    cy + (rng.next() - 0.5) * scale,
+                    0.5,
+                ]
+            })
+        })
+        .collect();
+    let setup = pixel_scene(32, 32, &tris);
+    let (mut inside, mut trimmed) = (0, 0);
+    for o in &setup.objects {
+        let around = PixelRect {
+            x0: o.pixels.x0 - 2,
+            y0: o.pixels.y0 - 2,
+            x1: o.pixels.x1 + 2,
+            y1: o.pixels.y1 + 2,
+        };
+        let kept = refined_box(o, around);
+        for j in around.y0..around.y1 {
+            for i in around.x0..around.x1 {
+                let d = distances_at(o, i, j);
+                let class = refined(o, i, j, &d);
+                if kept.contains(i, j) {
+                    inside += 1;
+                    assert_eq!(class, against_margins(&d, &o.reach), "({i}, {j})");
+                } else {
+                    trimmed += 1;
+                    assert_eq!(class, Coverage::None, "({i}, {j})");
+                }
+            }
+        }
+    }
+    assert!(inside > 1000 && trimmed > 1000, "{inside} {trimmed}");
 }
 
 proptest! {

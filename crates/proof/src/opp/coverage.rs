@@ -8,7 +8,7 @@
 //! full — which only lengthen the lists.
 
 use super::fixed::{SubpixelMask, PIXEL, SUBPIXEL};
-use super::primitive::{ObjectSetup, MAX_EDGES};
+use super::primitive::{ObjectSetup, PixelRect, MAX_EDGES};
 use crate::filter::mask::object_mask;
 use crate::scene::ClassifierKind;
 
@@ -69,7 +69,7 @@ pub fn grown(setup: &ObjectSetup, d: &[i64; MAX_EDGES]) -> Coverage {
 /// they reach `margin` on every edge, else `Partial`. Every edge is tested, without an early
 /// exit, so that the four compares run side by side in vector lanes.
 #[inline(always)]
-fn against_margins(d: &[i64; MAX_EDGES], margin: &[i64; MAX_EDGES]) -> Coverage {
+pub fn against_margins(d: &[i64; MAX_EDGES], margin: &[i64; MAX_EDGES]) -> Coverage {
     let mut outside = false;
     let mut inside = true;
     for (&dk, &m) in d.iter().zip(margin) {
@@ -90,11 +90,39 @@ fn against_margins(d: &[i64; MAX_EDGES], margin: &[i64; MAX_EDGES]) -> Coverage 
 /// bounding box, which removes the grown triangle's false partials beyond acute corners.
 #[inline]
 pub fn refined(setup: &ObjectSetup, i: i32, j: i32, d: &[i64; MAX_EDGES]) -> Coverage {
-    let (lo, hi) = setup.bounds;
-    let first = |p: i32| p as i64 * PIXEL + SUBPIXEL / 2;
-    let last = |p: i32| p as i64 * PIXEL + PIXEL - SUBPIXEL / 2;
-    if last(i) < lo.x || first(i) > hi.x || last(j) < lo.y || first(j) > hi.y {
+    if !centres_meet_bounds(setup, i, 0) || !centres_meet_bounds(setup, j, 1) {
         return Coverage::None;
     }
     against_margins(d, &setup.reach)
+}
+
+/// Whether the subpixel centres of pixel column `p` (`axis` 0) or row `p` (`axis` 1) lie
+/// within the object's bounding box along that axis: the first half of [`refined`].
+#[inline]
+fn centres_meet_bounds(setup: &ObjectSetup, p: i32, axis: usize) -> bool {
+    let (lo, hi) = setup.bounds;
+    let (lo, hi) = [(lo.x, hi.x), (lo.y, hi.y)][axis];
+    let first = p as i64 * PIXEL + SUBPIXEL / 2;
+    let last = p as i64 * PIXEL + PIXEL - SUBPIXEL / 2;
+    last >= lo && first <= hi
+}
+
+/// The pixels of `r` whose subpixel centres meet the object's bounding box: where
+/// [`refined`] goes on to test the edges (outside it, `refined` says `None`). The test is
+/// monotone along each axis, so it trims `r` from each end.
+pub fn refined_box(setup: &ObjectSetup, r: PixelRect) -> PixelRect {
+    let (mut x0, mut x1, mut y0, mut y1) = (r.x0, r.x1, r.y0, r.y1);
+    while x0 < x1 && !centres_meet_bounds(setup, x0, 0) {
+        x0 += 1;
+    }
+    while x1 > x0 && !centres_meet_bounds(setup, x1 - 1, 0) {
+        x1 -= 1;
+    }
+    while y0 < y1 && !centres_meet_bounds(setup, y0, 1) {
+        y0 += 1;
+    }
+    while y1 > y0 && !centres_meet_bounds(setup, y1 - 1, 1) {
+        y1 -= 1;
+    }
+    PixelRect { x0, y0, x1, y1 }
 }

@@ -10,6 +10,7 @@ pub mod classifier_stats;
 pub mod comparator;
 pub mod coverage;
 pub mod fixed;
+pub mod lanes;
 pub mod primitive;
 
 pub use comparator::{Entry, ObjectId};
@@ -29,9 +30,15 @@ pub fn distances_at(setup: &ObjectSetup, i: i32, j: i32) -> [i64; MAX_EDGES] {
 /// One step right along a scanline: the incremental update of the distances (§4.4).
 #[inline]
 pub fn step_right(setup: &ObjectSetup, d: &mut [i64; MAX_EDGES]) {
-    for (dk, e) in d.iter_mut().zip(&setup.edges) {
-        *dk += e.a * PIXEL;
+    for (dk, step) in d.iter_mut().zip(right_step(setup)) {
+        *dk += step;
     }
+}
+
+/// How much each distance changes one pixel to the right.
+#[inline]
+pub fn right_step(setup: &ObjectSetup) -> [i64; MAX_EDGES] {
+    setup.edges.map(|e| e.a * PIXEL)
 }
 
 /// What the object processor holding `setup` emits for pixel `(i, j)`, whose centre

@@ -35,16 +35,18 @@ use std::time::Instant;
 use glam::Vec3;
 use rayon::prelude::*;
 
+use crate::filter::mask::object_mask;
 use crate::filter::{
     box_filter, gather_across, needs_neighbours, visible_entries, Fragment, Resolver, TentGrid,
 };
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor_into, FrameSetup};
 use crate::opp::comparator::{apply_list_rule, depth_reach, Listed, Offer, PixelList};
-use crate::opp::coverage::{classify, grown, refined};
+use crate::opp::coverage::{classify, refined_box};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
+use crate::opp::lanes::Lanes;
 use crate::opp::{
-    distances_at, object_processor, step_right, Coverage, Entry, ObjectId, PixelRect, SubpixelMask,
+    distances_at, object_processor, right_step, Coverage, Entry, ObjectId, PixelRect, SubpixelMask,
 };
 use crate::opp::{ObjectSetup, MAX_EDGES};
 use crate::scene::{ClassifierKind, Scene};
@@ -453,12 +455,21 @@ fn tile_lists(
         tile,
         ext,
     };
+    // The grown and refined classes are the edge distances against per-edge margins
+    // (`against_margins`, here in vector lanes); refined also needs the pixel's subpixel
+    // centres inside the bounding box, which holds exactly on `refined_box`.
     match setup.classifier {
-        ClassifierKind::Grown => scan.objects(bin, lists, stats, |o, _, _, d| grown(o, d)),
-        ClassifierKind::Refined => scan.objects(bin, lists, stats, refined),
-        ClassifierKind::Exact => scan.objects(bin, lists, stats, |o, i, j, d| {
-            classify(ClassifierKind::Exact, o, i, j, d)
-        }),
+        ClassifierKind::Grown => scan.objects(bin, lists, stats, |_, r| r, |_, d, m| d.against(m)),
+        ClassifierKind::Refined => {
+            scan.objects(bin, lists, stats, refined_box, |_, d, m| d.against(m))
+        }
+        ClassifierKind::Exact => scan.objects(
+            bin,
+            lists,
+            stats,
+            |_, r| r,
+            |o, d, _| Coverage::of_mask(object_mask(o, &d.to_array())),
+        ),
     }
     let ew = (ext.x1 - ext.x0) as usize;
     // Summed in locals: the histogram's stores would otherwise make the compiler keep
@@ -500,26 +511,34 @@ struct Scan<'a> {
 }
 
 impl Scan<'_> {
-    /// Each object of `bin` over its pixels in `ext`, row by row, stepping the edge
-    /// distances incrementally; every pixel it covers offers its entry to that pixel's list.
+    /// Each object of `bin` over its pixels in `ext` that `scanned` keeps of a rectangle, row
+    /// by row, stepping the edge distances incrementally; every pixel that `classify` (of
+    /// the distances and the classifier's margins) says is covered offers its entry to
+    /// that pixel's list. Pixels outside what `scanned` keeps must be `None`.
     #[inline(always)]
     fn objects(
         &self,
         bin: &[u32],
         lists: &mut [PixelList],
         stats: &mut FrameStats,
-        classify: impl Fn(&ObjectSetup, i32, i32, &[i64; MAX_EDGES]) -> Coverage,
+        scanned: impl Fn(&ObjectSetup, PixelRect) -> PixelRect,
+        classify: impl Fn(&ObjectSetup, Lanes, Lanes) -> Coverage,
     ) {
         let (setup, tile, ext) = (self.setup, self.tile, self.ext);
         let ew = (ext.x1 - ext.x0) as usize;
-        let (mut full, mut partial, mut none) = (0u64, 0u64, 0u64);
+        // Pixels of the tile in the objects' bounding boxes, and those covered: the rest
+        // are the objects' `None` pixels.
+        let (mut boxed, mut full, mut covered) = (0u64, 0u64, 0u64);
         for &id in bin {
             let object = &setup.objects[id as usize];
-            let r = object.pixels.intersect(&ext);
+            boxed += object.pixels.intersect(&tile).area();
+            let r = scanned(object, object.pixels.intersect(&ext));
             if r.is_empty() {
                 continue;
             }
             let margin = classifier_margin(setup.classifier, object);
+            let margin_lanes = Lanes::new(margin);
+            let step = Lanes::new(right_step(object));
             let mut offer = Offer {
                 id,
                 object,
@@ -535,7 +554,6 @@ impl Scan<'_> {
                 } else {
                     (0, 0)
                 };
-                let row_in_tile = (tx1 - tx0).max(0) as u64;
                 // A narrow row is classified whole: finding its span costs a 64-bit
                 // division per edge, more than classifying the few pixels it would skip.
                 let (lo, hi) = if r.x1 - r.x0 <= NARROW_ROW {
@@ -544,33 +562,27 @@ impl Scan<'_> {
                     row_span(object, &margin, j, r.x0, r.x1)
                 };
                 if lo >= hi {
-                    // Pixels outside the span are `None` for this classifier.
-                    none += row_in_tile;
                     continue;
                 }
                 let start = (j - ext.y0) as usize * ew + (lo - ext.x0) as usize;
                 let row = &mut lists[start..start + (hi - lo) as usize];
-                let mut covered_in_tile = 0;
-                let mut d = distances_at(object, lo, j);
+                let mut d = Lanes::new(distances_at(object, lo, j));
                 for (list, i) in row.iter_mut().zip(lo..hi) {
-                    let coverage = classify(object, i, j, &d);
+                    let coverage = classify(object, d, margin_lanes);
                     if coverage != Coverage::None {
                         let counted = u64::from(i >= tx0 && i < tx1);
-                        covered_in_tile += counted;
+                        covered += counted;
                         full += counted & u64::from(coverage == Coverage::Full);
                         offer.coverage = coverage;
                         offer.gather(setup, self.cap, list, i, j);
                     }
-                    step_right(object, &mut d);
+                    d = d + step;
                 }
-                none += row_in_tile - covered_in_tile;
-                partial += covered_in_tile;
             }
         }
-        // `partial` counted every covered pixel so far; the full ones are not partial.
         stats.coverage.full += full;
-        stats.coverage.partial += partial - full;
-        stats.coverage.none += none;
+        stats.coverage.partial += covered - full;
+        stats.coverage.none += boxed - covered;
     }
 }
 
