@@ -644,6 +644,7 @@ struct TileScratch {
     resolver: Resolver,
 }
 
+/// One tile, start to end: its lists, what is visible, shading and the filter.
 fn render_tile(
     setup: &FrameSetup,
     plan: Plan,
@@ -660,12 +661,36 @@ fn render_tile(
         y1: tile.y1 + a,
     }
     .intersect(&setup.screen());
+    let n = ext.area() as usize;
+    if bin.is_empty() {
+        // No object meets the tile (or its apron): every list is empty and nothing is
+        // visible; only the filter has work (the background).
+        stats.count_lists(0, tile.area());
+        s.visible.clear();
+        s.visible_start.clear();
+        s.visible_start.resize(n + 1, 0);
+    } else {
+        tile_entries(setup, plan, tile, ext, bin, s, &mut stats);
+    }
+    filter_tile(setup, plan, tile, ext, s, stats)
+}
+
+/// The object processor pipeline and the visibility pass over one tile with objects:
+/// `s.visible` and `s.visible_start` for `ext`.
+fn tile_entries(
+    setup: &FrameSetup,
+    plan: Plan,
+    tile: PixelRect,
+    ext: PixelRect,
+    bin: &[u32],
+    s: &mut TileScratch,
+    stats: &mut FrameStats,
+) {
     let ew = (ext.x1 - ext.x0) as usize;
     let n = ext.area() as usize;
-
     // Object processor pipeline: each object's pixels, then the list rule per pixel.
     let t = Instant::now();
-    tile_lists(setup, plan.list_cap, tile, ext, bin, s, &mut stats);
+    tile_lists(setup, plan.list_cap, tile, ext, bin, s, stats);
     stats.time_ms.opp = ms(t);
 
     // Filter stage, visibility pass: which entries can still be seen, with their masks.
@@ -688,7 +713,18 @@ fn render_tile(
     stats.entries_hidden += hidden;
     s.visible_start.push(s.visible.len());
     stats.time_ms.filter = ms(t);
+}
 
+/// The shading stage and the filter over one tile whose visible entries are in `s`.
+fn filter_tile(
+    setup: &FrameSetup,
+    plan: Plan,
+    tile: PixelRect,
+    ext: PixelRect,
+    s: &mut TileScratch,
+    mut stats: FrameStats,
+) -> TileOut {
+    let ew = (ext.x1 - ext.x0) as usize;
     // Shading stage: the visible entries.
     let t = Instant::now();
     shade_pixels(setup, ext, &s.visible, &s.visible_start, &mut s.colours);

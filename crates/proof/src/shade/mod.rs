@@ -529,6 +529,9 @@ pub fn shade_pixels(
     colours: &mut Vec<Vec3>,
 ) {
     colours.clear();
+    if visible.is_empty() {
+        return;
+    }
     colours.resize(visible.len(), Vec3::ZERO);
     let mut stage = Stage::<BATCH>::new(&setup.shading, &setup.luts);
     let w = (rect.x1 - rect.x0).max(0) as usize;
