@@ -177,14 +177,23 @@ impl Renderer {
                 // threads take are light ones and none is left alone with a heavy one.
                 let mut order: Vec<usize> = (0..bins.len()).collect();
                 order.sort_by_key(|&k| std::cmp::Reverse(bins[k].len()));
-                let mut done: Vec<(usize, TileOut)> = order
-                    .par_iter()
+                let mut rows: Vec<Option<TileRows>> = tile_rows(&mut frame, &tiles, pass.clone())
+                    .into_iter()
+                    .map(Some)
+                    .collect();
+                let jobs: Vec<(usize, TileRows)> = order
+                    .iter()
+                    .map(|&k| (k, rows[k].take().expect("each tile once")))
+                    .collect();
+                let mut done: Vec<(usize, TileOut)> = jobs
+                    .into_par_iter()
                     .with_max_len(1)
-                    .map(|&k| {
+                    .map(|(k, mut out)| {
                         let tile = tiles[pass.start + k];
-                        let out = SCRATCH
-                            .with_borrow_mut(|s| render_tile(setup, plan, tile, &bins[k], s));
-                        (k, out)
+                        let result = SCRATCH.with_borrow_mut(|s| {
+                            render_tile(setup, plan, tile, &bins[k], s, &mut out)
+                        });
+                        (k, result)
                     })
                     .collect();
                 done.sort_unstable_by_key(|(k, _)| *k);
@@ -192,10 +201,9 @@ impl Renderer {
                 if needs_neighbours(setup.filter) && !plan.apron {
                     // One pass holds every tile (the plan keeps grids only then).
                     let t = Instant::now();
-                    gather_borders(setup, &tiles, &mut results);
+                    gather_borders(setup, &tiles, &mut results, &mut frame);
                     stats.time_ms.filter += ms(t);
                 }
-                copy_tiles(&mut frame, &tiles, pass.clone(), &results);
                 results
             });
             for tile in &results {
@@ -314,10 +322,39 @@ fn bin_objects(
     rows.into_iter().flatten().collect()
 }
 
-/// What [`render_tile`] hands back for a tile.
+/// A tile's rows of the frame buffer, top to bottom.
+type TileRows<'a> = Vec<&'a mut [Vec3]>;
+
+/// The rows of each of the tiles `pass` (indices in row-major order) in the frame's pixels,
+/// so that tiles can be written side by side.
+fn tile_rows<'a>(
+    frame: &'a mut FrameBuffer,
+    tiles: &[PixelRect],
+    pass: std::ops::Range<usize>,
+) -> Vec<TileRows<'a>> {
+    let mut out: Vec<TileRows> = tiles[pass.clone()]
+        .iter()
+        .map(|t| Vec::with_capacity((t.y1 - t.y0) as usize))
+        .collect();
+    let width = frame.width as usize;
+    let columns = width.div_ceil(TILE as usize);
+    for (y, row) in frame.pixels.chunks_mut(width).enumerate() {
+        let first = (y / TILE as usize) * columns;
+        let mut rest = row;
+        for t in first..first + columns {
+            let w = (tiles[t].x1 - tiles[t].x0) as usize;
+            let (this, tail) = std::mem::take(&mut rest).split_at_mut(w);
+            rest = tail;
+            if pass.contains(&t) {
+                out[t - pass.start].push(this);
+            }
+        }
+    }
+    out
+}
+
+/// What [`render_tile`] hands back for a tile (its pixels are in the frame).
 struct TileOut {
-    /// The tile's pixels, row-major.
-    pixels: Vec<Vec3>,
     stats: FrameStats,
     /// Without an apron, the tile's tent grid; its border pixels are not yet gathered.
     grid: Option<TentGrid>,
@@ -326,17 +363,22 @@ struct TileOut {
 /// The tent filter for the pixels along the borders of the tiles (every tile of the frame,
 /// in `results`, each with its grid): each from the grids of the tiles its neighbours are
 /// in, a tile per task on the pool it runs in.
-fn gather_borders(setup: &FrameSetup, tiles: &[PixelRect], results: &mut [TileOut]) {
+fn gather_borders(
+    setup: &FrameSetup,
+    tiles: &[PixelRect],
+    results: &mut [TileOut],
+    frame: &mut FrameBuffer,
+) {
     let grids: Vec<TentGrid> = results
         .iter_mut()
         .map(|r| r.grid.take().expect("a tile's grid"))
         .collect();
     let (columns, rows) = tile_grid(setup);
-    results
-        .par_iter_mut()
+    tile_rows(frame, tiles, 0..tiles.len())
+        .into_par_iter()
         .zip(tiles)
         .enumerate()
-        .for_each(|(t, (result, tile))| {
+        .for_each(|(t, (mut out, tile))| {
             let (tx, ty) = (t as i32 % columns, t as i32 / columns);
             // The grids of the tiles around this one, `(dy + 1)·3 + (dx + 1)`.
             let around: [Option<&TentGrid>; 9] = std::array::from_fn(|n| {
@@ -349,10 +391,8 @@ fn gather_borders(setup: &FrameSetup, tiles: &[PixelRect], results: &mut [TileOu
                 let dy = i32::from(y >= tile.y1) - i32::from(y < tile.y0);
                 around[((dy + 1) * 3 + dx + 1) as usize]
             };
-            let tw = (tile.x1 - tile.x0) as usize;
-            let out = &mut result.pixels;
             let mut put = |i: i32, j: i32, c: Vec3| {
-                out[(j - tile.y0) as usize * tw + (i - tile.x0) as usize] = c;
+                out[(j - tile.y0) as usize][(i - tile.x0) as usize] = c;
             };
             // Along a top or bottom edge, each of the three rows around a pixel lies in one
             // grid: the cell of `(x, y)` is that row's base plus `x`.
@@ -399,34 +439,6 @@ fn gather_borders(setup: &FrameSetup, tiles: &[PixelRect], results: &mut [TileOu
                 put(i, j, gather_across(i, j, cell));
             }
         });
-}
-
-/// Copies the rendered tiles `pass` (their pixels, in `results`) into the frame, a row of
-/// the frame per task on the pool it runs in.
-fn copy_tiles(
-    frame: &mut FrameBuffer,
-    tiles: &[PixelRect],
-    pass: std::ops::Range<usize>,
-    results: &[TileOut],
-) {
-    let width = frame.width as usize;
-    let (y0, y1) = (tiles[pass.start].y0, tiles[pass.end - 1].y1);
-    let rows = &mut frame.pixels[y0 as usize * width..y1 as usize * width];
-    let columns = width.div_ceil(TILE as usize);
-    rows.par_chunks_mut(width).zip(y0..y1).for_each(|(row, y)| {
-        // The pass's tiles of this row of the frame (tiles are row-major).
-        let first = (y / TILE) as usize * columns;
-        let these = first.max(pass.start)..(first + columns).min(pass.end);
-        for (tile, out) in tiles[these.clone()]
-            .iter()
-            .zip(&results[these.start - pass.start..])
-        {
-            let w = (tile.x1 - tile.x0) as usize;
-            let from = (y - tile.y0) as usize * w;
-            row[tile.x0 as usize..tile.x0 as usize + w]
-                .copy_from_slice(&out.pixels[from..from + w]);
-        }
-    });
 }
 
 /// The object processor pipeline over one tile: fills `s.lists` (row-major over `ext`, the
@@ -651,6 +663,7 @@ fn render_tile(
     tile: PixelRect,
     bin: &[u32],
     s: &mut TileScratch,
+    out: &mut [&mut [Vec3]],
 ) -> TileOut {
     let mut stats = FrameStats::default();
     let a = i32::from(plan.apron);
@@ -672,7 +685,7 @@ fn render_tile(
     } else {
         tile_entries(setup, plan, tile, ext, bin, s, &mut stats);
     }
-    filter_tile(setup, plan, tile, ext, s, stats)
+    filter_tile(setup, plan, tile, ext, s, stats, out)
 }
 
 /// The object processor pipeline and the visibility pass over one tile with objects:
@@ -715,7 +728,9 @@ fn tile_entries(
     stats.time_ms.filter = ms(t);
 }
 
-/// The shading stage and the filter over one tile whose visible entries are in `s`.
+/// The shading stage and the filter over one tile whose visible entries are in `s`,
+/// writing its pixels (all of them, or without the tent apron the ones whose neighbours
+/// are all in the tile) to its rows `out`.
 fn filter_tile(
     setup: &FrameSetup,
     plan: Plan,
@@ -723,6 +738,7 @@ fn filter_tile(
     ext: PixelRect,
     s: &mut TileScratch,
     mut stats: FrameStats,
+    out: &mut [&mut [Vec3]],
 ) -> TileOut {
     let ew = (ext.x1 - ext.x0) as usize;
     // Shading stage: the visible entries.
@@ -740,7 +756,6 @@ fn filter_tile(
     // Filter stage: subpixel visibility and the filter.
     let t = Instant::now();
     let tw = (tile.x1 - tile.x0) as usize;
-    let mut out = vec![Vec3::ZERO; tile.area() as usize];
     let tent = needs_neighbours(setup.filter);
     if tent {
         s.tent.reset(ext, Vec3::ZERO + setup.background * 1.0);
@@ -770,19 +785,19 @@ fn filter_tile(
             s.tent.push(fragments);
         } else {
             let (i, j) = (ext.x0 + (p % ew) as i32, ext.y0 + (p / ew) as i32);
-            out[(j - tile.y0) as usize * tw + (i - tile.x0) as usize] = box_filter(fragments);
+            out[(j - tile.y0) as usize][(i - tile.x0) as usize] = box_filter(fragments);
         }
     }
     let mut grid = None;
     if tent && plan.apron {
-        for (j, row) in (tile.y0..tile.y1).zip(out.chunks_mut(tw)) {
+        for (j, row) in (tile.y0..tile.y1).zip(out.iter_mut()) {
             s.tent.gather_row(j, tile.x0, tile.x1, row);
         }
     } else if tent {
         // The pixels whose neighbours are all in the tile; [`gather_borders`] does the rest
         // once the tiles around are done, from this grid and theirs.
         if tw > 2 {
-            for (j, row) in (tile.y0 + 1..tile.y1 - 1).zip(out.chunks_mut(tw).skip(1)) {
+            for (j, row) in (tile.y0 + 1..tile.y1 - 1).zip(out.iter_mut().skip(1)) {
                 s.tent
                     .gather_row(j, tile.x0 + 1, tile.x1 - 1, &mut row[1..tw - 1]);
             }
@@ -790,11 +805,7 @@ fn filter_tile(
         grid = Some(std::mem::take(&mut s.tent));
     }
     stats.time_ms.filter += ms(t);
-    TileOut {
-        pixels: out,
-        stats,
-        grid,
-    }
+    TileOut { stats, grid }
 }
 
 /// The one fragment of a pixel that shows a single colour everywhere — nothing (the
