@@ -511,8 +511,10 @@ fn tile_lists(
 }
 
 /// Rows of an object's bounding box at most this wide are classified whole rather than
-/// over their span ([`row_span`]).
-const NARROW_ROW: i32 = 4;
+/// over their span ([`row_span`]): with the classes computed in vector lanes a pixel
+/// outside the span costs about a dozen instructions. Tile lists' instructions on the fine
+/// teapot for 4, 8, 12, 16 and 24: 51.2, 48.2, 47.2, 47.1 and 47.1 M.
+const NARROW_ROW: i32 = 16;
 
 /// What [`tile_lists`] scans objects over.
 struct Scan<'a> {
