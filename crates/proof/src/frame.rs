@@ -8,6 +8,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
+use rayon::iter::ParallelExtend;
 
 use crate::scene::Encoding;
 
@@ -25,6 +26,20 @@ impl FrameBuffer {
             width,
             height,
             pixels: vec![fill; width as usize * height as usize],
+        }
+    }
+
+    /// [`FrameBuffer::new`], filled on all threads of the pool it runs in.
+    pub fn new_parallel(width: u32, height: u32, fill: Vec3) -> FrameBuffer {
+        let mut pixels = Vec::new();
+        pixels.par_extend(rayon::iter::repeat_n(
+            fill,
+            width as usize * height as usize,
+        ));
+        FrameBuffer {
+            width,
+            height,
+            pixels,
         }
     }
 

@@ -160,7 +160,9 @@ impl Renderer {
             );
             plan.apron = apron;
         }
-        let mut frame = FrameBuffer::new(setup.width, setup.height, setup.background);
+        let mut frame = self
+            .pool
+            .install(|| FrameBuffer::new_parallel(setup.width, setup.height, setup.background));
         let mut stats = FrameStats {
             width: setup.width,
             height: setup.height,
