@@ -19,9 +19,10 @@ use glam::{DMat3, DMat4, DVec3, DVec4, Vec3};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::opp::fixed::{doubled_area, FixedPoint, MAX_COORD, PIXEL};
+use crate::opp::fixed::{doubled_area, Edge, FixedPoint, MAX_COORD, PIXEL};
 use crate::opp::primitive::{
-    ObjectSetup, PixelRect, PrimitiveProcessor, ScreenVertex, TrianglePrimitive, VectorPrimitive,
+    ObjectSetup, PixelRect, Plane, PrimitiveKind, PrimitiveProcessor, ScreenVertex,
+    TrianglePrimitive, VectorPrimitive, MAX_EDGES,
 };
 use crate::scene::{ClassifierKind, FilterKind, Model, PowerMode, Scene, ShadingModel};
 use crate::shade::fast_phong;
@@ -137,8 +138,9 @@ pub fn geometry_processor(scene: &Scene) -> FrameSetup {
 /// [`geometry_processor`], with `objects` (the previous frame's, or empty) as the storage
 /// for the frame's objects: a renderer hands back the previous frame's, so a big scene's
 /// setup (300 MB for a million triangles, beyond what the allocator keeps between frames)
-/// is not mapped afresh and paid in page faults every frame, and the objects are moved into
-/// its slots in parallel rather than pushed one by one.
+/// is not mapped afresh and paid in page faults every frame. Each parallel chunk of
+/// triangles writes its objects straight into its own slots of it, so in the common case
+/// (every triangle one object) no object is moved after it is set up.
 pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> FrameSetup {
     let (w, h) = (scene.image.width, scene.image.height);
     let world_to_clip = camera::world_to_clip(&scene.camera, w, h);
@@ -160,8 +162,9 @@ pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> 
 
     let mut luts = Luts::default();
     let mut stats = GeometryStats::default();
-    // Every model's chunks of objects, in model and primitive order, each with its ids.
-    let mut chunks: Vec<(ChunkOutput, ModelIds)> = Vec::new();
+    // The objects so far, in model and primitive order; the slots past `count` hold the
+    // previous frame's objects (or vacant ones), each to be overwritten or dropped.
+    let mut count = 0;
     for (index, model) in scene.models.iter().enumerate() {
         let material = model.material.clone();
         luts.powers.push(match scene.shading.power {
@@ -185,14 +188,30 @@ pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> 
             model: index as u32,
             opaque: model.material.opacity >= 1.0,
         };
-        let model_chunks = model_objects(scene, model, &shading, &luts.powers[index], &transform);
-        chunks.extend(model_chunks.into_iter().map(|chunk| (chunk, ids)));
+        let power = &luts.powers[index];
+        let placed = model_objects(
+            scene,
+            model,
+            &shading,
+            power,
+            &transform,
+            &mut objects,
+            count,
+        );
+        stats.add(&placed.stats);
+        let row = |attr| ObjectLut {
+            material: ids.material,
+            model: ids.model,
+            attr,
+            opaque: ids.opaque,
+        };
+        count += placed.triangles;
+        luts.objects.resize(count, row(placed.kind));
+        count += placed.vectors;
+        luts.objects.resize(count, row(AttrKind::Colour));
     }
-    for ((_, chunk_stats), _) in &chunks {
-        stats.add(chunk_stats);
-    }
-    luts.objects = place_objects(&mut objects, chunks);
-    stats.objects = objects.len() as u64;
+    objects.truncate(count);
+    stats.objects = count as u64;
     FrameSetup {
         width: w,
         height: h,
@@ -207,50 +226,6 @@ pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> 
     }
 }
 
-/// Moves the chunks' objects into `objects` in order, reusing its slots (it is resized to
-/// the frame's count first, growing only when the frame has more objects than the last),
-/// a chunk per task on the pool it runs in; returns the objects' LUT rows.
-fn place_objects(
-    objects: &mut Vec<ObjectSetup>,
-    chunks: Vec<(ChunkOutput, ModelIds)>,
-) -> Vec<ObjectLut> {
-    let count: usize = chunks.iter().map(|((o, _), _)| o.len()).sum();
-    let Some((first, _)) = chunks.iter().find_map(|((o, _), _)| o.first()) else {
-        objects.clear();
-        return Vec::new();
-    };
-    objects.truncate(count);
-    // A placeholder for the new slots, overwritten below.
-    objects.resize(count, first.clone());
-    let placeholder = ObjectLut {
-        material: 0,
-        model: 0,
-        attr: AttrKind::Colour,
-        opaque: true,
-    };
-    let mut luts = vec![placeholder; count];
-    let mut jobs = Vec::with_capacity(chunks.len());
-    let (mut setups, mut rows) = (&mut objects[..], &mut luts[..]);
-    for ((chunk, _), ids) in chunks {
-        let (these, rest) = std::mem::take(&mut setups).split_at_mut(chunk.len());
-        let (these_rows, rest_rows) = std::mem::take(&mut rows).split_at_mut(chunk.len());
-        (setups, rows) = (rest, rest_rows);
-        jobs.push((these, these_rows, chunk, ids));
-    }
-    jobs.into_par_iter().for_each(|(setups, rows, chunk, ids)| {
-        for ((slot, row), (setup, attr)) in setups.iter_mut().zip(rows).zip(chunk) {
-            *slot = setup;
-            *row = ObjectLut {
-                material: ids.material,
-                model: ids.model,
-                attr,
-                opaque: ids.opaque,
-            };
-        }
-    });
-    luts
-}
-
 #[derive(Clone, Copy)]
 struct ModelIds {
     material: u32,
@@ -258,16 +233,26 @@ struct ModelIds {
     opaque: bool,
 }
 
-type ChunkOutput = (Vec<(ObjectSetup, AttrKind)>, GeometryStats);
+/// What [`model_objects`] placed: how many objects of each kind, what their attribute is,
+/// and the model's statistics.
+struct Placed {
+    triangles: usize,
+    vectors: usize,
+    kind: AttrKind,
+    stats: GeometryStats,
+}
 
-/// All objects of one model, in primitive order, as parallel chunks.
+/// All objects of one model, in primitive order, written into `objects` from index `base`:
+/// the triangles' as parallel chunks (see [`ChunkSlots`]), then the vectors'.
 fn model_objects(
     scene: &Scene,
     model: &Model,
     ctx: &ShadingContext,
     power: &Power,
     t: &ModelTransform,
-) -> Vec<ChunkOutput> {
+    objects: &mut Vec<ObjectSetup>,
+    base: usize,
+) -> Placed {
     let mesh = &model.mesh;
     // Scene files fill in smooth normals when they load a mesh without them.
     let model_normals: std::borrow::Cow<[Vec3]> = match &mesh.normals {
@@ -290,11 +275,15 @@ fn model_objects(
         AttrKind::Colour
     };
 
-    let mut out: Vec<ChunkOutput> = mesh
-        .triangles
-        .par_chunks(CHUNK)
-        .map(|chunk| {
-            let mut objects = Vec::with_capacity(chunk.len());
+    // A slot per triangle, so that in the common case (one object per triangle) every
+    // object is written once, into its place, and nothing is moved afterwards.
+    let triangles = &mesh.triangles;
+    reserve_slots(objects, base + triangles.len());
+    let chunks: Vec<ChunkOutput> = objects[base..base + triangles.len()]
+        .par_chunks_mut(CHUNK)
+        .zip(triangles.par_chunks(CHUNK))
+        .map(|(slots, chunk)| {
+            let mut sink = ChunkSlots::new(slots);
             let mut stats = GeometryStats::default();
             let mut scratch = ClipScratch::default();
             for tri in chunk {
@@ -309,7 +298,7 @@ fn model_objects(
                         let f = fast_phong::setup(ctx, &model.material, power, &setup);
                         setup.fast_phong = Some(Box::new(f));
                     }
-                    objects.push((setup, kind))
+                    sink.put(setup)
                 };
                 match corners.map(|v| v.screen) {
                     // The common case: nothing to clip, the vertices are already on the grid.
@@ -330,13 +319,18 @@ fn model_objects(
                     ),
                 }
             }
-            (objects, stats)
+            sink.finish(stats)
         })
         .collect();
+    let mut stats = GeometryStats::default();
+    for chunk in &chunks {
+        stats.add(&chunk.stats);
+    }
+    let end = settle_chunks(objects, base, chunks);
+    let triangles = end - base;
 
     // Vectors are drawn in the model's colour, unshaded: they have no surface normal.
-    let mut objects = Vec::new();
-    let mut stats = GeometryStats::default();
+    let mut vectors = 0;
     let kd = model.material.kd.as_dvec3().to_array();
     for seg in &mesh.lines {
         stats.primitives += 1;
@@ -346,11 +340,134 @@ fn model_objects(
             continue;
         }
         emit_vector(t, ends, kd, model.width_px, &mut stats, |setup| {
-            objects.push((setup, AttrKind::Colour))
+            put(objects, end + vectors, setup);
+            vectors += 1;
         });
     }
-    out.push((objects, stats));
-    out
+    Placed {
+        triangles,
+        vectors,
+        kind,
+        stats,
+    }
+}
+
+/// A vacant slot of the frame's objects, overwritten before the frame is handed on.
+fn vacant() -> ObjectSetup {
+    let plane = Plane::default();
+    ObjectSetup {
+        kind: PrimitiveKind::Triangle,
+        edges: [Edge::default(); MAX_EDGES],
+        grow: [0; MAX_EDGES],
+        reach: [0; MAX_EDGES],
+        bounds: (FixedPoint { x: 0, y: 0 }, FixedPoint { x: 0, y: 0 }),
+        pixels: PixelRect::default(),
+        depth: plane,
+        attr: [plane; 3],
+        fast_phong: None,
+    }
+}
+
+/// Makes `objects` at least `len` long, with vacant slots (in parallel: a big scene's first
+/// frame writes hundreds of megabytes here).
+fn reserve_slots(objects: &mut Vec<ObjectSetup>, len: usize) {
+    if objects.len() < len {
+        let missing = len - objects.len();
+        objects.par_extend((0..missing).into_par_iter().map(|_| vacant()));
+    }
+}
+
+/// Writes `setup` at `index`, which is at most `objects.len()`.
+fn put(objects: &mut Vec<ObjectSetup>, index: usize, setup: ObjectSetup) {
+    match objects.get_mut(index) {
+        Some(slot) => *slot = setup,
+        None => objects.push(setup),
+    }
+}
+
+/// Where one chunk of triangles writes its objects: its own slots (one per triangle) in
+/// order, from the first; if it has more objects than triangles (clipping cut some into
+/// several pieces, more than it skipped), the rest go to an overflow list, in order.
+struct ChunkSlots<'a> {
+    slots: &'a mut [ObjectSetup],
+    filled: usize,
+    overflow: Vec<ObjectSetup>,
+}
+
+/// A chunk's outcome once its slots are given back: its objects are the first `filled` of
+/// its `slots`, then `overflow`.
+struct ChunkOutput {
+    slots: usize,
+    filled: usize,
+    overflow: Vec<ObjectSetup>,
+    stats: GeometryStats,
+}
+
+impl<'a> ChunkSlots<'a> {
+    fn new(slots: &'a mut [ObjectSetup]) -> ChunkSlots<'a> {
+        ChunkSlots {
+            slots,
+            filled: 0,
+            overflow: Vec::new(),
+        }
+    }
+
+    fn put(&mut self, setup: ObjectSetup) {
+        match self.slots.get_mut(self.filled) {
+            Some(slot) => {
+                *slot = setup;
+                self.filled += 1;
+            }
+            None => self.overflow.push(setup),
+        }
+    }
+
+    fn finish(self, stats: GeometryStats) -> ChunkOutput {
+        ChunkOutput {
+            slots: self.slots.len(),
+            filled: self.filled,
+            overflow: self.overflow,
+            stats,
+        }
+    }
+}
+
+/// Closes up the chunks' objects, written from `base` on, so they follow each other in
+/// order; returns the index past the last. Nothing moves when every chunk filled exactly
+/// its slots, the common case. When some skipped triangles, the later chunks' objects move
+/// down over the unused slots; only when one overflowed are the model's objects rebuilt
+/// (cut polygons more than skipped triangles in some chunk: a few big clipped triangles).
+fn settle_chunks(objects: &mut Vec<ObjectSetup>, base: usize, chunks: Vec<ChunkOutput>) -> usize {
+    if chunks.iter().any(|c| !c.overflow.is_empty()) {
+        return rebuild_chunks(objects, base, chunks);
+    }
+    let (mut from, mut to) = (base, base);
+    for chunk in &chunks {
+        if from != to {
+            for k in 0..chunk.filled {
+                // What is at `to` is spent: a slot left unused, or an object moved already.
+                objects.swap(to + k, from + k);
+            }
+        }
+        to += chunk.filled;
+        from += chunk.slots;
+    }
+    to
+}
+
+/// [`settle_chunks`] when some chunk overflowed: its objects, and the later chunks', do not
+/// fit below the next chunk's slots, so the model's objects are moved out and back in order.
+fn rebuild_chunks(objects: &mut Vec<ObjectSetup>, base: usize, chunks: Vec<ChunkOutput>) -> usize {
+    let mut written = objects.split_off(base).into_iter();
+    for chunk in chunks {
+        objects.extend(written.by_ref().take(chunk.filled));
+        written
+            .by_ref()
+            .take(chunk.slots - chunk.filled)
+            .for_each(drop);
+        objects.extend(chunk.overflow);
+    }
+    objects.len()
 }
 
 /// A mesh vertex after the per-vertex work: world position and normal, the attribute the
@@ -587,5 +704,73 @@ fn emit_vector(
         Some(setup) if !setup.pixels.intersect(&t.screen).is_empty() => emit(setup),
         Some(_) => stats.culled += 1,
         None => stats.degenerate += 1,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A recognisable object: its id in `pixels.x0`.
+    fn object(id: i32) -> ObjectSetup {
+        let mut o = vacant();
+        o.pixels.x0 = id;
+        o
+    }
+
+    fn ids(objects: &[ObjectSetup]) -> Vec<i32> {
+        objects.iter().map(|o| o.pixels.x0).collect()
+    }
+
+    /// `objects` laid out as chunks write them: a prefix (ids 100…), then per chunk its slots
+    /// (the filled ones first, spent ones −1), then stale slots (−2).
+    fn layout(
+        prefix: usize,
+        chunks: &[(&[i32], usize, &[i32])],
+    ) -> (Vec<ObjectSetup>, Vec<ChunkOutput>) {
+        let mut objects: Vec<ObjectSetup> = (0..prefix as i32).map(|k| object(100 + k)).collect();
+        let mut outputs = Vec::new();
+        for &(filled, slots, overflow) in chunks {
+            objects.extend(filled.iter().map(|&id| object(id)));
+            objects.extend((filled.len()..slots).map(|_| object(-1)));
+            outputs.push(ChunkOutput {
+                slots,
+                filled: filled.len(),
+                overflow: overflow.iter().map(|&id| object(id)).collect(),
+                stats: GeometryStats::default(),
+            });
+        }
+        objects.extend((0..3).map(|_| object(-2)));
+        (objects, outputs)
+    }
+
+    #[test]
+    fn full_chunks_stay_where_they_are() {
+        let (mut objects, chunks) = layout(1, &[(&[1, 2], 2, &[]), (&[3, 4, 5], 3, &[])]);
+        let end = settle_chunks(&mut objects, 1, chunks);
+        assert_eq!(ids(&objects[..end]), [100, 1, 2, 3, 4, 5]);
+    }
+
+    #[test]
+    fn unused_slots_are_closed_up_in_order() {
+        let chunks: &[(&[i32], usize, &[i32])] = &[
+            (&[1], 3, &[]),
+            (&[], 2, &[]),
+            (&[2, 3], 2, &[]),
+            (&[4], 2, &[]),
+        ];
+        let (mut objects, chunks) = layout(2, chunks);
+        let end = settle_chunks(&mut objects, 2, chunks);
+        assert_eq!(ids(&objects[..end]), [100, 101, 1, 2, 3, 4]);
+    }
+
+    #[test]
+    fn an_overflowing_chunk_is_followed_by_the_next_in_order() {
+        let chunks: &[(&[i32], usize, &[i32])] =
+            &[(&[1, 2], 2, &[3, 4]), (&[5], 3, &[]), (&[6, 7], 2, &[8])];
+        let (mut objects, chunks) = layout(1, chunks);
+        let end = settle_chunks(&mut objects, 1, chunks);
+        assert_eq!(end, objects.len());
+        assert_eq!(ids(&objects), [100, 1, 2, 3, 4, 5, 6, 7, 8]);
     }
 }
