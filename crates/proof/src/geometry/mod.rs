@@ -19,10 +19,9 @@ use glam::{DMat3, DMat4, DVec3, DVec4, Vec3};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::opp::fixed::{doubled_area, Edge, FixedPoint, MAX_COORD, PIXEL};
+use crate::opp::fixed::{doubled_area, FixedPoint, MAX_COORD, PIXEL};
 use crate::opp::primitive::{
-    ObjectSetup, PixelRect, Plane, PrimitiveKind, PrimitiveProcessor, ScreenVertex,
-    TrianglePrimitive, VectorPrimitive, MAX_EDGES,
+    ObjectSetup, PixelRect, PrimitiveProcessor, ScreenVertex, TrianglePrimitive, VectorPrimitive,
 };
 use crate::scene::{ClassifierKind, FilterKind, Model, PowerMode, Scene, ShadingModel};
 use crate::shade::fast_phong;
@@ -275,6 +274,13 @@ fn model_objects(
         AttrKind::Colour
     };
 
+    // Fast Phong's coefficients, computed from the object's other registers.
+    let finish = |setup: &mut ObjectSetup| {
+        if let Some(power) = &fast_phong_power {
+            let f = fast_phong::setup(ctx, &model.material, power, setup);
+            setup.fast_phong = Some(Box::new(f));
+        }
+    };
     // A slot per triangle, so that in the common case (one object per triangle) every
     // object is written once, into its place, and nothing is moved afterwards.
     let triangles = &mesh.triangles;
@@ -293,13 +299,6 @@ fn model_objects(
                     stats.non_finite += 1;
                     continue;
                 };
-                let mut emit = |mut setup: ObjectSetup| {
-                    if let Some(power) = &fast_phong_power {
-                        let f = fast_phong::setup(ctx, &model.material, power, &setup);
-                        setup.fast_phong = Some(Box::new(f));
-                    }
-                    sink.put(setup)
-                };
                 match corners.map(|v| v.screen) {
                     // The common case: nothing to clip, the vertices are already on the grid.
                     [Some(a), Some(b), Some(c)] => {
@@ -307,7 +306,7 @@ fn model_objects(
                         for (v, attr) in screen.iter_mut().zip(&attrs) {
                             v.attr = attr.map(|x| x as f32);
                         }
-                        emit_screen_triangle(t, &screen, &mut stats, &mut emit);
+                        emit_screen_triangle(t, &screen, &mut stats, &mut sink, &finish);
                     }
                     _ => emit_triangle(
                         t,
@@ -315,7 +314,8 @@ fn model_objects(
                         attrs,
                         &mut scratch,
                         &mut stats,
-                        &mut emit,
+                        &mut sink,
+                        &finish,
                     ),
                 }
             }
@@ -352,28 +352,12 @@ fn model_objects(
     }
 }
 
-/// A vacant slot of the frame's objects, overwritten before the frame is handed on.
-fn vacant() -> ObjectSetup {
-    let plane = Plane::default();
-    ObjectSetup {
-        kind: PrimitiveKind::Triangle,
-        edges: [Edge::default(); MAX_EDGES],
-        grow: [0; MAX_EDGES],
-        reach: [0; MAX_EDGES],
-        bounds: (FixedPoint { x: 0, y: 0 }, FixedPoint { x: 0, y: 0 }),
-        pixels: PixelRect::default(),
-        depth: plane,
-        attr: [plane; 3],
-        fast_phong: None,
-    }
-}
-
 /// Makes `objects` at least `len` long, with vacant slots (in parallel: a big scene's first
 /// frame writes hundreds of megabytes here).
 fn reserve_slots(objects: &mut Vec<ObjectSetup>, len: usize) {
     if objects.len() < len {
         let missing = len - objects.len();
-        objects.par_extend((0..missing).into_par_iter().map(|_| vacant()));
+        objects.par_extend((0..missing).into_par_iter().map(|_| ObjectSetup::vacant()));
     }
 }
 
@@ -385,13 +369,24 @@ fn put(objects: &mut Vec<ObjectSetup>, index: usize, setup: ObjectSetup) {
     }
 }
 
-/// Where one chunk of triangles writes its objects: its own slots (one per triangle) in
+/// Where triangles are set up: in place, in the next free slot, so an object is written
+/// once and never moved.
+trait Sink {
+    /// The slot the next object is set up in (whatever it holds is overwritten).
+    fn slot(&mut self) -> &mut ObjectSetup;
+    /// Keeps the object just set up in [`Sink::slot`]; the next goes to a new slot.
+    fn keep(&mut self);
+}
+
+/// Where one chunk of triangles sets up its objects: its own slots (one per triangle) in
 /// order, from the first; if it has more objects than triangles (clipping cut some into
 /// several pieces, more than it skipped), the rest go to an overflow list, in order.
 struct ChunkSlots<'a> {
     slots: &'a mut [ObjectSetup],
     filled: usize,
+    /// The overflowing objects, the first `kept` of them; one more may be a spare slot.
     overflow: Vec<ObjectSetup>,
+    kept: usize,
 }
 
 /// A chunk's outcome once its slots are given back: its objects are the first `filled` of
@@ -409,25 +404,37 @@ impl<'a> ChunkSlots<'a> {
             slots,
             filled: 0,
             overflow: Vec::new(),
+            kept: 0,
         }
     }
 
-    fn put(&mut self, setup: ObjectSetup) {
-        match self.slots.get_mut(self.filled) {
-            Some(slot) => {
-                *slot = setup;
-                self.filled += 1;
-            }
-            None => self.overflow.push(setup),
-        }
-    }
-
-    fn finish(self, stats: GeometryStats) -> ChunkOutput {
+    fn finish(mut self, stats: GeometryStats) -> ChunkOutput {
+        self.overflow.truncate(self.kept);
         ChunkOutput {
             slots: self.slots.len(),
             filled: self.filled,
             overflow: self.overflow,
             stats,
+        }
+    }
+}
+
+impl Sink for ChunkSlots<'_> {
+    fn slot(&mut self) -> &mut ObjectSetup {
+        if self.filled < self.slots.len() {
+            return &mut self.slots[self.filled];
+        }
+        if self.overflow.len() == self.kept {
+            self.overflow.push(ObjectSetup::vacant());
+        }
+        &mut self.overflow[self.kept]
+    }
+
+    fn keep(&mut self) {
+        if self.filled < self.slots.len() {
+            self.filled += 1;
+        } else {
+            self.kept += 1;
         }
     }
 }
@@ -594,14 +601,16 @@ fn to_screen(t: &ModelTransform, v: &ClipVertex) -> Option<ScreenVertex> {
     })
 }
 
-/// Clips, projects and sets up one triangle, handing each resulting object to `emit`.
+/// Clips, projects and sets up one triangle, each resulting object in `sink`, finished by
+/// `finish`.
 fn emit_triangle(
     t: &ModelTransform,
     corners: [DVec3; 3],
     attrs: [[f64; 3]; 3],
     scratch: &mut ClipScratch,
     stats: &mut GeometryStats,
-    emit: &mut impl FnMut(ObjectSetup),
+    sink: &mut impl Sink,
+    finish: &impl Fn(&mut ObjectSetup),
 ) {
     let input = [0, 1, 2].map(|k| to_clip(t, corners[k], attrs[k]));
     let polygon: &[ClipVertex] = if clip::all_inside(&input, t.guard) {
@@ -622,16 +631,17 @@ fn emit_triangle(
         stats.unrepresentable += 1;
         return;
     };
-    emit_screen_triangle(t, &screen, stats, emit);
+    emit_screen_triangle(t, &screen, stats, sink, finish);
 }
 
 /// Sets up the triangles of a convex screen polygon (a fan from its first vertex, which
-/// covers it exactly once), handing each to `emit`.
+/// covers it exactly once), each in `sink`, finished by `finish`.
 fn emit_screen_triangle(
     t: &ModelTransform,
     screen: &[ScreenVertex],
     stats: &mut GeometryStats,
-    emit: &mut impl FnMut(ObjectSetup),
+    sink: &mut impl Sink,
+    finish: &impl Fn(&mut ObjectSetup),
 ) {
     let mut any = false;
     let mut unrepresentable = false;
@@ -639,11 +649,13 @@ fn emit_screen_triangle(
         let primitive = TrianglePrimitive {
             vertices: [screen[0], screen[k], screen[k + 1]],
         };
-        if let Some(setup) = primitive.setup() {
+        let setup = sink.slot();
+        if primitive.setup_into(setup) {
             if !setup.planes_representable() {
                 unrepresentable = true;
             } else if !setup.pixels.intersect(&t.screen).is_empty() {
-                emit(setup);
+                finish(setup);
+                sink.keep();
                 any = true;
             }
         }
@@ -713,7 +725,7 @@ mod tests {
 
     /// A recognisable object: its id in `pixels.x0`.
     fn object(id: i32) -> ObjectSetup {
-        let mut o = vacant();
+        let mut o = ObjectSetup::vacant();
         o.pixels.x0 = id;
         o
     }

@@ -159,6 +159,22 @@ pub struct ObjectSetup {
 }
 
 impl ObjectSetup {
+    /// Registers holding no object (no edges, no area): a slot to set an object up in.
+    pub fn vacant() -> ObjectSetup {
+        let plane = Plane::default();
+        ObjectSetup {
+            kind: PrimitiveKind::Triangle,
+            edges: [Edge::default(); MAX_EDGES],
+            grow: [0; MAX_EDGES],
+            reach: [0; MAX_EDGES],
+            bounds: (FixedPoint { x: 0, y: 0 }, FixedPoint { x: 0, y: 0 }),
+            pixels: PixelRect::default(),
+            depth: plane,
+            attr: [plane; 3],
+            fast_phong: None,
+        }
+    }
+
     /// Whether the depth and attribute planes evaluate to finite values over the object's
     /// pixels ([`Plane::bounded_over`]). For depth in `[0, 1]` and unit normals this always
     /// holds (with vertices within ±`MAX_COORD` and the smallest non-zero doubled area of
@@ -240,45 +256,57 @@ fn px(v: &ScreenVertex) -> (f64, f64) {
     v.pos.to_pixels()
 }
 
-impl PrimitiveProcessor for TrianglePrimitive {
-    fn setup(&self) -> Option<ObjectSetup> {
+impl TrianglePrimitive {
+    /// [`PrimitiveProcessor::setup`] into `out`, whatever it held; `false` (with `out` partly
+    /// overwritten) where `setup` gives `None`. The geometry processor sets up each triangle
+    /// in its slot of the frame's objects, so the registers are written once, not built and
+    /// then moved.
+    pub fn setup_into(&self, out: &mut ObjectSetup) -> bool {
         let mut v = self.vertices;
         let area = doubled_area(v.map(|v| v.pos));
         if area == 0 {
-            return None;
+            return false;
         }
         // Orient so that every edge function is positive inside.
         if area < 0 {
             v.swap(1, 2);
         }
         let p = v.map(|v| v.pos);
+        let plane = |f: &dyn Fn(&ScreenVertex) -> f32| {
+            Plane::through(v.map(|v| (px(&v).0, px(&v).1, f(&v) as f64)))
+        };
+        let (Some(depth), Some(a0), Some(a1), Some(a2)) = (
+            plane(&|v| v.depth),
+            plane(&|v| v.attr[0]),
+            plane(&|v| v.attr[1]),
+            plane(&|v| v.attr[2]),
+        ) else {
+            return false;
+        };
         let edges = [
             Edge::from_to(p[0], p[1]),
             Edge::from_to(p[1], p[2]),
             Edge::from_to(p[2], p[0]),
             Edge::default(),
         ];
-        let plane = |f: &dyn Fn(&ScreenVertex) -> f32| {
-            Plane::through(v.map(|v| (px(&v).0, px(&v).1, f(&v) as f64)))
-        };
-        let depth = plane(&|v| v.depth)?;
-        let attr = [
-            plane(&|v| v.attr[0])?,
-            plane(&|v| v.attr[1])?,
-            plane(&|v| v.attr[2])?,
-        ];
         let bounds = bounds_of(&p);
-        Some(ObjectSetup {
-            kind: PrimitiveKind::Triangle,
-            edges,
-            grow: grow_all(&edges),
-            reach: edges.map(|e| e.subpixel_reach()),
-            bounds,
-            pixels: pixel_rect(bounds.0, bounds.1),
-            depth,
-            attr,
-            fast_phong: None,
-        })
+        out.kind = PrimitiveKind::Triangle;
+        out.edges = edges;
+        out.grow = grow_all(&edges);
+        out.reach = edges.map(|e| e.subpixel_reach());
+        out.bounds = bounds;
+        out.pixels = pixel_rect(bounds.0, bounds.1);
+        out.depth = depth;
+        out.attr = [a0, a1, a2];
+        out.fast_phong = None;
+        true
+    }
+}
+
+impl PrimitiveProcessor for TrianglePrimitive {
+    fn setup(&self) -> Option<ObjectSetup> {
+        let mut out = ObjectSetup::vacant();
+        self.setup_into(&mut out).then_some(out)
     }
 }
 
