@@ -71,13 +71,15 @@ impl Plane {
     /// and below `f32::MAX / 4`, which bounds the `f32` sum of the three terms with room for
     /// its rounding.
     pub fn bounded_over(&self, r: &PixelRect) -> bool {
-        let span = |lo: i32, hi: i32, at: f32| {
-            let (lo, hi, at) = (lo as f64 - 1.0, hi as f64 + 1.0, at as f64);
-            (at - lo).abs().max((hi - at).abs())
-        };
-        let bound = (self.v0 as f64).abs()
-            + (self.dx as f64).abs() * span(r.x0, r.x1, self.x0)
-            + (self.dy as f64).abs() * span(r.y0, r.y1, self.y0);
+        let (sx, sy) = spans(r, self.x0, self.y0);
+        self.bounded_by_spans(sx, sy)
+    }
+
+    /// [`Plane::bounded_over`], with its spans ([`spans`]) given.
+    #[inline]
+    fn bounded_by_spans(&self, sx: f64, sy: f64) -> bool {
+        let bound =
+            (self.v0 as f64).abs() + (self.dx as f64).abs() * sx + (self.dy as f64).abs() * sy;
         bound <= f32::MAX as f64 / 4.0
     }
 
@@ -94,6 +96,17 @@ impl Plane {
             dy: (k * uy) as f32,
         }
     }
+}
+
+/// The largest distance, in x and in y, from `(x0, y0)` to a point of `r` widened by a pixel:
+/// the spans of [`Plane::bounded_over`].
+#[inline]
+fn spans(r: &PixelRect, x0: f32, y0: f32) -> (f64, f64) {
+    let span = |lo: i32, hi: i32, at: f32| {
+        let (lo, hi, at) = (lo as f64 - 1.0, hi as f64 + 1.0, at as f64);
+        (at - lo).abs().max((hi - at).abs())
+    };
+    (span(r.x0, r.x1, x0), span(r.y0, r.y1, y0))
 }
 
 /// A rectangle of pixels, `x0..x1 × y0..y1` (exclusive ends).
@@ -181,9 +194,19 @@ impl ObjectSetup {
     /// 1 unit², `|dx|, |dy| < 2^34` and the value stays below 2^51); only attribute
     /// values beyond ~2^77 (a Gouraud colour of an absurd light) can fail it.
     pub fn planes_representable(&self) -> bool {
-        std::iter::once(&self.depth)
-            .chain(&self.attr)
-            .all(|p| p.bounded_over(&self.pixels))
+        let planes = [&self.depth, &self.attr[0], &self.attr[1], &self.attr[2]];
+        let (x0, y0) = (self.depth.x0.to_bits(), self.depth.y0.to_bits());
+        if planes
+            .iter()
+            .all(|p| p.x0.to_bits() == x0 && p.y0.to_bits() == y0)
+        {
+            // Planes set up through the same vertex (a triangle's, a vector's): their spans
+            // are the same, so they are computed once.
+            let (sx, sy) = spans(&self.pixels, self.depth.x0, self.depth.y0);
+            planes.iter().all(|p| p.bounded_by_spans(sx, sy))
+        } else {
+            planes.iter().all(|p| p.bounded_over(&self.pixels))
+        }
     }
 }
 
@@ -368,5 +391,40 @@ impl PrimitiveProcessor for VectorPrimitive {
             attr: [0, 1, 2].map(|k| along(s.attr[k], e.attr[k])),
             fast_phong: None,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `planes_representable` must answer as `bounded_over` plane by plane, whether the planes
+    /// share their reference point (the shortcut) or not.
+    #[test]
+    fn planes_representable_is_bounded_over_for_every_plane() {
+        let mut o = ObjectSetup::vacant();
+        o.pixels = PixelRect {
+            x0: -3,
+            y0: 2,
+            x1: 40,
+            y1: 9,
+        };
+        let big = f32::MAX / 64.0;
+        for shared in [true, false] {
+            for (k, dx) in [(0, 1.0), (2, big), (3, -big), (1, f32::NAN)] {
+                let mut planes = [Plane::constant(0.5); 4];
+                for (i, p) in planes.iter_mut().enumerate() {
+                    (p.x0, p.y0) = if shared {
+                        (7.5, 3.25)
+                    } else {
+                        (i as f32, -1.0)
+                    };
+                }
+                planes[k].dx = dx;
+                (o.depth, o.attr) = (planes[0], [planes[1], planes[2], planes[3]]);
+                let one_by_one = planes.iter().all(|p| p.bounded_over(&o.pixels));
+                assert_eq!(o.planes_representable(), one_by_one, "{shared} {k} {dx}");
+            }
+        }
     }
 }
