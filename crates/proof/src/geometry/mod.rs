@@ -303,8 +303,12 @@ fn model_objects(
                     // The common case: nothing to clip, the vertices are already on the grid.
                     [Some(a), Some(b), Some(c)] => {
                         let mut screen = [a, b, c];
-                        for (v, attr) in screen.iter_mut().zip(&attrs) {
-                            v.attr = attr.map(|x| x as f32);
+                        // The other algorithms' attributes are the vertices', which the
+                        // screen vertices already carry.
+                        if scene.shading.model == ShadingModel::Flat {
+                            for (v, attr) in screen.iter_mut().zip(&attrs) {
+                                v.attr = attr.map(|x| x as f32);
+                            }
                         }
                         emit_screen_triangle(t, &screen, &mut stats, &mut sink, &finish);
                     }
@@ -483,6 +487,10 @@ fn rebuild_chunks(objects: &mut Vec<ObjectSetup>, base: usize, chunks: Vec<Chunk
 struct Vertex {
     world: DVec3,
     normal: DVec3,
+    /// Both `world` and `normal` are finite.
+    finite: bool,
+    /// `attr` is finite in `f32` (the vertex's share of [`triangle_attrs`]' test).
+    attr_finite: bool,
     /// Per-vertex attribute (normal, Gouraud colour or `k_d`), as the clipper carries it.
     attr: [f64; 3],
     screen: Option<ScreenVertex>,
@@ -525,6 +533,8 @@ impl Vertex {
         Vertex {
             world,
             normal,
+            finite: world.is_finite() && normal.is_finite(),
+            attr_finite: f32_finite(&attr),
             attr,
             screen,
         }
@@ -540,41 +550,45 @@ fn triangle_attrs(
     power: &Power,
     v: [&Vertex; 3],
 ) -> Option<[[f64; 3]; 3]> {
-    if !v
-        .iter()
-        .all(|v| v.world.is_finite() && v.normal.is_finite())
-    {
+    // The tests of the vertices are theirs, made once per vertex, not once per triangle.
+    if !v.iter().all(|v| v.finite) {
         return None;
     }
-    let attrs = match scene.shading.model {
-        ShadingModel::Flat => {
-            let (p, n) = (v.map(|v| v.world), v.map(|v| v.normal));
-            let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
-            // Point the face normal the way the vertex normals point.
-            let face = if face.dot(n[0] + n[1] + n[2]) < 0.0 {
-                -face
-            } else {
-                face
-            };
-            let centroid = (p[0] + p[1] + p[2]) / 3.0;
-            let c = illuminate(
-                ctx,
-                &model.material,
-                power,
-                centroid.as_vec3(),
-                face.as_vec3(),
-            );
-            [c.as_dvec3().to_array(); 3]
-        }
-        _ => v.map(|v| v.attr),
-    };
     // A colour lit at a position beyond `f32` (a world coordinate near `f32::MAX` after the
     // model transform) is NaN or infinite: the triangle has no colour to interpolate.
-    attrs
-        .iter()
-        .flatten()
-        .all(|&a| (a as f32).is_finite())
-        .then_some(attrs)
+    match scene.shading.model {
+        ShadingModel::Flat => {
+            let c = flat_colour(model, ctx, power, v);
+            f32_finite(&c).then_some([c; 3])
+        }
+        _ => v.iter().all(|v| v.attr_finite).then(|| v.map(|v| v.attr)),
+    }
+}
+
+/// Flat shading's colour of a triangle: lit at its centroid, with its face normal.
+fn flat_colour(model: &Model, ctx: &ShadingContext, power: &Power, v: [&Vertex; 3]) -> [f64; 3] {
+    let (p, n) = (v.map(|v| v.world), v.map(|v| v.normal));
+    let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+    // Point the face normal the way the vertex normals point.
+    let face = if face.dot(n[0] + n[1] + n[2]) < 0.0 {
+        -face
+    } else {
+        face
+    };
+    let centroid = (p[0] + p[1] + p[2]) / 3.0;
+    let c = illuminate(
+        ctx,
+        &model.material,
+        power,
+        centroid.as_vec3(),
+        face.as_vec3(),
+    );
+    c.as_dvec3().to_array()
+}
+
+/// Whether every component is finite in `f32`.
+fn f32_finite(a: &[f64; 3]) -> bool {
+    a.iter().all(|&a| (a as f32).is_finite())
 }
 
 #[derive(Default)]
