@@ -295,14 +295,16 @@ impl TrianglePrimitive {
             v.swap(1, 2);
         }
         let p = v.map(|v| v.pos);
-        let plane = |f: &dyn Fn(&ScreenVertex) -> f32| {
-            Plane::through(v.map(|v| (px(&v).0, px(&v).1, f(&v) as f64)))
+        // The corners in pixels, converted once for the four planes.
+        let xy = v.map(|v| px(&v));
+        let plane = |value: [f32; 3]| {
+            Plane::through([0, 1, 2].map(|k| (xy[k].0, xy[k].1, value[k] as f64)))
         };
         let (Some(depth), Some(a0), Some(a1), Some(a2)) = (
-            plane(&|v| v.depth),
-            plane(&|v| v.attr[0]),
-            plane(&|v| v.attr[1]),
-            plane(&|v| v.attr[2]),
+            plane(v.map(|v| v.depth)),
+            plane(v.map(|v| v.attr[0])),
+            plane(v.map(|v| v.attr[1])),
+            plane(v.map(|v| v.attr[2])),
         ) else {
             return false;
         };
