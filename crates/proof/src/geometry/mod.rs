@@ -799,4 +799,29 @@ mod tests {
         assert_eq!(end, objects.len());
         assert_eq!(ids(&objects), [100, 1, 2, 3, 4, 5, 6, 7, 8]);
     }
+
+    /// A frame set up in the slots of another frame's objects (more or fewer, with or
+    /// without Fast Phong boxes, clipped or not) is the frame set up afresh.
+    #[test]
+    fn recycled_objects_give_the_same_frame() {
+        let plain = crate::scene::file::default_scene();
+        let mut fast_phong = plain.clone();
+        fast_phong.shading.model = ShadingModel::FastPhong;
+        let mut clipped = plain.clone();
+        clipped.camera.near = 15.5;
+        let mut culled = plain.clone();
+        culled.camera.projection = crate::scene::Projection::Perspective { fov_y_deg: 2.0 };
+        let scenes = [plain, fast_phong, clipped, culled];
+        let fresh: Vec<FrameSetup> = scenes.iter().map(geometry_processor).collect();
+        assert!(fresh[2].stats.clipped > 0 && fresh[2].stats.culled > 0);
+        assert!(fresh[3].stats.culled > 0);
+        for (a, before) in fresh.iter().enumerate() {
+            for (b, scene) in scenes.iter().enumerate() {
+                let setup = geometry_processor_into(scene, before.objects.clone());
+                assert!(setup.objects == fresh[b].objects, "{a} -> {b}");
+                assert_eq!(setup.luts.objects, fresh[b].luts.objects, "{a} -> {b}");
+                assert_eq!(setup.stats, fresh[b].stats, "{a} -> {b}");
+            }
+        }
+    }
 }
