@@ -71,13 +71,15 @@ impl Plane {
     /// and below `f32::MAX / 4`, which bounds the `f32` sum of the three terms with room for
     /// its rounding.
     pub fn bounded_over(&self, r: &PixelRect) -> bool {
-        let span = |lo: i32, hi: i32, at: f32| {
-            let (lo, hi, at) = (lo as f64 - 1.0, hi as f64 + 1.0, at as f64);
-            (at - lo).abs().max((hi - at).abs())
-        };
-        let bound = (self.v0 as f64).abs()
-            + (self.dx as f64).abs() * span(r.x0, r.x1, self.x0)
-            + (self.dy as f64).abs() * span(r.y0, r.y1, self.y0);
+        let (sx, sy) = spans(r, self.x0, self.y0);
+        self.bounded_by_spans(sx, sy)
+    }
+
+    /// [`Plane::bounded_over`], with its spans ([`spans`]) given.
+    #[inline]
+    fn bounded_by_spans(&self, sx: f64, sy: f64) -> bool {
+        let bound =
+            (self.v0 as f64).abs() + (self.dx as f64).abs() * sx + (self.dy as f64).abs() * sy;
         bound <= f32::MAX as f64 / 4.0
     }
 
@@ -94,6 +96,17 @@ impl Plane {
             dy: (k * uy) as f32,
         }
     }
+}
+
+/// The largest distance, in x and in y, from `(x0, y0)` to a point of `r` widened by a pixel:
+/// the spans of [`Plane::bounded_over`].
+#[inline]
+fn spans(r: &PixelRect, x0: f32, y0: f32) -> (f64, f64) {
+    let span = |lo: i32, hi: i32, at: f32| {
+        let (lo, hi, at) = (lo as f64 - 1.0, hi as f64 + 1.0, at as f64);
+        (at - lo).abs().max((hi - at).abs())
+    };
+    (span(r.x0, r.x1, x0), span(r.y0, r.y1, y0))
 }
 
 /// A rectangle of pixels, `x0..x1 × y0..y1` (exclusive ends).
@@ -159,15 +172,41 @@ pub struct ObjectSetup {
 }
 
 impl ObjectSetup {
+    /// Registers holding no object (no edges, no area): a slot to set an object up in.
+    pub fn vacant() -> ObjectSetup {
+        let plane = Plane::default();
+        ObjectSetup {
+            kind: PrimitiveKind::Triangle,
+            edges: [Edge::default(); MAX_EDGES],
+            grow: [0; MAX_EDGES],
+            reach: [0; MAX_EDGES],
+            bounds: (FixedPoint { x: 0, y: 0 }, FixedPoint { x: 0, y: 0 }),
+            pixels: PixelRect::default(),
+            depth: plane,
+            attr: [plane; 3],
+            fast_phong: None,
+        }
+    }
+
     /// Whether the depth and attribute planes evaluate to finite values over the object's
     /// pixels ([`Plane::bounded_over`]). For depth in `[0, 1]` and unit normals this always
     /// holds (with vertices within ±`MAX_COORD` and the smallest non-zero doubled area of
     /// 1 unit², `|dx|, |dy| < 2^34` and the value stays below 2^51); only attribute
     /// values beyond ~2^77 (a Gouraud colour of an absurd light) can fail it.
     pub fn planes_representable(&self) -> bool {
-        std::iter::once(&self.depth)
-            .chain(&self.attr)
-            .all(|p| p.bounded_over(&self.pixels))
+        let planes = [&self.depth, &self.attr[0], &self.attr[1], &self.attr[2]];
+        let (x0, y0) = (self.depth.x0.to_bits(), self.depth.y0.to_bits());
+        if planes
+            .iter()
+            .all(|p| p.x0.to_bits() == x0 && p.y0.to_bits() == y0)
+        {
+            // Planes set up through the same vertex (a triangle's, a vector's): their spans
+            // are the same, so they are computed once.
+            let (sx, sy) = spans(&self.pixels, self.depth.x0, self.depth.y0);
+            planes.iter().all(|p| p.bounded_by_spans(sx, sy))
+        } else {
+            planes.iter().all(|p| p.bounded_over(&self.pixels))
+        }
     }
 }
 
@@ -240,45 +279,59 @@ fn px(v: &ScreenVertex) -> (f64, f64) {
     v.pos.to_pixels()
 }
 
-impl PrimitiveProcessor for TrianglePrimitive {
-    fn setup(&self) -> Option<ObjectSetup> {
+impl TrianglePrimitive {
+    /// [`PrimitiveProcessor::setup`] into `out`, whatever it held; `false` (with `out` partly
+    /// overwritten) where `setup` gives `None`. The geometry processor sets up each triangle
+    /// in its slot of the frame's objects, so the registers are written once, not built and
+    /// then moved.
+    pub fn setup_into(&self, out: &mut ObjectSetup) -> bool {
         let mut v = self.vertices;
         let area = doubled_area(v.map(|v| v.pos));
         if area == 0 {
-            return None;
+            return false;
         }
         // Orient so that every edge function is positive inside.
         if area < 0 {
             v.swap(1, 2);
         }
         let p = v.map(|v| v.pos);
+        // The corners in pixels, converted once for the four planes.
+        let xy = v.map(|v| px(&v));
+        let plane = |value: [f32; 3]| {
+            Plane::through([0, 1, 2].map(|k| (xy[k].0, xy[k].1, value[k] as f64)))
+        };
+        let (Some(depth), Some(a0), Some(a1), Some(a2)) = (
+            plane(v.map(|v| v.depth)),
+            plane(v.map(|v| v.attr[0])),
+            plane(v.map(|v| v.attr[1])),
+            plane(v.map(|v| v.attr[2])),
+        ) else {
+            return false;
+        };
         let edges = [
             Edge::from_to(p[0], p[1]),
             Edge::from_to(p[1], p[2]),
             Edge::from_to(p[2], p[0]),
             Edge::default(),
         ];
-        let plane = |f: &dyn Fn(&ScreenVertex) -> f32| {
-            Plane::through(v.map(|v| (px(&v).0, px(&v).1, f(&v) as f64)))
-        };
-        let depth = plane(&|v| v.depth)?;
-        let attr = [
-            plane(&|v| v.attr[0])?,
-            plane(&|v| v.attr[1])?,
-            plane(&|v| v.attr[2])?,
-        ];
         let bounds = bounds_of(&p);
-        Some(ObjectSetup {
-            kind: PrimitiveKind::Triangle,
-            edges,
-            grow: grow_all(&edges),
-            reach: edges.map(|e| e.subpixel_reach()),
-            bounds,
-            pixels: pixel_rect(bounds.0, bounds.1),
-            depth,
-            attr,
-            fast_phong: None,
-        })
+        out.kind = PrimitiveKind::Triangle;
+        out.edges = edges;
+        out.grow = grow_all(&edges);
+        out.reach = edges.map(|e| e.subpixel_reach());
+        out.bounds = bounds;
+        out.pixels = pixel_rect(bounds.0, bounds.1);
+        out.depth = depth;
+        out.attr = [a0, a1, a2];
+        out.fast_phong = None;
+        true
+    }
+}
+
+impl PrimitiveProcessor for TrianglePrimitive {
+    fn setup(&self) -> Option<ObjectSetup> {
+        let mut out = ObjectSetup::vacant();
+        self.setup_into(&mut out).then_some(out)
     }
 }
 
@@ -340,5 +393,40 @@ impl PrimitiveProcessor for VectorPrimitive {
             attr: [0, 1, 2].map(|k| along(s.attr[k], e.attr[k])),
             fast_phong: None,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `planes_representable` must answer as `bounded_over` plane by plane, whether the planes
+    /// share their reference point (the shortcut) or not.
+    #[test]
+    fn planes_representable_is_bounded_over_for_every_plane() {
+        let mut o = ObjectSetup::vacant();
+        o.pixels = PixelRect {
+            x0: -3,
+            y0: 2,
+            x1: 40,
+            y1: 9,
+        };
+        let big = f32::MAX / 64.0;
+        for shared in [true, false] {
+            for (k, dx) in [(0, 1.0), (2, big), (3, -big), (1, f32::NAN)] {
+                let mut planes = [Plane::constant(0.5); 4];
+                for (i, p) in planes.iter_mut().enumerate() {
+                    (p.x0, p.y0) = if shared {
+                        (7.5, 3.25)
+                    } else {
+                        (i as f32, -1.0)
+                    };
+                }
+                planes[k].dx = dx;
+                (o.depth, o.attr) = (planes[0], [planes[1], planes[2], planes[3]]);
+                let one_by_one = planes.iter().all(|p| p.bounded_over(&o.pixels));
+                assert_eq!(o.planes_representable(), one_by_one, "{shared} {k} {dx}");
+            }
+        }
     }
 }
