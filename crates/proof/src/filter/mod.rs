@@ -368,18 +368,32 @@ const TENT_FULL_SUMS: [u64; 3] = [
 /// A fragment adds `c·w` to every slot whose weight `w` is not zero, and `+0` to the others
 /// (the same as adding nothing: a slot starts at `+0` and a sum that starts at `+0` is never
 /// `−0`, and `x + 0 = x` for every other `x`), so all nine slots take the same operations,
-/// four lanes wide. When the fragments partition the pixel (the resolver's always do), the
-/// last one's weights are the whole pixel's less the others': exact integers.
+/// four lanes wide.
 #[inline]
 pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    {
+        avx2::tent_contributions(fragments)
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    {
+        tent_contributions_portable(fragments)
+    }
+}
+
+/// Per fragment, in order, its nine tent weights packed as [`tent_sums`] packs them, and
+/// its colour. When the fragments partition the pixel (the resolver's always do), the
+/// last one's weights are the whole pixel's less the others': exact integers, one
+/// [`tent_sums`] saved.
+#[inline]
+fn packed_weights(fragments: &[Fragment]) -> impl Iterator<Item = ([u64; 3], Vec3)> + '_ {
     let (union, overlap) = fragments
         .iter()
         .fold((0u64, 0u64), |(u, o), f| (u | f.mask.0, o | (u & f.mask.0)));
     let partition = union == u64::MAX && overlap == 0;
-    let mut out = [Vec3A::ZERO; 9];
     let mut rest = TENT_FULL_SUMS;
     let last = fragments.len().wrapping_sub(1);
-    for (n, f) in fragments.iter().enumerate() {
+    fragments.iter().enumerate().map(move |(n, f)| {
         let packed = if partition && n == last {
             rest
         } else {
@@ -389,13 +403,95 @@ pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
         for (r, p) in rest.iter_mut().zip(&packed) {
             *r = r.wrapping_sub(*p);
         }
-        let colour = Vec3A::from(f.colour);
+        (packed, f.colour)
+    })
+}
+
+/// [`tent_contributions`] one slot at a time, for targets without AVX2 (and as the
+/// reference the AVX2 path is tested against).
+#[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
+fn tent_contributions_portable(fragments: &[Fragment]) -> [Vec3A; 9] {
+    let mut out = [Vec3A::ZERO; 9];
+    for (packed, colour) in packed_weights(fragments) {
+        let colour = Vec3A::from(colour);
         for (k, slot) in out.iter_mut().enumerate() {
             let w = Vec3A::splat((packed[k / 3] >> (16 * (k % 3))) as u16 as f32);
             *slot += Vec3A::select(w.cmpne(Vec3A::ZERO), colour * w, Vec3A::ZERO);
         }
     }
     out
+}
+
+/// [`tent_contributions`] with AVX2: a fragment's nine weights are converted to floats
+/// all at once, and two slots share each 256-bit sum. Every lane takes the operations the
+/// portable path gives its slot (`slot + (w ≠ 0 ? c·w : +0)`, as `and` with the compare
+/// mask), in the same order, so the sums have the same bits.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+mod avx2 {
+    use super::{packed_weights, Fragment};
+    use glam::Vec3A;
+    use std::arch::x86_64::*;
+
+    #[inline]
+    pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
+        // SAFETY: this module is compiled only for targets with AVX2 (its `cfg`), the one
+        // thing `contributions` requires; it reads and writes nothing but its locals.
+        unsafe { contributions(fragments) }
+    }
+
+    #[target_feature(enable = "avx2")]
+    unsafe fn contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
+        // `low` holds weights 0..6 in lanes 0, 1, 2, 4, 5, 6 (fields 3 and 7 are the
+        // packed words' empty fourth fields), `high` weights 6..9 in lanes 0, 1, 2.
+        let slot_pairs = [
+            _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
+            _mm256_setr_epi32(2, 2, 2, 2, 4, 4, 4, 4),
+            _mm256_setr_epi32(5, 5, 5, 5, 6, 6, 6, 6),
+        ];
+        let zero = _mm256_setzero_ps();
+        let mut pairs = [zero; 4];
+        let mut eighth = _mm_setzero_ps();
+        for (packed, colour) in packed_weights(fragments) {
+            let low = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm_set_epi64x(
+                packed[1] as i64,
+                packed[0] as i64,
+            )));
+            let high =
+                _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm_cvtsi64_si128(packed[2] as i64)));
+            let c = __m128::from(Vec3A::from(colour));
+            let c2 = _mm256_set_m128(c, c);
+            let weights = [
+                _mm256_permutevar8x32_ps(low, slot_pairs[0]),
+                _mm256_permutevar8x32_ps(low, slot_pairs[1]),
+                _mm256_permutevar8x32_ps(low, slot_pairs[2]),
+                _mm256_permutevar8x32_ps(high, slot_pairs[0]),
+            ];
+            for (sum, w) in pairs.iter_mut().zip(weights) {
+                let keep = _mm256_cmp_ps::<_CMP_NEQ_UQ>(w, zero);
+                *sum = _mm256_add_ps(*sum, _mm256_and_ps(keep, _mm256_mul_ps(c2, w)));
+            }
+            let w = _mm_permute_ps::<0b1010_1010>(_mm256_castps256_ps128(high));
+            let keep = _mm_cmpneq_ps(w, _mm_setzero_ps());
+            eighth = _mm_add_ps(eighth, _mm_and_ps(keep, _mm_mul_ps(c, w)));
+        }
+        let [p0, p1, p2, p3] = pairs.map(|p| {
+            [
+                Vec3A::from(_mm256_castps256_ps128(p)),
+                Vec3A::from(_mm256_extractf128_ps::<1>(p)),
+            ]
+        });
+        [
+            p0[0],
+            p0[1],
+            p1[0],
+            p1[1],
+            p2[0],
+            p2[1],
+            p3[0],
+            p3[1],
+            Vec3A::from(eighth),
+        ]
+    }
 }
 
 /// The nine weights of a whole pixel (sides 96·16, corners 16·16, centre 96·96).
@@ -710,12 +806,12 @@ mod tests {
         #[test]
         fn tent_contributions_are_the_definition_bit_for_bit(fragments in fragments()) {
             let fast = tent_contributions(&fragments);
+            let portable = tent_contributions_portable(&fragments);
             let reference = contributions_by_definition(&fragments);
-            for (a, b) in fast.iter().zip(&reference) {
-                prop_assert_eq!(
-                    Vec3::from(*a).to_array().map(f32::to_bits),
-                    b.to_array().map(f32::to_bits)
-                );
+            for ((a, p), b) in fast.iter().zip(&portable).zip(&reference) {
+                let bits = b.to_array().map(f32::to_bits);
+                prop_assert_eq!(Vec3::from(*a).to_array().map(f32::to_bits), bits);
+                prop_assert_eq!(Vec3::from(*p).to_array().map(f32::to_bits), bits);
             }
         }
     }
