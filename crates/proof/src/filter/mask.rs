@@ -49,40 +49,52 @@ fn edge_mask_wide(edge: &Edge, d: i64) -> SubpixelMask {
 }
 
 /// The mask of an object: the intersection of its edges' half-planes.
-#[inline]
+///
+/// Not inlined: inlined into `render_tile` it measured 1.3 M instructions per frame more
+/// than as a call (callgrind, fine teapot), the caller's registers being all in use.
+#[inline(never)]
 pub fn object_mask(setup: &ObjectSetup, d: &[i64; MAX_EDGES]) -> SubpixelMask {
-    // Sort the edges into "covers the whole pixel" (skipped), "covers none" (done) and
-    // "crosses the pixel" (evaluated per subpixel).
-    let mut crossing = [(0i32, 0i32, 0i32); MAX_EDGES];
-    let mut n = 0;
+    simd::object_mask(&setup.edges, &setup.reach, d)
+}
+
+/// How the edges of an object lie against a pixel: a bit per edge that crosses it (edges
+/// that cover the whole pixel are skipped), or that the mask is empty (an edge covers none
+/// of it), or that a crossing edge is too long for the 32-bit path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Crossing {
+    Empty,
+    Wide,
+    Edges(u32),
+}
+
+/// [`Crossing`] one edge at a time (what the AVX2 path computes four edges at once).
+#[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
+#[inline]
+fn classify(reach: &[i64; MAX_EDGES], d: &[i64; MAX_EDGES]) -> Crossing {
+    let mut crossing = 0u32;
     let mut wide = false;
-    for ((edge, &dk), &reach) in setup.edges.iter().zip(d).zip(&setup.reach) {
-        if dk - reach >= 0 {
-            continue;
-        }
+    for (k, (&dk, &reach)) in d.iter().zip(reach).enumerate() {
         if dk + reach < 0 {
-            return SubpixelMask::EMPTY;
+            return Crossing::Empty;
         }
-        wide |= reach >= 1 << 29;
-        crossing[n] = narrow_params(edge, dk);
-        n += 1;
-    }
-    if n == 0 {
-        return SubpixelMask::FULL;
+        let crosses = dk - reach < 0;
+        wide |= crosses & (reach >= 1 << 29);
+        crossing |= u32::from(crosses) << k;
     }
     if wide {
-        return object_mask_wide(setup, d);
+        Crossing::Wide
+    } else {
+        Crossing::Edges(crossing)
     }
-    simd::crossing_mask(&crossing[..n])
 }
 
 /// Rare: [`object_mask`] with an edge longer than the 32-bit path allows. Out of line, so
 /// that the common path stays small.
 #[cold]
 #[inline(never)]
-fn object_mask_wide(setup: &ObjectSetup, d: &[i64; MAX_EDGES]) -> SubpixelMask {
+fn object_mask_wide(edges: &[Edge; MAX_EDGES], d: &[i64; MAX_EDGES]) -> SubpixelMask {
     let mut mask = SubpixelMask::FULL;
-    for (edge, &dk) in setup.edges.iter().zip(d) {
+    for (edge, &dk) in edges.iter().zip(d) {
         mask = mask & edge_mask(edge, dk);
     }
     mask
@@ -102,6 +114,50 @@ fn narrow_params(edge: &Edge, d: i64) -> (i32, i32, i32) {
 
 /// The intersection of crossing edges' half-planes over the 8×8 subpixel centres.
 mod simd {
+    use super::{narrow_params, Crossing, Edge, SubpixelMask, MAX_EDGES};
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    use std::arch::x86_64::*;
+
+    /// [`super::object_mask`] on the object's edges, their reaches and the distances.
+    #[inline]
+    pub fn object_mask(
+        edges: &[Edge; MAX_EDGES],
+        reach: &[i64; MAX_EDGES],
+        d: &[i64; MAX_EDGES],
+    ) -> SubpixelMask {
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+        // SAFETY: compiled only for targets with AVX2 (the `cfg`), all that the two
+        // functions require; they read nothing but their arguments.
+        let crossing = unsafe { classify_avx2(reach, d) };
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+        let crossing = super::classify(reach, d);
+        match crossing {
+            Crossing::Empty => SubpixelMask::EMPTY,
+            Crossing::Edges(0) => SubpixelMask::FULL,
+            Crossing::Wide => super::object_mask_wide(edges, d),
+            #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+            // SAFETY: as above.
+            Crossing::Edges(bits) => SubpixelMask(unsafe { crossing_mask_avx2(edges, d, bits) }),
+            #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+            Crossing::Edges(bits) => SubpixelMask(crossing_mask_portable(edges, d, bits)),
+        }
+    }
+
+    /// The intersection of the half-planes of the edges in `bits`, one subscanline at a
+    /// time.
+    #[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
+    fn crossing_mask_portable(edges: &[Edge; MAX_EDGES], d: &[i64; MAX_EDGES], bits: u32) -> u64 {
+        let mut params = [(0i32, 0i32, 0i32); MAX_EDGES];
+        let mut n = 0;
+        for (k, (edge, &dk)) in edges.iter().zip(d).enumerate() {
+            if bits >> k & 1 == 1 {
+                params[n] = narrow_params(edge, dk);
+                n += 1;
+            }
+        }
+        crossing_mask_scalar(&params[..n])
+    }
+
     /// Portable: one row of eight subpixels at a time.
     pub fn crossing_mask_scalar(edges: &[(i32, i32, i32)]) -> u64 {
         let mut bits = 0u64;
@@ -120,75 +176,154 @@ mod simd {
         bits
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[inline]
-    pub fn crossing_mask(edges: &[(i32, i32, i32)]) -> super::SubpixelMask {
-        use std::sync::OnceLock;
-        static AVX2: OnceLock<bool> = OnceLock::new();
-        if *AVX2.get_or_init(|| std::is_x86_feature_detected!("avx2")) {
-            // SAFETY: the CPU supports AVX2 (checked at run time just above), which is all
-            // `crossing_mask_avx2` requires; it touches no memory but its argument slice.
-            super::SubpixelMask(unsafe { crossing_mask_avx2(edges) })
-        } else {
-            super::SubpixelMask(crossing_mask_scalar(edges))
-        }
-    }
-
-    #[cfg(not(target_arch = "x86_64"))]
-    pub fn crossing_mask(edges: &[(i32, i32, i32)]) -> super::SubpixelMask {
-        super::SubpixelMask(crossing_mask_scalar(edges))
-    }
-
-    /// Eight subpixels (one subscanline) per 256-bit compare: the same integer sums and
-    /// signs as the scalar path, so the same bits.
-    #[cfg(target_arch = "x86_64")]
+    /// [`super::classify`], the four edges side by side: `d − reach < 0` (crosses),
+    /// `d + reach < 0` (covers nothing) and `reach ≥ 2^29` are sign bits and a compare
+    /// of 64-bit lanes. Reaches are below 2^51 and distances below 2^52, so nothing
+    /// overflows.
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     #[target_feature(enable = "avx2")]
-    unsafe fn crossing_mask_avx2(edges: &[(i32, i32, i32)]) -> u64 {
-        use std::arch::x86_64::*;
-        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-        let minus_one = _mm256_set1_epi32(-1);
-        let mut columns = [_mm256_setzero_si256(); super::MAX_EDGES];
-        let mut steps = [_mm256_setzero_si256(); super::MAX_EDGES];
-        for (k, &(first, step_x, step_y)) in edges.iter().enumerate() {
-            columns[k] = _mm256_add_epi32(
-                _mm256_set1_epi32(first),
-                _mm256_mullo_epi32(lanes, _mm256_set1_epi32(step_x)),
-            );
-            steps[k] = _mm256_set1_epi32(step_y);
+    #[inline]
+    unsafe fn classify_avx2(reach: &[i64; MAX_EDGES], d: &[i64; MAX_EDGES]) -> Crossing {
+        let reach_v = _mm256_loadu_si256(reach.as_ptr().cast());
+        let d_v = _mm256_loadu_si256(d.as_ptr().cast());
+        let sign_bits = |v: __m256i| _mm256_movemask_pd(_mm256_castsi256_pd(v)) as u32;
+        if sign_bits(_mm256_add_epi64(d_v, reach_v)) != 0 {
+            return Crossing::Empty;
         }
-        let mut bits = 0u64;
-        for row in 0..8 {
-            let mut inside = _mm256_set1_epi32(-1);
-            for k in 0..edges.len() {
-                inside = _mm256_and_si256(inside, _mm256_cmpgt_epi32(columns[k], minus_one));
-                columns[k] = _mm256_add_epi32(columns[k], steps[k]);
+        let crossing = sign_bits(_mm256_sub_epi64(d_v, reach_v));
+        let long = sign_bits(_mm256_cmpgt_epi64(
+            reach_v,
+            _mm256_set1_epi64x((1 << 29) - 1),
+        ));
+        if crossing & long != 0 {
+            Crossing::Wide
+        } else {
+            Crossing::Edges(crossing)
+        }
+    }
+
+    /// The mask of the edges in `bits` (crossing, narrow), all 64 subpixels in eight
+    /// 256-bit registers. They are laid out so that packing them down to bytes puts
+    /// subpixel `b` in byte `b`: register `q` holds in its low half four subpixels of
+    /// row `r` and in its high half the same four of row `r + 2`, where registers 0, 1,
+    /// 2, 3 are (columns 0..4, row 0), (4..8, row 0), (0..4, row 1), (4..8, row 1), and
+    /// 4..8 the same four rows further down. Each value is an edge's exact integer value
+    /// at that subpixel centre, as in the scalar path. A subpixel is outside the object
+    /// when one of the edges is negative there, so the sign of the values' bitwise `or`
+    /// over the edges is "outside", and the saturating packs keep signs.
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn crossing_mask_avx2(
+        edges: &[Edge; MAX_EDGES],
+        d: &[i64; MAX_EDGES],
+        bits: u32,
+    ) -> u64 {
+        let mut rest = bits;
+        let k = rest.trailing_zeros() as usize;
+        let mut outside = edge_values(&edges[k], d[k]);
+        rest &= rest - 1;
+        while rest != 0 {
+            let k = rest.trailing_zeros() as usize;
+            for (o, v) in outside.iter_mut().zip(edge_values(&edges[k], d[k])) {
+                *o = _mm256_or_si256(*o, v);
             }
-            let row_bits = _mm256_movemask_ps(_mm256_castsi256_ps(inside)) as u32 as u64;
-            bits |= row_bits << (row * 8);
+            rest &= rest - 1;
         }
-        bits
+        let pack = |q: &[__m256i]| {
+            let bytes = _mm256_packs_epi16(
+                _mm256_packs_epi32(q[0], q[1]),
+                _mm256_packs_epi32(q[2], q[3]),
+            );
+            _mm256_movemask_epi8(bytes) as u32 as u64
+        };
+        !(pack(&outside[..4]) | pack(&outside[4..]) << 32)
+    }
+
+    /// One edge's values at the 64 subpixel centres, in [`crossing_mask_avx2`]'s layout:
+    /// `d + a·x + b·y` with `x`, `y` the subpixel centre's offsets from the pixel centre
+    /// (`±16`, `±48`, `±80`, `±112`). In 32-bit lanes, wrapping: the values themselves
+    /// lie within `±2·reach` of zero, and `reach < 2^29` on the narrow path, so the wrapped
+    /// sums are the exact ones (the low 32 bits of `d`, `a`, `b` are all they depend on).
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn edge_values(edge: &Edge, d: i64) -> [__m256i; 8] {
+        use crate::opp::fixed::{SUBPIXEL as S, SUBPIXEL_REACH as R};
+        let (s, r) = (S as i32, R as i32);
+        // Register 0: columns 0..4 of rows 0 (low half) and 2 (high half).
+        let x = _mm256_setr_epi32(
+            -r,
+            s - r,
+            2 * s - r,
+            3 * s - r,
+            -r,
+            s - r,
+            2 * s - r,
+            3 * s - r,
+        );
+        let y = _mm256_setr_epi32(-r, -r, -r, -r, 2 * s - r, 2 * s - r, 2 * s - r, 2 * s - r);
+        let a = _mm256_set1_epi32(edge.a as i32);
+        let b = _mm256_set1_epi32(edge.b as i32);
+        let first = _mm256_add_epi32(
+            _mm256_add_epi32(_mm256_set1_epi32(d as i32), _mm256_mullo_epi32(a, x)),
+            _mm256_mullo_epi32(b, y),
+        );
+        let right = _mm256_slli_epi32::<7>(a); // four subpixels: a·4·SUBPIXEL
+        let down = _mm256_slli_epi32::<5>(b); // one subpixel: b·SUBPIXEL
+        let four_down = _mm256_slli_epi32::<7>(b);
+        let second = _mm256_add_epi32(first, down);
+        let top = [
+            first,
+            _mm256_add_epi32(first, right),
+            second,
+            _mm256_add_epi32(second, right),
+        ];
+        let bottom = top.map(|v| _mm256_add_epi32(v, four_down));
+        [
+            top[0], top[1], top[2], top[3], bottom[0], bottom[1], bottom[2], bottom[3],
+        ]
     }
 
     #[cfg(test)]
     mod tests {
+        use super::*;
+
+        /// The object mask against the portable path and the scalar kernel, over random
+        /// edges and distances that make every classification happen.
         #[test]
         fn simd_and_scalar_paths_agree() {
             let mut seed = 7u64;
-            let mut next = || {
+            let mut next = |range: i64| {
                 seed ^= seed << 13;
                 seed ^= seed >> 7;
                 seed ^= seed << 17;
-                (seed % 200_001) as i32 - 100_000
+                (seed % (2 * range as u64 + 1)) as i64 - range
             };
-            for _ in 0..20_000 {
-                let edges: Vec<(i32, i32, i32)> =
-                    (0..3).map(|_| (next() * 20, next(), next())).collect();
-                for n in 1..=3 {
-                    assert_eq!(
-                        super::crossing_mask(&edges[..n]).0,
-                        super::crossing_mask_scalar(&edges[..n])
-                    );
-                }
+            for round in 0..40_000 {
+                let scale = [100, 3000, 1 << 20, 1 << 24][round % 4];
+                let edges: [Edge; MAX_EDGES] = std::array::from_fn(|_| Edge {
+                    a: next(scale),
+                    b: next(scale),
+                    c: 0,
+                });
+                let reach = edges.map(|e| e.subpixel_reach());
+                let d: [i64; MAX_EDGES] = std::array::from_fn(|k| {
+                    let r = reach[k].max(1);
+                    next(r + r / 4)
+                });
+                let expected = match super::super::classify(&reach, &d) {
+                    Crossing::Empty => SubpixelMask::EMPTY,
+                    Crossing::Edges(0) => SubpixelMask::FULL,
+                    Crossing::Wide => super::super::object_mask_wide(&edges, &d),
+                    Crossing::Edges(bits) => SubpixelMask(crossing_mask_portable(&edges, &d, bits)),
+                };
+                assert_eq!(object_mask(&edges, &reach, &d), expected, "{edges:?} {d:?}");
+                assert_eq!(
+                    expected,
+                    super::super::object_mask_wide(&edges, &d),
+                    "{edges:?} {d:?}"
+                );
             }
         }
     }
