@@ -634,30 +634,98 @@ impl TentGrid {
                     b += run;
                     continue;
                 }
-                let slot = &mut out[b];
                 let centre = row + x + b;
-                let mut sum = Vec3A::ZERO;
-                for (dy, first) in [centre - width - 1, centre - 1, centre + width - 1]
-                    .into_iter()
-                    .enumerate()
-                {
-                    // `contribution` for three pixels of a row, checking bounds once.
-                    let colours: &[Vec3A; 3] = self.colours[first..first + 3]
-                        .try_into()
-                        .expect("three pixels");
-                    let index: &[u32; 3] = self.index[first..first + 3]
-                        .try_into()
-                        .expect("three pixels");
-                    for dx in 0..3 {
-                        let k = 8 - 3 * dy - dx;
-                        sum += (Vec3A::ZERO + colours[dx] * TENT_FULL_WEIGHTS[k] as f32)
-                            + self.mixed[index[dx] as usize][k];
-                    }
+                if b + 1 < n {
+                    // Two at once; a flat one among them gets the flat value all the same.
+                    [out[b], out[b + 1]] = self.gather_two(centre);
+                    b += 2;
+                } else {
+                    out[b] = self.gather_inner(centre);
+                    b += 1;
                 }
-                *slot = Vec3::from(sum / FULL_PIXEL_WEIGHT as f32);
-                b += 1;
             }
         }
+    }
+
+    /// The filtered colour of the pixel in `centre`, whose eight neighbours are all in the
+    /// rectangle: [`gather_across`]'s sum, the neighbours in the same order.
+    #[inline]
+    fn gather_inner(&self, centre: usize) -> Vec3 {
+        let width = self.width;
+        let mut sum = Vec3A::ZERO;
+        for (dy, first) in [centre - width - 1, centre - 1, centre + width - 1]
+            .into_iter()
+            .enumerate()
+        {
+            // `contribution` for three pixels of a row, checking bounds once.
+            let colours: &[Vec3A; 3] = self.colours[first..first + 3]
+                .try_into()
+                .expect("three pixels");
+            let index: &[u32; 3] = self.index[first..first + 3]
+                .try_into()
+                .expect("three pixels");
+            for dx in 0..3 {
+                let k = 8 - 3 * dy - dx;
+                sum += (Vec3A::ZERO + colours[dx] * TENT_FULL_WEIGHTS[k] as f32)
+                    + self.mixed[index[dx] as usize][k];
+            }
+        }
+        Vec3::from(sum / FULL_PIXEL_WEIGHT as f32)
+    }
+
+    /// [`TentGrid::gather_inner`] of the pixels in `centre` and `centre + 1`.
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    #[inline]
+    fn gather_two(&self, centre: usize) -> [Vec3; 2] {
+        [self.gather_inner(centre), self.gather_inner(centre + 1)]
+    }
+
+    /// [`TentGrid::gather_inner`] of the pixels in `centre` and `centre + 1`, one in each
+    /// half of 256-bit registers: neighbouring pixels' neighbours are neighbours, so a
+    /// row's colours load as pairs. Each half takes the one-pixel path's operations in
+    /// its order, so the same bits.
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[inline]
+    fn gather_two(&self, centre: usize) -> [Vec3; 2] {
+        // SAFETY: compiled only for targets with AVX2 (the `cfg`), all that
+        // `gather_two_avx2` requires; it reads only through checked indexing.
+        unsafe { self.gather_two_avx2(centre) }
+    }
+
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[target_feature(enable = "avx2")]
+    unsafe fn gather_two_avx2(&self, centre: usize) -> [Vec3; 2] {
+        use std::arch::x86_64::*;
+        let pair = |lo: Vec3A, hi: Vec3A| _mm256_set_m128(hi.into(), lo.into());
+        let width = self.width;
+        let zero = _mm256_setzero_ps();
+        let mut sum = zero;
+        for (dy, first) in [centre - width - 1, centre - 1, centre + width - 1]
+            .into_iter()
+            .enumerate()
+        {
+            let colours: &[Vec3A; 4] = self.colours[first..first + 4]
+                .try_into()
+                .expect("four pixels");
+            let index: &[u32; 4] = self.index[first..first + 4]
+                .try_into()
+                .expect("four pixels");
+            for dx in 0..3 {
+                let k = 8 - 3 * dy - dx;
+                let w = _mm256_set1_ps(TENT_FULL_WEIGHTS[k] as f32);
+                let mixed = pair(
+                    self.mixed[index[dx] as usize][k],
+                    self.mixed[index[dx + 1] as usize][k],
+                );
+                let own = _mm256_mul_ps(pair(colours[dx], colours[dx + 1]), w);
+                sum = _mm256_add_ps(sum, _mm256_add_ps(_mm256_add_ps(zero, own), mixed));
+            }
+        }
+        let v = _mm256_div_ps(sum, _mm256_set1_ps(FULL_PIXEL_WEIGHT as f32));
+        [
+            Vec3::from(Vec3A::from(_mm256_castps256_ps128(v))),
+            Vec3::from(Vec3A::from(_mm256_extractf128_ps::<1>(v))),
+        ]
     }
 
     /// Whether the pixel in `cell` shows exactly the flat colour everywhere.
@@ -812,6 +880,71 @@ mod tests {
                 let bits = b.to_array().map(f32::to_bits);
                 prop_assert_eq!(Vec3::from(*a).to_array().map(f32::to_bits), bits);
                 prop_assert_eq!(Vec3::from(*p).to_array().map(f32::to_bits), bits);
+            }
+        }
+    }
+
+    /// Every pixel of a row gathered by the row path (runs of flat pixels, pixels two at a
+    /// time, the border) has the bits of the pixel-by-pixel definition.
+    #[test]
+    fn gather_row_is_gather_bit_for_bit() {
+        let mut seed = 11u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let flat = Vec3::new(0.25, 0.5, 0.75);
+        let rect = PixelRect {
+            x0: 3,
+            y0: -2,
+            x1: 3 + 70,
+            y1: -2 + 9,
+        };
+        let mut grid = TentGrid::default();
+        for round in 0..20 {
+            grid.reset(rect, flat);
+            for _ in 0..rect.area() {
+                // Flat, uniform or split in two; in some rounds mostly flat, as frames are.
+                let r = next();
+                let colour = Vec3::new((r % 97) as f32 / 7.0, -((r % 13) as f32), 1e30);
+                let flat_share = if round % 4 < 2 { 7 } else { 4 };
+                match r % 8 {
+                    k if k < flat_share && round % 2 == 0 => grid.push_flat(),
+                    k if k < flat_share => grid.push(&[Fragment {
+                        mask: SubpixelMask::FULL,
+                        colour: flat,
+                    }]),
+                    4 | 7 => grid.push(&[Fragment {
+                        mask: SubpixelMask::FULL,
+                        colour,
+                    }]),
+                    _ => {
+                        let mask = next();
+                        grid.push(&[
+                            Fragment {
+                                mask: SubpixelMask(mask),
+                                colour,
+                            },
+                            Fragment {
+                                mask: SubpixelMask(!mask),
+                                colour: flat,
+                            },
+                        ]);
+                    }
+                }
+            }
+            for j in rect.y0..rect.y1 {
+                let mut row = vec![Vec3::ZERO; (rect.x1 - rect.x0) as usize];
+                grid.gather_row(j, rect.x0, rect.x1, &mut row);
+                for (i, got) in (rect.x0..rect.x1).zip(&row) {
+                    assert_eq!(
+                        got.to_array().map(f32::to_bits),
+                        grid.gather(i, j).to_array().map(f32::to_bits),
+                        "({i}, {j})"
+                    );
+                }
             }
         }
     }
