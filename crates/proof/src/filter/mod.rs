@@ -385,12 +385,10 @@ pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
 /// its colour. When the fragments partition the pixel (the resolver's always do), the
 /// last one's weights are the whole pixel's less the others': exact integers, one
 /// [`tent_sums`] saved.
+#[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
 #[inline]
 fn packed_weights(fragments: &[Fragment]) -> impl Iterator<Item = ([u64; 3], Vec3)> + '_ {
-    let (union, overlap) = fragments
-        .iter()
-        .fold((0u64, 0u64), |(u, o), f| (u | f.mask.0, o | (u & f.mask.0)));
-    let partition = union == u64::MAX && overlap == 0;
+    let partition = is_partition(fragments);
     let mut rest = TENT_FULL_SUMS;
     let last = fragments.len().wrapping_sub(1);
     fragments.iter().enumerate().map(move |(n, f)| {
@@ -405,6 +403,15 @@ fn packed_weights(fragments: &[Fragment]) -> impl Iterator<Item = ([u64; 3], Vec
         }
         (packed, f.colour)
     })
+}
+
+/// Whether the fragments' masks partition the pixel's 64 subpixels.
+#[inline]
+fn is_partition(fragments: &[Fragment]) -> bool {
+    let (union, overlap) = fragments
+        .iter()
+        .fold((0u64, 0u64), |(u, o), f| (u | f.mask.0, o | (u & f.mask.0)));
+    union == u64::MAX && overlap == 0
 }
 
 /// [`tent_contributions`] one slot at a time, for targets without AVX2 (and as the
@@ -422,55 +429,108 @@ fn tent_contributions_portable(fragments: &[Fragment]) -> [Vec3A; 9] {
     out
 }
 
-/// [`tent_contributions`] with AVX2: a fragment's nine weights are converted to floats
-/// all at once, and two slots share each 256-bit sum. Every lane takes the operations the
-/// portable path gives its slot (`slot + (w ≠ 0 ? c·w : +0)`, as `and` with the compare
-/// mask), in the same order, so the sums have the same bits.
+/// [`tent_contributions`] with AVX2: a fragment's nine weights are summed as floats from
+/// per-subscanline float sums ([`avx2::ROW_WEIGHTS_F32`]), and two slots share each
+/// 256-bit sum. The weights are integers below 2^24, so every float product and sum that
+/// forms them is exact: the same weights as [`tent_sums`]. Every lane of a slot takes the
+/// operations the portable path gives it (`slot + (w ≠ 0 ? c·w : +0)`, as `and` with the
+/// compare mask), in the same order, so the sums have the same bits.
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod avx2 {
-    use super::{packed_weights, Fragment};
-    use glam::Vec3A;
+    use super::{is_partition, row_weight_table, Fragment, TENT_WEIGHTS};
+    use glam::{Vec3A, Vec4};
     use std::arch::x86_64::*;
+
+    /// Per byte (one subscanline), [`super::ROW_WEIGHTS`]'s three sums (towards the left
+    /// neighbour, the pixel, the right neighbour) as floats, and a zero.
+    pub static ROW_WEIGHTS_F32: [Vec4; 256] = {
+        let sums = row_weight_table();
+        let mut t = [Vec4::ZERO; 256];
+        let mut byte = 0;
+        while byte < 256 {
+            t[byte] = Vec4::new(
+                (sums[byte] & 0xffff) as f32,
+                (sums[byte] >> 16 & 0xffff) as f32,
+                (sums[byte] >> 32 & 0xffff) as f32,
+                0.0,
+            );
+            byte += 1;
+        }
+        t
+    };
 
     #[inline]
     pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
         // SAFETY: this module is compiled only for targets with AVX2 (its `cfg`), the one
-        // thing `contributions` requires; it reads and writes nothing but its locals.
+        // thing `contributions` requires; it reads nothing but its argument and statics.
         unsafe { contributions(fragments) }
+    }
+
+    /// The nine tent weights of `mask`: `(upper, lower)`, `upper` holding the weights
+    /// towards the row above in lanes 0, 1, 2 (left, middle, right) and towards the
+    /// pixel's own row in lanes 4, 5, 6, `lower` those towards the row below in lanes 4,
+    /// 5, 6; the other lanes are zero or, in `lower`'s low half, the row above's again.
+    /// As [`super::tent_sums`] does: rows above weigh subscanlines 0..4, those below
+    /// 4..8, so subscanlines `b` and `b + 4` share a register.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn weights(mask: u64) -> (__m256, __m256) {
+        let row = |b: usize| __m128::from(ROW_WEIGHTS_F32[(mask >> (8 * b) & 0xff) as usize]);
+        let tent = |side: usize, b: usize| TENT_WEIGHTS[side][b] as f32;
+        let mut above_below = _mm256_setzero_ps();
+        let mut level = _mm256_setzero_ps();
+        for b in 0..4 {
+            let rows = _mm256_set_m128(row(b + 4), row(b));
+            let outer = _mm256_setr_m128(_mm_set1_ps(tent(0, b)), _mm_set1_ps(tent(2, b + 4)));
+            let inner = _mm256_setr_m128(_mm_set1_ps(tent(1, b)), _mm_set1_ps(tent(1, b + 4)));
+            above_below = _mm256_fmadd_ps(rows, outer, above_below);
+            level = _mm256_fmadd_ps(rows, inner, level);
+        }
+        let level = _mm_add_ps(
+            _mm256_castps256_ps128(level),
+            _mm256_extractf128_ps::<1>(level),
+        );
+        (_mm256_insertf128_ps::<1>(above_below, level), above_below)
     }
 
     #[target_feature(enable = "avx2")]
     unsafe fn contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
-        // `low` holds weights 0..6 in lanes 0, 1, 2, 4, 5, 6 (fields 3 and 7 are the
-        // packed words' empty fourth fields), `high` weights 6..9 in lanes 0, 1, 2.
         let slot_pairs = [
             _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
             _mm256_setr_epi32(2, 2, 2, 2, 4, 4, 4, 4),
             _mm256_setr_epi32(5, 5, 5, 5, 6, 6, 6, 6),
+            _mm256_setr_epi32(4, 4, 4, 4, 5, 5, 5, 5),
+            _mm256_set1_epi32(6),
         ];
+        // When the fragments partition the pixel, the last one's weights are the whole
+        // pixel's less the others' (exact integers).
+        let partition = is_partition(fragments);
+        let (mut rest_upper, mut rest_lower) = weights(u64::MAX);
+        let last = fragments.len().wrapping_sub(1);
         let zero = _mm256_setzero_ps();
         let mut pairs = [zero; 4];
         let mut eighth = _mm_setzero_ps();
-        for (packed, colour) in packed_weights(fragments) {
-            let low = _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm_set_epi64x(
-                packed[1] as i64,
-                packed[0] as i64,
-            )));
-            let high =
-                _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm_cvtsi64_si128(packed[2] as i64)));
-            let c = __m128::from(Vec3A::from(colour));
+        for (n, f) in fragments.iter().enumerate() {
+            let (upper, lower) = if partition && n == last {
+                (rest_upper, rest_lower)
+            } else {
+                weights(f.mask.0)
+            };
+            rest_upper = _mm256_sub_ps(rest_upper, upper);
+            rest_lower = _mm256_sub_ps(rest_lower, lower);
+            let c = __m128::from(Vec3A::from(f.colour));
             let c2 = _mm256_set_m128(c, c);
-            let weights = [
-                _mm256_permutevar8x32_ps(low, slot_pairs[0]),
-                _mm256_permutevar8x32_ps(low, slot_pairs[1]),
-                _mm256_permutevar8x32_ps(low, slot_pairs[2]),
-                _mm256_permutevar8x32_ps(high, slot_pairs[0]),
+            let slots = [
+                _mm256_permutevar8x32_ps(upper, slot_pairs[0]),
+                _mm256_permutevar8x32_ps(upper, slot_pairs[1]),
+                _mm256_permutevar8x32_ps(upper, slot_pairs[2]),
+                _mm256_permutevar8x32_ps(lower, slot_pairs[3]),
             ];
-            for (sum, w) in pairs.iter_mut().zip(weights) {
+            for (sum, w) in pairs.iter_mut().zip(slots) {
                 let keep = _mm256_cmp_ps::<_CMP_NEQ_UQ>(w, zero);
                 *sum = _mm256_add_ps(*sum, _mm256_and_ps(keep, _mm256_mul_ps(c2, w)));
             }
-            let w = _mm_permute_ps::<0b1010_1010>(_mm256_castps256_ps128(high));
+            let w = _mm256_castps256_ps128(_mm256_permutevar8x32_ps(lower, slot_pairs[4]));
             let keep = _mm_cmpneq_ps(w, _mm_setzero_ps());
             eighth = _mm_add_ps(eighth, _mm_and_ps(keep, _mm_mul_ps(c, w)));
         }
