@@ -368,18 +368,30 @@ const TENT_FULL_SUMS: [u64; 3] = [
 /// A fragment adds `c·w` to every slot whose weight `w` is not zero, and `+0` to the others
 /// (the same as adding nothing: a slot starts at `+0` and a sum that starts at `+0` is never
 /// `−0`, and `x + 0 = x` for every other `x`), so all nine slots take the same operations,
-/// four lanes wide. When the fragments partition the pixel (the resolver's always do), the
-/// last one's weights are the whole pixel's less the others': exact integers.
+/// four lanes wide.
 #[inline]
 pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
-    let (union, overlap) = fragments
-        .iter()
-        .fold((0u64, 0u64), |(u, o), f| (u | f.mask.0, o | (u & f.mask.0)));
-    let partition = union == u64::MAX && overlap == 0;
-    let mut out = [Vec3A::ZERO; 9];
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    {
+        avx2::tent_contributions(fragments)
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    {
+        tent_contributions_portable(fragments)
+    }
+}
+
+/// Per fragment, in order, its nine tent weights packed as [`tent_sums`] packs them, and
+/// its colour. When the fragments partition the pixel (the resolver's always do), the
+/// last one's weights are the whole pixel's less the others': exact integers, one
+/// [`tent_sums`] saved.
+#[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
+#[inline]
+fn packed_weights(fragments: &[Fragment]) -> impl Iterator<Item = ([u64; 3], Vec3)> + '_ {
+    let partition = is_partition(fragments);
     let mut rest = TENT_FULL_SUMS;
     let last = fragments.len().wrapping_sub(1);
-    for (n, f) in fragments.iter().enumerate() {
+    fragments.iter().enumerate().map(move |(n, f)| {
         let packed = if partition && n == last {
             rest
         } else {
@@ -389,13 +401,157 @@ pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
         for (r, p) in rest.iter_mut().zip(&packed) {
             *r = r.wrapping_sub(*p);
         }
-        let colour = Vec3A::from(f.colour);
+        (packed, f.colour)
+    })
+}
+
+/// Whether the fragments' masks partition the pixel's 64 subpixels.
+#[inline]
+fn is_partition(fragments: &[Fragment]) -> bool {
+    let (union, overlap) = fragments
+        .iter()
+        .fold((0u64, 0u64), |(u, o), f| (u | f.mask.0, o | (u & f.mask.0)));
+    union == u64::MAX && overlap == 0
+}
+
+/// [`tent_contributions`] one slot at a time, for targets without AVX2 (and as the
+/// reference the AVX2 path is tested against).
+#[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
+fn tent_contributions_portable(fragments: &[Fragment]) -> [Vec3A; 9] {
+    let mut out = [Vec3A::ZERO; 9];
+    for (packed, colour) in packed_weights(fragments) {
+        let colour = Vec3A::from(colour);
         for (k, slot) in out.iter_mut().enumerate() {
             let w = Vec3A::splat((packed[k / 3] >> (16 * (k % 3))) as u16 as f32);
             *slot += Vec3A::select(w.cmpne(Vec3A::ZERO), colour * w, Vec3A::ZERO);
         }
     }
     out
+}
+
+/// [`tent_contributions`] with AVX2: a fragment's nine weights are summed as floats from
+/// per-subscanline float sums ([`avx2::ROW_WEIGHTS_F32`]), and two slots share each
+/// 256-bit sum. The weights are integers below 2^24, so every float product and sum that
+/// forms them is exact: the same weights as [`tent_sums`]. Every lane of a slot takes the
+/// operations the portable path gives it (`slot + (w ≠ 0 ? c·w : +0)`, as `and` with the
+/// compare mask), in the same order, so the sums have the same bits.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+mod avx2 {
+    use super::{is_partition, row_weight_table, Fragment, TENT_WEIGHTS};
+    use glam::{Vec3A, Vec4};
+    use std::arch::x86_64::*;
+
+    /// Per byte (one subscanline), [`super::ROW_WEIGHTS`]'s three sums (towards the left
+    /// neighbour, the pixel, the right neighbour) as floats, and a zero.
+    pub static ROW_WEIGHTS_F32: [Vec4; 256] = {
+        let sums = row_weight_table();
+        let mut t = [Vec4::ZERO; 256];
+        let mut byte = 0;
+        while byte < 256 {
+            t[byte] = Vec4::new(
+                (sums[byte] & 0xffff) as f32,
+                (sums[byte] >> 16 & 0xffff) as f32,
+                (sums[byte] >> 32 & 0xffff) as f32,
+                0.0,
+            );
+            byte += 1;
+        }
+        t
+    };
+
+    #[inline]
+    pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
+        // SAFETY: this module is compiled only for targets with AVX2 (its `cfg`), the one
+        // thing `contributions` requires; it reads nothing but its argument and statics.
+        unsafe { contributions(fragments) }
+    }
+
+    /// The nine tent weights of `mask`: `(upper, lower)`, `upper` holding the weights
+    /// towards the row above in lanes 0, 1, 2 (left, middle, right) and towards the
+    /// pixel's own row in lanes 4, 5, 6, `lower` those towards the row below in lanes 4,
+    /// 5, 6; the other lanes are zero or, in `lower`'s low half, the row above's again.
+    /// As [`super::tent_sums`] does: rows above weigh subscanlines 0..4, those below
+    /// 4..8, so subscanlines `b` and `b + 4` share a register.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn weights(mask: u64) -> (__m256, __m256) {
+        let row = |b: usize| __m128::from(ROW_WEIGHTS_F32[(mask >> (8 * b) & 0xff) as usize]);
+        let tent = |side: usize, b: usize| TENT_WEIGHTS[side][b] as f32;
+        let mut above_below = _mm256_setzero_ps();
+        let mut level = _mm256_setzero_ps();
+        for b in 0..4 {
+            let rows = _mm256_set_m128(row(b + 4), row(b));
+            let outer = _mm256_setr_m128(_mm_set1_ps(tent(0, b)), _mm_set1_ps(tent(2, b + 4)));
+            let inner = _mm256_setr_m128(_mm_set1_ps(tent(1, b)), _mm_set1_ps(tent(1, b + 4)));
+            above_below = _mm256_fmadd_ps(rows, outer, above_below);
+            level = _mm256_fmadd_ps(rows, inner, level);
+        }
+        let level = _mm_add_ps(
+            _mm256_castps256_ps128(level),
+            _mm256_extractf128_ps::<1>(level),
+        );
+        (_mm256_insertf128_ps::<1>(above_below, level), above_below)
+    }
+
+    #[target_feature(enable = "avx2")]
+    unsafe fn contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
+        let slot_pairs = [
+            _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
+            _mm256_setr_epi32(2, 2, 2, 2, 4, 4, 4, 4),
+            _mm256_setr_epi32(5, 5, 5, 5, 6, 6, 6, 6),
+            _mm256_setr_epi32(4, 4, 4, 4, 5, 5, 5, 5),
+            _mm256_set1_epi32(6),
+        ];
+        // When the fragments partition the pixel, the last one's weights are the whole
+        // pixel's less the others' (exact integers).
+        let partition = is_partition(fragments);
+        let (mut rest_upper, mut rest_lower) = weights(u64::MAX);
+        let last = fragments.len().wrapping_sub(1);
+        let zero = _mm256_setzero_ps();
+        let mut pairs = [zero; 4];
+        let mut eighth = _mm_setzero_ps();
+        for (n, f) in fragments.iter().enumerate() {
+            let (upper, lower) = if partition && n == last {
+                (rest_upper, rest_lower)
+            } else {
+                weights(f.mask.0)
+            };
+            rest_upper = _mm256_sub_ps(rest_upper, upper);
+            rest_lower = _mm256_sub_ps(rest_lower, lower);
+            let c = __m128::from(Vec3A::from(f.colour));
+            let c2 = _mm256_set_m128(c, c);
+            let slots = [
+                _mm256_permutevar8x32_ps(upper, slot_pairs[0]),
+                _mm256_permutevar8x32_ps(upper, slot_pairs[1]),
+                _mm256_permutevar8x32_ps(upper, slot_pairs[2]),
+                _mm256_permutevar8x32_ps(lower, slot_pairs[3]),
+            ];
+            for (sum, w) in pairs.iter_mut().zip(slots) {
+                let keep = _mm256_cmp_ps::<_CMP_NEQ_UQ>(w, zero);
+                *sum = _mm256_add_ps(*sum, _mm256_and_ps(keep, _mm256_mul_ps(c2, w)));
+            }
+            let w = _mm256_castps256_ps128(_mm256_permutevar8x32_ps(lower, slot_pairs[4]));
+            let keep = _mm_cmpneq_ps(w, _mm_setzero_ps());
+            eighth = _mm_add_ps(eighth, _mm_and_ps(keep, _mm_mul_ps(c, w)));
+        }
+        let [p0, p1, p2, p3] = pairs.map(|p| {
+            [
+                Vec3A::from(_mm256_castps256_ps128(p)),
+                Vec3A::from(_mm256_extractf128_ps::<1>(p)),
+            ]
+        });
+        [
+            p0[0],
+            p0[1],
+            p1[0],
+            p1[1],
+            p2[0],
+            p2[1],
+            p3[0],
+            p3[1],
+            Vec3A::from(eighth),
+        ]
+    }
 }
 
 /// The nine weights of a whole pixel (sides 96·16, corners 16·16, centre 96·96).
@@ -538,30 +694,98 @@ impl TentGrid {
                     b += run;
                     continue;
                 }
-                let slot = &mut out[b];
                 let centre = row + x + b;
-                let mut sum = Vec3A::ZERO;
-                for (dy, first) in [centre - width - 1, centre - 1, centre + width - 1]
-                    .into_iter()
-                    .enumerate()
-                {
-                    // `contribution` for three pixels of a row, checking bounds once.
-                    let colours: &[Vec3A; 3] = self.colours[first..first + 3]
-                        .try_into()
-                        .expect("three pixels");
-                    let index: &[u32; 3] = self.index[first..first + 3]
-                        .try_into()
-                        .expect("three pixels");
-                    for dx in 0..3 {
-                        let k = 8 - 3 * dy - dx;
-                        sum += (Vec3A::ZERO + colours[dx] * TENT_FULL_WEIGHTS[k] as f32)
-                            + self.mixed[index[dx] as usize][k];
-                    }
+                if b + 1 < n {
+                    // Two at once; a flat one among them gets the flat value all the same.
+                    [out[b], out[b + 1]] = self.gather_two(centre);
+                    b += 2;
+                } else {
+                    out[b] = self.gather_inner(centre);
+                    b += 1;
                 }
-                *slot = Vec3::from(sum / FULL_PIXEL_WEIGHT as f32);
-                b += 1;
             }
         }
+    }
+
+    /// The filtered colour of the pixel in `centre`, whose eight neighbours are all in the
+    /// rectangle: [`gather_across`]'s sum, the neighbours in the same order.
+    #[inline]
+    fn gather_inner(&self, centre: usize) -> Vec3 {
+        let width = self.width;
+        let mut sum = Vec3A::ZERO;
+        for (dy, first) in [centre - width - 1, centre - 1, centre + width - 1]
+            .into_iter()
+            .enumerate()
+        {
+            // `contribution` for three pixels of a row, checking bounds once.
+            let colours: &[Vec3A; 3] = self.colours[first..first + 3]
+                .try_into()
+                .expect("three pixels");
+            let index: &[u32; 3] = self.index[first..first + 3]
+                .try_into()
+                .expect("three pixels");
+            for dx in 0..3 {
+                let k = 8 - 3 * dy - dx;
+                sum += (Vec3A::ZERO + colours[dx] * TENT_FULL_WEIGHTS[k] as f32)
+                    + self.mixed[index[dx] as usize][k];
+            }
+        }
+        Vec3::from(sum / FULL_PIXEL_WEIGHT as f32)
+    }
+
+    /// [`TentGrid::gather_inner`] of the pixels in `centre` and `centre + 1`.
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    #[inline]
+    fn gather_two(&self, centre: usize) -> [Vec3; 2] {
+        [self.gather_inner(centre), self.gather_inner(centre + 1)]
+    }
+
+    /// [`TentGrid::gather_inner`] of the pixels in `centre` and `centre + 1`, one in each
+    /// half of 256-bit registers: neighbouring pixels' neighbours are neighbours, so a
+    /// row's colours load as pairs. Each half takes the one-pixel path's operations in
+    /// its order, so the same bits.
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[inline]
+    fn gather_two(&self, centre: usize) -> [Vec3; 2] {
+        // SAFETY: compiled only for targets with AVX2 (the `cfg`), all that
+        // `gather_two_avx2` requires; it reads only through checked indexing.
+        unsafe { self.gather_two_avx2(centre) }
+    }
+
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[target_feature(enable = "avx2")]
+    unsafe fn gather_two_avx2(&self, centre: usize) -> [Vec3; 2] {
+        use std::arch::x86_64::*;
+        let pair = |lo: Vec3A, hi: Vec3A| _mm256_set_m128(hi.into(), lo.into());
+        let width = self.width;
+        let zero = _mm256_setzero_ps();
+        let mut sum = zero;
+        for (dy, first) in [centre - width - 1, centre - 1, centre + width - 1]
+            .into_iter()
+            .enumerate()
+        {
+            let colours: &[Vec3A; 4] = self.colours[first..first + 4]
+                .try_into()
+                .expect("four pixels");
+            let index: &[u32; 4] = self.index[first..first + 4]
+                .try_into()
+                .expect("four pixels");
+            for dx in 0..3 {
+                let k = 8 - 3 * dy - dx;
+                let w = _mm256_set1_ps(TENT_FULL_WEIGHTS[k] as f32);
+                let mixed = pair(
+                    self.mixed[index[dx] as usize][k],
+                    self.mixed[index[dx + 1] as usize][k],
+                );
+                let own = _mm256_mul_ps(pair(colours[dx], colours[dx + 1]), w);
+                sum = _mm256_add_ps(sum, _mm256_add_ps(_mm256_add_ps(zero, own), mixed));
+            }
+        }
+        let v = _mm256_div_ps(sum, _mm256_set1_ps(FULL_PIXEL_WEIGHT as f32));
+        [
+            Vec3::from(Vec3A::from(_mm256_castps256_ps128(v))),
+            Vec3::from(Vec3A::from(_mm256_extractf128_ps::<1>(v))),
+        ]
     }
 
     /// Whether the pixel in `cell` shows exactly the flat colour everywhere.
@@ -710,12 +934,77 @@ mod tests {
         #[test]
         fn tent_contributions_are_the_definition_bit_for_bit(fragments in fragments()) {
             let fast = tent_contributions(&fragments);
+            let portable = tent_contributions_portable(&fragments);
             let reference = contributions_by_definition(&fragments);
-            for (a, b) in fast.iter().zip(&reference) {
-                prop_assert_eq!(
-                    Vec3::from(*a).to_array().map(f32::to_bits),
-                    b.to_array().map(f32::to_bits)
-                );
+            for ((a, p), b) in fast.iter().zip(&portable).zip(&reference) {
+                let bits = b.to_array().map(f32::to_bits);
+                prop_assert_eq!(Vec3::from(*a).to_array().map(f32::to_bits), bits);
+                prop_assert_eq!(Vec3::from(*p).to_array().map(f32::to_bits), bits);
+            }
+        }
+    }
+
+    /// Every pixel of a row gathered by the row path (runs of flat pixels, pixels two at a
+    /// time, the border) has the bits of the pixel-by-pixel definition.
+    #[test]
+    fn gather_row_is_gather_bit_for_bit() {
+        let mut seed = 11u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let flat = Vec3::new(0.25, 0.5, 0.75);
+        let rect = PixelRect {
+            x0: 3,
+            y0: -2,
+            x1: 3 + 70,
+            y1: -2 + 9,
+        };
+        let mut grid = TentGrid::default();
+        for round in 0..20 {
+            grid.reset(rect, flat);
+            for _ in 0..rect.area() {
+                // Flat, uniform or split in two; in some rounds mostly flat, as frames are.
+                let r = next();
+                let colour = Vec3::new((r % 97) as f32 / 7.0, -((r % 13) as f32), 1e30);
+                let flat_share = if round % 4 < 2 { 7 } else { 4 };
+                match r % 8 {
+                    k if k < flat_share && round % 2 == 0 => grid.push_flat(),
+                    k if k < flat_share => grid.push(&[Fragment {
+                        mask: SubpixelMask::FULL,
+                        colour: flat,
+                    }]),
+                    4 | 7 => grid.push(&[Fragment {
+                        mask: SubpixelMask::FULL,
+                        colour,
+                    }]),
+                    _ => {
+                        let mask = next();
+                        grid.push(&[
+                            Fragment {
+                                mask: SubpixelMask(mask),
+                                colour,
+                            },
+                            Fragment {
+                                mask: SubpixelMask(!mask),
+                                colour: flat,
+                            },
+                        ]);
+                    }
+                }
+            }
+            for j in rect.y0..rect.y1 {
+                let mut row = vec![Vec3::ZERO; (rect.x1 - rect.x0) as usize];
+                grid.gather_row(j, rect.x0, rect.x1, &mut row);
+                for (i, got) in (rect.x0..rect.x1).zip(&row) {
+                    assert_eq!(
+                        got.to_array().map(f32::to_bits),
+                        grid.gather(i, j).to_array().map(f32::to_bits),
+                        "({i}, {j})"
+                    );
+                }
             }
         }
     }
