@@ -640,6 +640,18 @@ impl TentGrid {
         self.index.push(0);
     }
 
+    /// [`TentGrid::push_flat`] for the next `n` pixels, a word of flat bits at a time.
+    pub fn push_flat_run(&mut self, n: usize) {
+        let (mut p, end) = (self.colours.len(), self.colours.len() + n);
+        while p < end {
+            let bits = (end - p).min(64 - p % 64);
+            self.flat_bits[p / 64] |= (u64::MAX >> (64 - bits)) << (p % 64);
+            p += bits;
+        }
+        self.colours.resize(end, self.flat_colour);
+        self.index.resize(end, 0);
+    }
+
     #[inline(never)]
     fn push_mixed(&mut self, fragments: &[Fragment]) {
         self.colours.push(Vec3A::ZERO);
@@ -940,6 +952,45 @@ mod tests {
                 let bits = b.to_array().map(f32::to_bits);
                 prop_assert_eq!(Vec3::from(*a).to_array().map(f32::to_bits), bits);
                 prop_assert_eq!(Vec3::from(*p).to_array().map(f32::to_bits), bits);
+            }
+        }
+    }
+
+    /// A run of flat pixels pushed at once leaves the grid as pushing them one by one does,
+    /// for runs that start and end anywhere in a word of flat bits.
+    #[test]
+    fn a_flat_run_is_flat_pixels_one_by_one() {
+        let rect = PixelRect {
+            x0: 3,
+            y0: -2,
+            x1: 3 + 37,
+            y1: -2 + 9,
+        };
+        let mixed = [Fragment {
+            mask: SubpixelMask(0x00ff_00ff_00ff_00ff),
+            colour: Vec3::new(0.3, 0.6, 0.9),
+        }];
+        for lead in [0, 1, 5, 63, 64, 65, 100] {
+            for run in [0, 1, 2, 62, 63, 64, 65, 128, 200] {
+                let (mut one, mut all) = (TentGrid::default(), TentGrid::default());
+                for grid in [&mut one, &mut all] {
+                    grid.reset(rect, Vec3::new(0.1, 0.2, 0.3));
+                    for p in 0..lead {
+                        if p % 3 == 0 {
+                            grid.push(&mixed);
+                        } else {
+                            grid.push_flat();
+                        }
+                    }
+                }
+                (0..run).for_each(|_| one.push_flat());
+                all.push_flat_run(run);
+                for grid in [&mut one, &mut all] {
+                    grid.push(&mixed);
+                }
+                assert_eq!(one.colours, all.colours, "{lead} {run}");
+                assert_eq!(one.index, all.index, "{lead} {run}");
+                assert_eq!(one.flat_bits, all.flat_bits, "{lead} {run}");
             }
         }
     }

@@ -764,12 +764,15 @@ fn filter_tile(
     if tent {
         s.tent.reset(ext, Vec3::ZERO + setup.background * 1.0);
     }
-    for (p, bounds) in s.visible_start.windows(2).enumerate() {
-        let range = bounds[0]..bounds[1];
-        if tent && range.is_empty() {
-            // Nothing visible: the background, composited as `uniform_pixel` does, which is
-            // the colour the grid was reset with.
-            s.tent.push_flat();
+    let n = s.visible_start.len() - 1;
+    let mut p = 0;
+    while p < n {
+        let range = s.visible_start[p]..s.visible_start[p + 1];
+        if range.is_empty() {
+            // A run of pixels with nothing visible (`visible_start` does not decrease).
+            let run = s.visible_start[p..].partition_point(|&v| v == range.start) - 1;
+            empty_run(setup, &mut s.tent, tile, ext, p, run, out);
+            p += run;
             continue;
         }
         let single;
@@ -791,6 +794,7 @@ fn filter_tile(
             let (i, j) = (ext.x0 + (p % ew) as i32, ext.y0 + (p / ew) as i32);
             out[(j - tile.y0) as usize][(i - tile.x0) as usize] = box_filter(fragments);
         }
+        p += 1;
     }
     let mut grid = None;
     if tent && plan.apron {
@@ -810,6 +814,31 @@ fn filter_tile(
     }
     stats.time_ms.filter += ms(t);
     TileOut { stats, grid }
+}
+
+/// The filter for the `run` pixels from `p` on (row-major over `ext`) that show nothing:
+/// the background, composited as [`uniform_pixel`] does (the colour the tent grid was reset
+/// with). The box filter's value is the same for each of them, so it is computed once.
+fn empty_run(
+    setup: &FrameSetup,
+    tent: &mut TentGrid,
+    tile: PixelRect,
+    ext: PixelRect,
+    p: usize,
+    run: usize,
+    out: &mut [&mut [Vec3]],
+) {
+    if needs_neighbours(setup.filter) {
+        tent.push_flat_run(run);
+        return;
+    }
+    let background = uniform_pixel(setup, &[], &[]).expect("the background is uniform");
+    let colour = box_filter(&[background]);
+    let ew = (ext.x1 - ext.x0) as usize;
+    for q in p..p + run {
+        let (i, j) = (ext.x0 + (q % ew) as i32, ext.y0 + (q / ew) as i32);
+        out[(j - tile.y0) as usize][(i - tile.x0) as usize] = colour;
+    }
 }
 
 /// The one fragment of a pixel that shows a single colour everywhere — nothing (the
