@@ -67,8 +67,7 @@ enum Crossing {
     Edges(u32),
 }
 
-/// [`Crossing`] one edge at a time (what the AVX2 path computes four edges at once).
-#[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
+/// [`Crossing`], one edge at a time.
 #[inline]
 fn classify(reach: &[i64; MAX_EDGES], d: &[i64; MAX_EDGES]) -> Crossing {
     let mut crossing = 0u32;
@@ -125,11 +124,10 @@ mod simd {
         reach: &[i64; MAX_EDGES],
         d: &[i64; MAX_EDGES],
     ) -> SubpixelMask {
-        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-        // SAFETY: compiled only for targets with AVX2 (the `cfg`), all that the two
-        // functions require; they read nothing but their arguments.
-        let crossing = unsafe { classify_avx2(reach, d) };
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+        // Scalar, not four edges in one register: the caller has usually just written `d`
+        // a word at a time, and a 256-bit load of it waits for those stores to retire
+        // (store forwarding fails): 11–12 % of a frame's cycles in this function against
+        // 6 % this way (perf, fine teapot, one thread), for 2 % more instructions.
         let crossing = super::classify(reach, d);
         match crossing {
             Crossing::Empty => SubpixelMask::EMPTY,
@@ -174,32 +172,6 @@ mod simd {
             bits |= row_bits << (row * 8);
         }
         bits
-    }
-
-    /// [`super::classify`], the four edges side by side: `d − reach < 0` (crosses),
-    /// `d + reach < 0` (covers nothing) and `reach ≥ 2^29` are sign bits and a compare
-    /// of 64-bit lanes. Reaches are below 2^51 and distances below 2^52, so nothing
-    /// overflows.
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    unsafe fn classify_avx2(reach: &[i64; MAX_EDGES], d: &[i64; MAX_EDGES]) -> Crossing {
-        let reach_v = _mm256_loadu_si256(reach.as_ptr().cast());
-        let d_v = _mm256_loadu_si256(d.as_ptr().cast());
-        let sign_bits = |v: __m256i| _mm256_movemask_pd(_mm256_castsi256_pd(v)) as u32;
-        if sign_bits(_mm256_add_epi64(d_v, reach_v)) != 0 {
-            return Crossing::Empty;
-        }
-        let crossing = sign_bits(_mm256_sub_epi64(d_v, reach_v));
-        let long = sign_bits(_mm256_cmpgt_epi64(
-            reach_v,
-            _mm256_set1_epi64x((1 << 29) - 1),
-        ));
-        if crossing & long != 0 {
-            Crossing::Wide
-        } else {
-            Crossing::Edges(crossing)
-        }
     }
 
     /// The mask of the edges in `bits` (crossing, narrow), all 64 subpixels in eight
