@@ -6,9 +6,11 @@
 //!
 //! Objects are binned to 32×32-pixel tiles by their bounding boxes; each tile builds its
 //! pixels' lists object by object (stepping the edge distances incrementally along each
-//! scanline; a list holds what the rule reads, [`crate::opp::comparator::Candidate`]s), then
-//! runs the filter stage's visibility pass (which emits the whole entry of each entry it
-//! walks), the shading stage on the entries that are still visible, and the filter. The
+//! scanline, the four of a pixel side by side in vector lanes, [`crate::opp::lanes`]; a
+//! list holds what the rule reads, [`crate::opp::comparator::Candidate`]s), then runs the
+//! filter stage's visibility pass (which emits the whole entry of each entry it walks), the
+//! shading stage on the entries that are still visible, and the filter, writing its pixels
+//! straight into the frame buffer. A tile no object meets goes straight to the filter. The
 //! threads take the busiest tiles first, one tile per task. The tent filter reaches one
 //! pixel into the neighbours: each tile keeps its tent grid and gathers the pixels whose
 //! neighbours are all its own; once the frame's tiles are done, the pixels along the tiles'
