@@ -520,6 +520,31 @@ fn tile_lists(
 /// teapot for 4, 8, 12, 16 and 24: 51.2, 48.2, 47.2, 47.1 and 47.1 M.
 const NARROW_ROW: i32 = 16;
 
+/// How many objects ahead of the one it scans a tile asks for an object's registers (2, 4
+/// and 8 were alike within the noise on the bunny).
+const PREFETCH_AHEAD: usize = 4;
+
+/// Asks the CPU to bring an object's registers into the cache: a tile's objects are in id
+/// order but, at 300 bytes each (21 MB for the bunny's), rarely still cached. Without it,
+/// the first loads of each object's registers were 45 % of the scan's cycles on the bunny
+/// (perf); with it the object processor pipeline takes 28 % less time there on one thread,
+/// and frames on two threads are 2–11 % faster on both peer scenes (three alternating runs).
+#[inline(always)]
+fn prefetch_object(object: &ObjectSetup) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let base = (object as *const ObjectSetup).cast::<i8>();
+        for line in (0..std::mem::size_of::<ObjectSetup>()).step_by(64) {
+            // SAFETY: a prefetch is only a hint: it never faults and reads nothing the
+            // program sees, and the address is inside a live object.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(base.add(line)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = object;
+}
+
 /// What [`tile_lists`] scans objects over.
 struct Scan<'a> {
     setup: &'a FrameSetup,
@@ -547,7 +572,10 @@ impl Scan<'_> {
         // Pixels of the tile in the objects' bounding boxes, and those covered: the rest
         // are the objects' `None` pixels.
         let (mut boxed, mut full, mut covered) = (0u64, 0u64, 0u64);
-        for &id in bin {
+        for (k, &id) in bin.iter().enumerate() {
+            if let Some(&ahead) = bin.get(k + PREFETCH_AHEAD) {
+                prefetch_object(&setup.objects[ahead as usize]);
+            }
             let object = &setup.objects[id as usize];
             boxed += object.pixels.intersect(&tile).area();
             let r = scanned(object, object.pixels.intersect(&ext));
