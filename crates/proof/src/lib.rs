@@ -21,3 +21,5 @@ pub mod render;
 pub mod scene;
 pub mod shade;
 pub mod stats;
+#[cfg(test)]
+mod test_rng;

@@ -265,13 +265,8 @@ mod simd {
         /// edges and distances that make every classification happen.
         #[test]
         fn simd_and_scalar_paths_agree() {
-            let mut seed = 7u64;
-            let mut next = |range: i64| {
-                seed ^= seed << 13;
-                seed ^= seed >> 7;
-                seed ^= seed << 17;
-                (seed % (2 * range as u64 + 1)) as i64 - range
-            };
+            let mut rng = crate::test_rng::XorShift(7);
+            let mut next = |range: i64| (rng.next_u64() % (2 * range as u64 + 1)) as i64 - range;
             for round in 0..40_000 {
                 let scale = [100, 3000, 1 << 20, 1 << 24][round % 4];
                 let edges: [Edge; MAX_EDGES] = std::array::from_fn(|_| Edge {

@@ -999,13 +999,8 @@ mod tests {
     /// time, the border) has the bits of the pixel-by-pixel definition.
     #[test]
     fn gather_row_is_gather_bit_for_bit() {
-        let mut seed = 11u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            seed
-        };
+        let mut rng = crate::test_rng::XorShift(11);
+        let mut next = move || rng.next_u64();
         let flat = Vec3::new(0.25, 0.5, 0.75);
         let rect = PixelRect {
             x0: 3,

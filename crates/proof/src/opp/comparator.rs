@@ -480,13 +480,8 @@ mod tests {
     /// its limit, on keys with equal depths and awkward ids.
     #[test]
     fn candidates_sort_as_the_comparator_orders() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            seed
-        };
+        let mut rng = crate::test_rng::XorShift(0x2545_f491_4f6c_dd1d);
+        let mut next = || rng.next_u64();
         for n in 0..=RANK_SORT_MAX + 4 {
             for _ in 0..200 {
                 let mut ids: Vec<u32> = Vec::new();

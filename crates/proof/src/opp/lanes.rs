@@ -122,13 +122,8 @@ mod tests {
     /// (where the classes change) and on large ones.
     #[test]
     fn lanes_classify_and_step_as_the_scalar_functions() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            seed
-        };
+        let mut rng = crate::test_rng::XorShift(0x9e37_79b9_7f4a_7c15);
+        let mut next = || rng.next_u64();
         let pick = |r: u64| -> i64 {
             match r % 4 {
                 0 => (r >> 8) as i64 % 7 - 3,

@@ -706,13 +706,8 @@ mod tests {
     /// in every pixel.
     fn check(scene: &Scene, per_pixel: usize) {
         let setup = geometry_processor(scene);
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::test_rng::XorShift(0x2545_f491_4f6c_dd1d);
+        let mut next = move || (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32;
         let screen = setup.screen();
         let (mut visible, mut start) = (Vec::new(), vec![0]);
         for _ in 0..screen.area() {
