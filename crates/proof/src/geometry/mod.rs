@@ -373,17 +373,8 @@ fn put(objects: &mut Vec<ObjectSetup>, index: usize, setup: ObjectSetup) {
     }
 }
 
-/// Where triangles are set up: in place, in the next free slot, so an object is written
-/// once and never moved.
-trait Sink {
-    /// The slot the next object is set up in (whatever it holds is overwritten).
-    fn slot(&mut self) -> &mut ObjectSetup;
-    /// Keeps the object just set up in [`Sink::slot`]; the next goes to a new slot.
-    fn keep(&mut self);
-}
-
-/// Where one chunk of triangles sets up its objects: its own slots (one per triangle) in
-/// order, from the first; if it has more objects than triangles (clipping cut some into
+/// Where one chunk of triangles sets up its objects, in place, so that an object is
+/// written once and never moved: its own slots (one per triangle) in order, from the first; if it has more objects than triangles (clipping cut some into
 /// several pieces, more than it skipped), the rest go to an overflow list, in order.
 struct ChunkSlots<'a> {
     slots: &'a mut [ObjectSetup],
@@ -423,7 +414,8 @@ impl<'a> ChunkSlots<'a> {
     }
 }
 
-impl Sink for ChunkSlots<'_> {
+impl ChunkSlots<'_> {
+    /// The slot the next object is set up in (whatever it holds is overwritten).
     fn slot(&mut self) -> &mut ObjectSetup {
         if self.filled < self.slots.len() {
             return &mut self.slots[self.filled];
@@ -434,6 +426,7 @@ impl Sink for ChunkSlots<'_> {
         &mut self.overflow[self.kept]
     }
 
+    /// Keeps the object just set up in [`ChunkSlots::slot`]; the next goes to a new slot.
     fn keep(&mut self) {
         if self.filled < self.slots.len() {
             self.filled += 1;
@@ -623,7 +616,7 @@ fn emit_triangle(
     attrs: [[f64; 3]; 3],
     scratch: &mut ClipScratch,
     stats: &mut GeometryStats,
-    sink: &mut impl Sink,
+    sink: &mut ChunkSlots,
     finish: &impl Fn(&mut ObjectSetup),
 ) {
     let input = [0, 1, 2].map(|k| to_clip(t, corners[k], attrs[k]));
@@ -654,7 +647,7 @@ fn emit_screen_triangle(
     t: &ModelTransform,
     screen: &[ScreenVertex],
     stats: &mut GeometryStats,
-    sink: &mut impl Sink,
+    sink: &mut ChunkSlots,
     finish: &impl Fn(&mut ObjectSetup),
 ) {
     let mut any = false;
