@@ -53,8 +53,14 @@ pub fn classify(
     match kind {
         ClassifierKind::Grown => grown(setup, d),
         ClassifierKind::Refined => refined(setup, i, j, d),
-        ClassifierKind::Exact => Coverage::of_mask(object_mask(setup, d)),
+        ClassifierKind::Exact => exact(setup, d),
     }
+}
+
+/// Exact: the class of the pixel's subpixel mask.
+#[inline]
+pub fn exact(setup: &ObjectSetup, d: &[i64; MAX_EDGES]) -> Coverage {
+    Coverage::of_mask(object_mask(setup, d))
 }
 
 /// The paper's grown triangle: every line pushed out by half the pixel diagonal, and the

@@ -37,14 +37,13 @@ use std::time::Instant;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::filter::mask::object_mask;
 use crate::filter::{
     box_filter, gather_across, needs_neighbours, visible_entries, Fragment, Resolver, TentGrid,
 };
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor_into, FrameSetup};
 use crate::opp::comparator::{apply_list_rule, depth_reach, Listed, Offer, PixelList};
-use crate::opp::coverage::{classify, refined_box};
+use crate::opp::coverage::{classify, exact, refined_box};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::lanes::Lanes;
 use crate::opp::{
@@ -484,7 +483,7 @@ fn tile_lists(
             lists,
             stats,
             |_, r| r,
-            |o, d, _| Coverage::of_mask(object_mask(o, &d.to_array())),
+            |o, d, _| exact(o, &d.to_array()),
         ),
     }
     let ew = (ext.x1 - ext.x0) as usize;
