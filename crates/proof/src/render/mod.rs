@@ -611,17 +611,31 @@ impl Scan<'_> {
                 }
                 let start = (j - ext.y0) as usize * ew + (lo - ext.x0) as usize;
                 let row = &mut lists[start..start + (hi - lo) as usize];
-                let mut d = Lanes::new(distances_at(object, lo, j));
-                for (list, i) in row.iter_mut().zip(lo..hi) {
-                    let coverage = classify(object, d, margin_lanes);
-                    if coverage != Coverage::None {
-                        let counted = u64::from(i >= tx0 && i < tx1);
-                        covered += counted;
-                        full += counted & u64::from(coverage == Coverage::Full);
-                        offer.coverage = coverage;
-                        offer.gather(setup, self.cap, list, i, j);
-                    }
-                    d = d + step;
+                // First the row's classes, as bits (a row is at most `ext`'s width, which
+                // fits a word), then the offers of its covered pixels: two loops, so that
+                // the classifying one keeps its few values in registers.
+                let RowClasses {
+                    covered: hit,
+                    full: whole,
+                } = classify_row(
+                    Lanes::new(distances_at(object, lo, j)),
+                    step,
+                    row.len(),
+                    |d| classify(object, d, margin_lanes),
+                );
+                let own = bit_span(tx0 - lo, tx1 - lo, row.len());
+                covered += u64::from((hit & own).count_ones());
+                full += u64::from((whole & own).count_ones());
+                let mut rest = hit;
+                while rest != 0 {
+                    let k = rest.trailing_zeros() as usize;
+                    rest &= rest - 1;
+                    offer.coverage = if whole >> k & 1 == 1 {
+                        Coverage::Full
+                    } else {
+                        Coverage::Partial
+                    };
+                    offer.gather(setup, self.cap, &mut row[k], lo + k as i32, j);
                 }
             }
         }
@@ -629,6 +643,47 @@ impl Scan<'_> {
         stats.coverage.partial += covered - full;
         stats.coverage.none += boxed - covered;
     }
+}
+
+/// A row's classes as bits, bit `k` for its `k`th pixel: the pixels that are covered at
+/// all, and those covered whole.
+struct RowClasses {
+    covered: u64,
+    full: u64,
+}
+
+// A scanned row lies within a tile and its apron, so its classes fit a word.
+const _: () = assert!(TILE + 2 <= 64);
+
+/// The classes of `n` pixels (at most 64) of a row, the first at distances `d`, each the next
+/// one `step` to the right.
+#[inline(always)]
+fn classify_row(
+    mut d: Lanes,
+    step: Lanes,
+    n: usize,
+    classify: impl Fn(Lanes) -> Coverage,
+) -> RowClasses {
+    let (mut covered, mut full) = (0u64, 0u64);
+    for k in 0..n {
+        let coverage = classify(d);
+        covered |= u64::from(coverage != Coverage::None) << k;
+        full |= u64::from(coverage == Coverage::Full) << k;
+        d = d + step;
+    }
+    RowClasses { covered, full }
+}
+
+/// The bits `lo..hi` of a row of `n` (at most 64) pixels, each end clamped to the row.
+#[inline]
+fn bit_span(lo: i32, hi: i32, n: usize) -> u64 {
+    let below = |k: i32| -> u64 {
+        match k.clamp(0, n as i32) {
+            64 => u64::MAX,
+            k => (1 << k) - 1,
+        }
+    };
+    below(hi) & !below(lo)
 }
 
 /// The object processor pipeline alone, over the whole frame on all threads of the pool it
@@ -1044,6 +1099,22 @@ mod tests {
     use super::*;
     use crate::geometry::geometry_processor;
     use crate::scene::parse_scene;
+
+    /// `bit_span` is the bits of the pixels `lo..hi` that are in the row, for ends before,
+    /// inside and past the row, on rows up to a word long.
+    #[test]
+    fn bit_spans_are_the_pixels_in_the_row() {
+        for n in [0usize, 1, 5, 34, 63, 64] {
+            for lo in -3..=n as i32 + 3 {
+                for hi in -3..=n as i32 + 3 {
+                    let expected = (0..n as i32)
+                        .filter(|&k| k >= lo && k < hi)
+                        .fold(0u64, |bits, k| bits | 1 << k);
+                    assert_eq!(bit_span(lo, hi, n), expected, "{lo}..{hi} of {n}");
+                }
+            }
+        }
+    }
 
     /// With and without the apron, for tiles 32, 1 and 2 pixels wide and tall, opaque,
     /// transparent and background pixels on the tiles' borders: the same frame as the
