@@ -601,13 +601,7 @@ impl TentGrid {
         self.mixed.push([Vec3A::ZERO; 9]);
         self.flat_colour = Vec3A::from(flat);
         self.flat = flat.to_array().map(f32::to_bits);
-        // What a neighbourhood of nine flat pixels gathers: the same operations as
-        // `gather_row`'s general path on the same inputs.
-        let mut sum = Vec3A::ZERO;
-        for k in (0..9).rev() {
-            sum += Vec3A::ZERO + Vec3A::from(flat) * TENT_FULL_WEIGHTS[k] as f32;
-        }
-        self.flat_value = Vec3::from(sum / FULL_PIXEL_WEIGHT as f32);
+        self.flat_value = tent_flat_value(flat);
         // One word more than the pixels need, so that any 64-bit window starting at a
         // pixel can be read whole.
         self.flat_bits.clear();
@@ -822,6 +816,17 @@ impl TentGrid {
         (Vec3A::ZERO + self.colours[cell] * TENT_FULL_WEIGHTS[k] as f32)
             + self.mixed[self.index[cell] as usize][k]
     }
+}
+
+/// What the tent filter gathers at a pixel whose nine pixels all show the colour `flat`
+/// everywhere: the same operations as [`TentGrid::gather_row`]'s general path on the same
+/// inputs, so the same bits.
+pub fn tent_flat_value(flat: Vec3) -> Vec3 {
+    let mut sum = Vec3A::ZERO;
+    for k in (0..9).rev() {
+        sum += Vec3A::ZERO + Vec3A::from(flat) * TENT_FULL_WEIGHTS[k] as f32;
+    }
+    Vec3::from(sum / FULL_PIXEL_WEIGHT as f32)
 }
 
 /// [`TentGrid::gather`] for a pixel whose neighbours are spread over several grids (the

@@ -10,7 +10,9 @@
 //! list holds what the rule reads, [`crate::opp::comparator::Candidate`]s), then runs the
 //! filter stage's visibility pass (which emits the whole entry of each entry it walks), the
 //! shading stage on the entries that are still visible, and the filter, writing its pixels
-//! straight into the frame buffer. A tile no object meets goes straight to the filter. The
+//! straight into the frame buffer. A tile no object meets goes straight to the filter; under
+//! the tent filter, if it is inside the image, every pixel of it gathers nine background
+//! pixels, so it is filled with their value and its grid is left empty. The
 //! threads take the busiest tiles first, one tile per task. The tent filter reaches one
 //! pixel into the neighbours: each tile keeps its tent grid and gathers the pixels whose
 //! neighbours are all its own; once the frame's tiles are done, the pixels along the tiles'
@@ -38,7 +40,8 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::filter::{
-    box_filter, gather_across, needs_neighbours, visible_entries, Fragment, Resolver, TentGrid,
+    box_filter, gather_across, needs_neighbours, tent_flat_value, visible_entries, Fragment,
+    Resolver, TentGrid,
 };
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor_into, FrameSetup};
@@ -75,6 +78,10 @@ pub struct Renderer {
     /// The last frame's object setups, for the next frame to overwrite
     /// ([`geometry_processor_into`]).
     recycled: std::sync::Mutex<Vec<ObjectSetup>>,
+    /// The last frame's tent grids, one per tile, for the next frame to refill: the tiles
+    /// keep their grids until the frame's borders are gathered, so a thread's scratch
+    /// cannot lend them.
+    grids: std::sync::Mutex<Vec<TentGrid>>,
 }
 
 /// A rendered frame.
@@ -97,6 +104,7 @@ impl Renderer {
             budget: budget::DEFAULT_BUDGET_MIB << 20,
             force_apron: None,
             recycled: std::sync::Mutex::default(),
+            grids: std::sync::Mutex::default(),
         }
     }
 
@@ -171,6 +179,8 @@ impl Renderer {
             geometry: setup.stats.clone(),
             ..FrameStats::default()
         };
+        let mut grids = std::mem::take(&mut *self.grids.lock().unwrap_or_else(|e| e.into_inner()));
+        grids.resize_with(tiles.len(), TentGrid::default);
         let per_pass = tiles.len().div_ceil(plan.passes).max(1);
         for first in (0..tiles.len()).step_by(per_pass) {
             let pass = first..(first + per_pass).min(tiles.len());
@@ -184,35 +194,40 @@ impl Renderer {
                     .into_iter()
                     .map(Some)
                     .collect();
-                let jobs: Vec<(usize, TileRows)> = order
+                let jobs: Vec<(usize, TileRows, TentGrid)> = order
                     .iter()
-                    .map(|&k| (k, rows[k].take().expect("each tile once")))
+                    .map(|&k| {
+                        let rows = rows[k].take().expect("each tile once");
+                        (k, rows, std::mem::take(&mut grids[pass.start + k]))
+                    })
                     .collect();
                 let mut done: Vec<(usize, TileOut)> = jobs
                     .into_par_iter()
                     .with_max_len(1)
-                    .map(|(k, mut out)| {
+                    .map(|(k, mut out, grid)| {
                         let tile = tiles[pass.start + k];
                         let result = SCRATCH.with_borrow_mut(|s| {
-                            render_tile(setup, plan, tile, &bins[k], s, &mut out)
+                            render_tile(setup, plan, tile, &bins[k], s, grid, &mut out)
                         });
                         (k, result)
                     })
                     .collect();
                 done.sort_unstable_by_key(|(k, _)| *k);
-                let mut results: Vec<TileOut> = done.into_iter().map(|(_, out)| out).collect();
+                let results: Vec<TileOut> = done.into_iter().map(|(_, out)| out).collect();
                 if needs_neighbours(setup.filter) && !plan.apron {
                     // One pass holds every tile (the plan keeps grids only then).
                     let t = Instant::now();
-                    gather_borders(setup, &tiles, &mut results, &mut frame);
+                    gather_borders(setup, &tiles, &results, &mut frame);
                     stats.time_ms.filter += ms(t);
                 }
                 results
             });
-            for tile in &results {
+            for (k, tile) in results.into_iter().enumerate() {
                 stats.add_counts(&tile.stats);
+                grids[pass.start + k] = tile.grid;
             }
         }
+        *self.grids.lock().unwrap_or_else(|e| e.into_inner()) = grids;
         stats.budget = BudgetStats {
             budget_mib: budget::mib(self.budget),
             list_cap: plan.list_cap,
@@ -359,37 +374,105 @@ fn tile_rows<'a>(
 /// What [`render_tile`] hands back for a tile (its pixels are in the frame).
 struct TileOut {
     stats: FrameStats,
-    /// Without an apron, the tile's tent grid; its border pixels are not yet gathered.
-    grid: Option<TentGrid>,
+    /// The tile's tent grid (filled as `tent` says).
+    grid: TentGrid,
+    tent: TentLeft,
+}
+
+/// What is left of a tile's tent filter when [`render_tile`] is done.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum TentLeft {
+    /// Nothing: every pixel is filtered (with the apron, or another filter).
+    Nothing,
+    /// The pixels along the tile's borders: its grid holds its pixels, and
+    /// [`gather_borders`] gathers them from it and its neighbours' grids.
+    Borders,
+    /// Nothing, and the grid is not filled: no object meets the tile or the pixels around
+    /// it, so each of its pixels shows the flat colour, and so does its neighbourhood.
+    Flat,
+}
+
+/// Where [`gather_borders`] finds the pixels of one of the tiles around a pixel: pixel
+/// `(x, y)` is cell `origin + x·dx + y·dy` of `grid`. A [`TentLeft::Flat`] tile's pixels
+/// are all the one flat pixel of a grid of one pixel.
+#[derive(Clone, Copy)]
+struct Cells<'a> {
+    grid: &'a TentGrid,
+    origin: isize,
+    dx: isize,
+    dy: isize,
+}
+
+impl<'a> Cells<'a> {
+    /// The cells of `tile`'s own grid (a rectangle of just the tile).
+    fn of_tile(grid: &'a TentGrid, tile: &PixelRect) -> Cells<'a> {
+        let dy = (tile.x1 - tile.x0) as isize;
+        Cells {
+            grid,
+            origin: grid.cell(tile.x0, tile.y0) as isize - tile.x0 as isize - tile.y0 as isize * dy,
+            dx: 1,
+            dy,
+        }
+    }
+
+    /// Every pixel the one pixel of `grid`.
+    fn all_one(grid: &'a TentGrid) -> Cells<'a> {
+        Cells {
+            grid,
+            origin: 0,
+            dx: 0,
+            dy: 0,
+        }
+    }
+
+    #[inline]
+    fn at(&self, x: i32, y: i32) -> (&'a TentGrid, usize) {
+        let cell = self.origin + x as isize * self.dx + y as isize * self.dy;
+        (self.grid, cell as usize)
+    }
 }
 
 /// The tent filter for the pixels along the borders of the tiles (every tile of the frame,
-/// in `results`, each with its grid): each from the grids of the tiles its neighbours are
-/// in, a tile per task on the pool it runs in.
+/// in `results`) that left them ([`TentLeft::Borders`]): each from the grids of the tiles
+/// its neighbours are in, a tile per task on the pool it runs in.
 fn gather_borders(
     setup: &FrameSetup,
     tiles: &[PixelRect],
-    results: &mut [TileOut],
+    results: &[TileOut],
     frame: &mut FrameBuffer,
 ) {
-    let grids: Vec<TentGrid> = results
-        .iter_mut()
-        .map(|r| r.grid.take().expect("a tile's grid"))
-        .collect();
+    // What a flat tile's pixels read as: a grid of one flat pixel.
+    let mut flat = TentGrid::default();
+    flat.reset(
+        PixelRect {
+            x0: 0,
+            y0: 0,
+            x1: 1,
+            y1: 1,
+        },
+        Vec3::ZERO + setup.background * 1.0,
+    );
+    flat.push_flat();
     let (columns, rows) = tile_grid(setup);
     tile_rows(frame, tiles, 0..tiles.len())
         .into_par_iter()
         .zip(tiles)
         .enumerate()
+        .filter(|(t, _)| results[*t].tent == TentLeft::Borders)
         .for_each(|(t, (mut out, tile))| {
             let (tx, ty) = (t as i32 % columns, t as i32 / columns);
-            // The grids of the tiles around this one, `(dy + 1)·3 + (dx + 1)`.
-            let around: [Option<&TentGrid>; 9] = std::array::from_fn(|n| {
+            // The cells of the tiles around this one, `(dy + 1)·3 + (dx + 1)`.
+            let around: [Option<Cells>; 9] = std::array::from_fn(|n| {
                 let (x, y) = (tx + n as i32 % 3 - 1, ty + n as i32 / 3 - 1);
-                (x >= 0 && x < columns && y >= 0 && y < rows)
-                    .then(|| &grids[(y * columns + x) as usize])
+                (x >= 0 && x < columns && y >= 0 && y < rows).then(|| {
+                    let k = (y * columns + x) as usize;
+                    match results[k].tent {
+                        TentLeft::Flat => Cells::all_one(&flat),
+                        _ => Cells::of_tile(&results[k].grid, &tiles[k]),
+                    }
+                })
             });
-            let grid_of = |x: i32, y: i32| {
+            let cells_of = |x: i32, y: i32| {
                 let dx = i32::from(x >= tile.x1) - i32::from(x < tile.x0);
                 let dy = i32::from(y >= tile.y1) - i32::from(y < tile.y0);
                 around[((dy + 1) * 3 + dx + 1) as usize]
@@ -398,46 +481,26 @@ fn gather_borders(
                 out[(j - tile.y0) as usize][(i - tile.x0) as usize] = c;
             };
             // Along a top or bottom edge, each of the three rows around a pixel lies in one
-            // grid: the cell of `(x, y)` is that row's base plus `x`.
+            // tile's cells, and so does each of the three columns along a left or right edge.
             let (x0, x1, y0, y1) = (tile.x0, tile.x1, tile.y0, tile.y1);
             for j in [y0, y1 - 1].into_iter().take(1 + usize::from(y1 - 1 > y0)) {
-                let rows: [Option<(&TentGrid, isize)>; 3] = std::array::from_fn(|d| {
-                    let y = j + d as i32 - 1;
-                    grid_of(x0, y).map(|g| (g, g.cell(x0, y) as isize - x0 as isize))
-                });
+                let rows: [Option<Cells>; 3] =
+                    std::array::from_fn(|d| cells_of(x0, j + d as i32 - 1));
                 for i in x0 + 1..x1 - 1 {
-                    put(
-                        i,
-                        j,
-                        gather_across(i, j, |x, y| {
-                            rows[(y - j + 1) as usize]
-                                .map(|(g, base)| (g, (base + x as isize) as usize))
-                        }),
-                    );
+                    let cell = |x, y: i32| rows[(y - j + 1) as usize].map(|c| c.at(x, y));
+                    put(i, j, gather_across(i, j, cell));
                 }
             }
-            // Along a left or right edge, each of the three columns: base plus `y` rows.
             for i in [x0, x1 - 1].into_iter().take(1 + usize::from(x1 - 1 > x0)) {
-                let columns: [Option<(&TentGrid, isize, isize)>; 3] = std::array::from_fn(|d| {
-                    let x = i + d as i32 - 1;
-                    grid_of(x, y0).map(|g| {
-                        let stride = g.cell(x, y0 + 1) as isize - g.cell(x, y0) as isize;
-                        (g, g.cell(x, y0) as isize - y0 as isize * stride, stride)
-                    })
-                });
+                let columns: [Option<Cells>; 3] =
+                    std::array::from_fn(|d| cells_of(i + d as i32 - 1, y0));
                 for j in y0 + 1..y1 - 1 {
-                    put(
-                        i,
-                        j,
-                        gather_across(i, j, |x, y| {
-                            columns[(x - i + 1) as usize]
-                                .map(|(g, base, stride)| (g, (base + y as isize * stride) as usize))
-                        }),
-                    );
+                    let cell = |x: i32, y| columns[(x - i + 1) as usize].map(|c| c.at(x, y));
+                    put(i, j, gather_across(i, j, cell));
                 }
             }
             // The corners (each of a tile less than two pixels wide or tall, too).
-            let cell = |x: i32, y: i32| grid_of(x, y).map(|g| (g, g.cell(x, y) as usize));
+            let cell = |x: i32, y: i32| cells_of(x, y).map(|c| c.at(x, y));
             for (i, j) in [(x0, y0), (x1 - 1, y0), (x0, y1 - 1), (x1 - 1, y1 - 1)] {
                 put(i, j, gather_across(i, j, cell));
             }
@@ -740,20 +803,37 @@ struct TileScratch {
     visible: Vec<(Entry, SubpixelMask)>,
     visible_start: Vec<usize>,
     colours: Vec<Vec3>,
+    /// The tent grid of the tile being filtered (each tile brings its own, see
+    /// [`Renderer`]'s `grids`).
     tent: TentGrid,
     resolver: Resolver,
 }
 
-/// One tile, start to end: its lists, what is visible, shading and the filter.
+/// One tile, start to end: its lists, what is visible, shading and the filter, with `grid`
+/// for the tent filter's grid.
 fn render_tile(
     setup: &FrameSetup,
     plan: Plan,
     tile: PixelRect,
     bin: &[u32],
     s: &mut TileScratch,
+    grid: TentGrid,
     out: &mut [&mut [Vec3]],
 ) -> TileOut {
     let mut stats = FrameStats::default();
+    if bin.is_empty() && needs_neighbours(setup.filter) && inside_the_image(setup, tile) {
+        // No object meets the tile or the pixels around it (the bins reach one pixel out
+        // for the tent), and the image goes on past each side: every pixel's neighbourhood
+        // is nine pixels of background, whose filtered value is `tent_flat_value`'s.
+        stats.count_lists(0, tile.area());
+        let value = tent_flat_value(Vec3::ZERO + setup.background * 1.0);
+        out.iter_mut().for_each(|row| row.fill(value));
+        return TileOut {
+            stats,
+            grid,
+            tent: TentLeft::Flat,
+        };
+    }
     let a = i32::from(plan.apron);
     let ext = PixelRect {
         x0: tile.x0 - a,
@@ -773,7 +853,18 @@ fn render_tile(
     } else {
         tile_entries(setup, plan, tile, ext, bin, s, &mut stats);
     }
-    filter_tile(setup, plan, tile, ext, s, stats, out)
+    s.tent = grid;
+    let tent = filter_tile(setup, plan, tile, ext, s, &mut stats, out);
+    TileOut {
+        stats,
+        grid: std::mem::take(&mut s.tent),
+        tent,
+    }
+}
+
+/// Whether the image has pixels beyond each side of `tile`.
+fn inside_the_image(setup: &FrameSetup, tile: PixelRect) -> bool {
+    tile.x0 > 0 && tile.y0 > 0 && tile.x1 < setup.width as i32 && tile.y1 < setup.height as i32
 }
 
 /// The object processor pipeline and the visibility pass over one tile with objects:
@@ -825,9 +916,9 @@ fn filter_tile(
     tile: PixelRect,
     ext: PixelRect,
     s: &mut TileScratch,
-    mut stats: FrameStats,
+    stats: &mut FrameStats,
     out: &mut [&mut [Vec3]],
-) -> TileOut {
+) -> TentLeft {
     let ew = (ext.x1 - ext.x0) as usize;
     // Shading stage: the visible entries.
     let t = Instant::now();
@@ -880,11 +971,11 @@ fn filter_tile(
         }
         p += 1;
     }
-    let mut grid = None;
-    if tent && plan.apron {
+    let left = if tent && plan.apron {
         for (j, row) in (tile.y0..tile.y1).zip(out.iter_mut()) {
             s.tent.gather_row(j, tile.x0, tile.x1, row);
         }
+        TentLeft::Nothing
     } else if tent {
         // The pixels whose neighbours are all in the tile; [`gather_borders`] does the rest
         // once the tiles around are done, from this grid and theirs.
@@ -894,10 +985,12 @@ fn filter_tile(
                     .gather_row(j, tile.x0 + 1, tile.x1 - 1, &mut row[1..tw - 1]);
             }
         }
-        grid = Some(std::mem::take(&mut s.tent));
-    }
+        TentLeft::Borders
+    } else {
+        TentLeft::Nothing
+    };
     stats.time_ms.filter += ms(t);
-    TileOut { stats, grid }
+    left
 }
 
 /// The filter for the `run` pixels from `p` on (row-major over `ext`) that show nothing:
@@ -1099,6 +1192,56 @@ mod tests {
     use super::*;
     use crate::geometry::geometry_processor;
     use crate::scene::parse_scene;
+
+    /// Tiles that no object meets, inside the image, take the flat shortcut: with objects
+    /// inside, beside and one pixel off such tiles, the frame is the whole-frame grid's, bit
+    /// for bit, with and without the apron, and again when the renderer's grids are reused
+    /// for another scene and then for the first.
+    #[test]
+    fn tiles_no_object_meets_filter_as_the_whole_frame() {
+        let scene = |second: &str| {
+            let text = format!(
+                r#"
+                [image]
+                width = 128
+                height = 128
+                background = [0.3, 0.1, 0.6]
+                [camera]
+                projection = "pixels"
+                [shading]
+                model = "unlit"
+                [filter]
+                kind = "tent"
+                [[objects]]
+                triangles = [[[40.2, 35.0, 0.5], [60.7, 38.1, 0.5], [45.0, 60.3, 0.5]]]
+                material = {{ kd = [0.9, 0.4, 0.2] }}
+                [[objects]]
+                triangles = [{second}]
+                material = {{ kd = [0.2, 0.7, 0.9], opacity = 0.5 }}
+            "#
+            );
+            let scene = parse_scene(&text, std::path::Path::new("flat.toml")).unwrap();
+            geometry_processor(&scene)
+        };
+        // Ends a pixel before tile (2, 2) begins (its ring), or well inside tile (2, 2).
+        let a = scene("[[70.0, 90.0, 0.3], [95.5, 63.2, 0.3], [90.0, 95.0, 0.3]]");
+        let b = scene("[[66.0, 66.0, 0.3], [80.5, 70.2, 0.3], [70.0, 85.0, 0.3]]");
+        let reference = |setup: &FrameSetup| frame_from_lists(setup, &opp_lists(setup)).0;
+        let (ref_a, ref_b) = (reference(&a), reference(&b));
+        for threads in [1, 2] {
+            for apron in [false, true] {
+                let mut renderer = Renderer::new(threads);
+                renderer.force_apron = Some(apron);
+                for (setup, expected) in [(&a, &ref_a), (&b, &ref_b), (&a, &ref_a)] {
+                    let frame = renderer.render_setup(setup).frame;
+                    assert!(
+                        frame.bits() == expected.bits(),
+                        "{threads} threads, apron {apron}"
+                    );
+                }
+            }
+        }
+    }
 
     /// `bit_span` is the bits of the pixels `lo..hi` that are in the row, for ends before,
     /// inside and past the row, on rows up to a word long.
