@@ -308,8 +308,9 @@ fn bin_entries(spans: &[[i32; 4]]) -> u64 {
 }
 
 /// Object ids per tile, in id order, for every object whose tiles `spans` ([`object_spans`])
-/// include it; for the tiles `pass` (indices in row-major order) only. Each row of tiles is
-/// binned on its own, in parallel on the pool it runs in.
+/// include it; for the tiles `pass` (indices in row-major order) only. One pass over the
+/// objects finds each row of tiles' objects; then each row is binned on its own, in
+/// parallel on the pool it runs in.
 fn bin_objects(
     setup: &FrameSetup,
     spans: &[[i32; 4]],
@@ -320,18 +321,25 @@ fn bin_objects(
     }
     let (columns, _) = tile_grid(setup);
     let (first, last) = (pass.start as i32, pass.end as i32 - 1);
-    let rows: Vec<Vec<Vec<u32>>> = (first / columns..last / columns + 1)
+    let (row0, row1) = (first / columns, last / columns + 1);
+    let mut in_row: Vec<Vec<u32>> = vec![Vec::new(); (row1 - row0) as usize];
+    for (id, &[_, ty0, _, ty1]) in spans.iter().enumerate() {
+        for ty in ty0.max(row0)..ty1.min(row1) {
+            in_row[(ty - row0) as usize].push(id as u32);
+        }
+    }
+    let rows: Vec<Vec<Vec<u32>>> = (row0..row1)
         .into_par_iter()
-        .map(|ty| {
+        .zip(in_row.par_iter())
+        .map(|(ty, ids)| {
             // The pass may start and end part-way along a row of tiles.
             let lo = (first - ty * columns).max(0);
             let hi = (last - ty * columns + 1).min(columns);
             let mut bins = vec![Vec::new(); (hi - lo) as usize];
-            for (id, &[tx0, ty0, tx1, ty1]) in spans.iter().enumerate() {
-                if ty >= ty0 && ty < ty1 {
-                    for tx in tx0.max(lo)..tx1.min(hi) {
-                        bins[(tx - lo) as usize].push(id as u32);
-                    }
+            for &id in ids {
+                let [tx0, _, tx1, _] = spans[id as usize];
+                for tx in tx0.max(lo)..tx1.min(hi) {
+                    bins[(tx - lo) as usize].push(id);
                 }
             }
             bins
