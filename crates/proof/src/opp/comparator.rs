@@ -15,7 +15,7 @@ use std::cmp::Ordering;
 
 use super::coverage::Coverage;
 use super::primitive::{ObjectSetup, MAX_EDGES};
-use super::{distances_at, emit_entry, entry_depth};
+use super::{distances_at, emit_entry_at_depth, entry_depth};
 use crate::geometry::FrameSetup;
 
 /// Numbers the objects (primitives) of one frame; also the index of its LUT entries.
@@ -109,13 +109,14 @@ impl Listed for Candidate {
     fn key(&self) -> u64 {
         self.key
     }
-    /// [`emit_entry`] with the distances at the pixel centre (exact integers, so the same
-    /// as the scan's incremental ones).
+    /// [`super::emit_entry`] with the distances at the pixel centre (exact integers, so the same
+    /// as the scan's incremental ones) and the depth the key holds (its exact bits).
     #[inline]
     fn emit(&self, setup: &FrameSetup, i: i32, j: i32) -> Entry {
         let id = self.object();
         let object = &setup.objects[id.0 as usize];
-        emit_entry(id, object, self.coverage, i, j, &distances_at(object, i, j))
+        let d = distances_at(object, i, j);
+        emit_entry_at_depth(id, object, self.coverage, self.depth(), i, j, &d)
     }
 }
 

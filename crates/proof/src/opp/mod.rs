@@ -76,11 +76,25 @@ pub fn emit_entry(
     j: i32,
     d: &[i64; MAX_EDGES],
 ) -> Entry {
+    emit_entry_at_depth(object, setup, coverage, entry_depth(setup, i, j), i, j, d)
+}
+
+/// [`emit_entry`] for a scheduler that kept the entry's [`entry_depth`], `depth`.
+#[inline(always)]
+pub fn emit_entry_at_depth(
+    object: ObjectId,
+    setup: &ObjectSetup,
+    coverage: Coverage,
+    depth: f32,
+    i: i32,
+    j: i32,
+    d: &[i64; MAX_EDGES],
+) -> Entry {
     let (x, y) = (i as f32 + 0.5, j as f32 + 0.5);
     Entry {
         object,
         coverage,
-        depth: entry_depth(setup, i, j),
+        depth,
         // Fast Phong (§5.1): the OP evaluates the illumination model itself.
         attr: match &setup.fast_phong {
             Some(f) => f.colour_at_pixel(i, j),

@@ -486,6 +486,18 @@ impl<const N: usize> Batch<N> {
                 let x = self.x[k];
                 needed |= ((!adds_nothing(x, m) & (x > negligible)) as u64) << k;
             }
+            if *power == Power::Exact && m != 1.0 {
+                // glibc's `powf` side by side in the run's lanes (`powf_main_path`); the
+                // few lanes off its main path call it.
+                let mut off_path = 0u64;
+                for k in k..run {
+                    let (value, on_path) = power::powf_main_path(self.x[k], m);
+                    let wanted = needed >> k & 1 == 1;
+                    self.x_pow_m[k] = if wanted { value } else { 0.0 };
+                    off_path |= u64::from(wanted & !on_path) << k;
+                }
+                needed = off_path;
+            }
             while needed != 0 {
                 let k = needed.trailing_zeros() as usize;
                 self.x_pow_m[k] = power.pow(self.x[k], m);

@@ -2,6 +2,11 @@
 //! table, which is how the paper proposes to realise it in hardware.
 //!
 //! In: `x ∈ [0, 1]` (a clamped dot product) and the exponent. Out: `x^m`.
+//!
+//! "Exactly" is [`powf`]: glibc's `powf` (the algorithm of Arm's optimized-routines, as
+//! glibc 2.36's FMA variant computes it, which is what `f32::powf` calls on x86-64 Linux),
+//! written out so that a batch of lanes can run it side by side ([`powf_main_path`]), and
+//! so that its bits no longer depend on which `libm` the program meets.
 
 /// How one material's light-source processors raise to the power `m`.
 #[derive(Clone, Debug, PartialEq)]
@@ -28,7 +33,7 @@ impl Power {
             return x;
         }
         match self {
-            Power::Exact => x.powf(m),
+            Power::Exact => powf(x, m),
             Power::Table(t) => {
                 let pos = x.clamp(0.0, 1.0) * (t.len() - 1) as f32;
                 let k = (pos as usize).min(t.len() - 2);
@@ -36,5 +41,199 @@ impl Power {
                 t[k] + (t[k + 1] - t[k]) * f
             }
         }
+    }
+}
+
+/// `x^y`, bit for bit what glibc's `powf` returns: its main path ([`powf_main_path`]) where
+/// that applies, else `f32::powf` (zero, subnormal, negative or non-finite `x`, a zero or
+/// non-finite `y`, and results near or beyond the range of `f32`).
+#[inline]
+pub fn powf(x: f32, y: f32) -> f32 {
+    match powf_main_path(x, y) {
+        (value, true) => value,
+        (_, false) => x.powf(y),
+    }
+}
+
+/// glibc's `powf` on its main path: `x` positive and normal, `y` non-zero and finite, and
+/// `|y·log2 x| < 126`. Returns the value and whether the inputs are on that path (if not,
+/// the value means nothing). Without branches, so that a loop over lanes vectorises.
+///
+/// The same operations in the same order as glibc 2.36's `__powf_fma` (disassembled),
+/// with its tables: `log2 x` from a 16-entry table and a degree-5 polynomial in `f64`,
+/// then `2^(y·log2 x)` from a 32-entry table and a degree-3 polynomial. `mul_add` is a
+/// fused multiply-add, one rounding, wherever glibc's compiler fused one.
+#[inline(always)]
+pub fn powf_main_path(x: f32, y: f32) -> (f32, bool) {
+    let (ix, iy) = (x.to_bits(), y.to_bits());
+    let x_normal = ix.wrapping_sub(0x0080_0000) < 0x7f80_0000 - 0x0080_0000;
+    let y_zero_inf_nan = (2 * iy).wrapping_sub(1) >= 2 * 0x7f80_0000 - 1;
+
+    // log2(x) = k + log2(c) + log2(z/c), with z in [0x1.6p-1, 0x1.6p0) and 1/c from a
+    // table indexed by z's leading mantissa bits.
+    let tmp = ix.wrapping_sub(0x3f33_0000);
+    let (invc, logc) = LOG2_TABLE[((tmp >> 19) & 15) as usize];
+    let top = tmp & 0xff80_0000;
+    let z = f32::from_bits(ix.wrapping_sub(top)) as f64;
+    let k = ((top as i32) >> 23) as f64;
+    let r = z.mul_add(f64::from_bits(invc), -1.0);
+    let y0 = f64::from_bits(logc) + k;
+    let [a0, a1, a2, a3, a4] = LOG2_POLY.map(f64::from_bits);
+    let r2 = r * r;
+    let p_hi = r.mul_add(a0, a1);
+    let p_mid = r.mul_add(a2, a3);
+    let r4 = r2 * r2;
+    let q = r.mul_add(a4, y0);
+    let q = r2.mul_add(p_mid, q);
+    let log2_x = p_hi.mul_add(r4, q);
+
+    let y_log2_x = y as f64 * log2_x;
+    let in_range = (y_log2_x.to_bits() >> 47) & 0xffff <= 0x80be;
+
+    // 2^t = 2^(ki/32) · 2^r with |r| ≤ 1/64.
+    let shift = f64::from_bits(EXP2_SHIFT);
+    let kd = y_log2_x + shift;
+    let ki = kd.to_bits();
+    let r = y_log2_x - (kd - shift);
+    let scale = f64::from_bits(EXP2_TABLE[(ki & 31) as usize].wrapping_add(ki << 47));
+    let [c0, c1, c2] = EXP2_POLY.map(f64::from_bits);
+    let p = r.mul_add(c0, c1);
+    let r2 = r * r;
+    let q = r.mul_add(c2, 1.0);
+    let value = (p.mul_add(r2, q) * scale) as f32;
+    (value, x_normal & !y_zero_inf_nan & in_range)
+}
+
+/// glibc's `__powf_log2_data`: `(1/c, log2 c)` as bits, for the 16 subintervals of `z`.
+const LOG2_TABLE: [(u64, u64); 16] = [
+    (0x3ff661ec79f8f3be, 0xbfdefec65b963019),
+    (0x3ff571ed4aaf883d, 0xbfdb0b6832d4fca4),
+    (0x3ff49539f0f010b0, 0xbfd7418b0a1fb77b),
+    (0x3ff3c995b0b80385, 0xbfd39de91a6dcf7b),
+    (0x3ff30d190c8864a5, 0xbfd01d9bf3f2b631),
+    (0x3ff25e227b0b8ea0, 0xbfc97c1d1b3b7af0),
+    (0x3ff1bb4a4a1a343f, 0xbfc2f9e393af3c9f),
+    (0x3ff12358f08ae5ba, 0xbfb960cbbf788d5c),
+    (0x3ff0953f419900a7, 0xbfaa6f9db6475fce),
+    (0x3ff0000000000000, 0x0000000000000000),
+    (0x3fee608cfd9a47ac, 0x3fb338ca9f24f53d),
+    (0x3feca4b31f026aa0, 0x3fc476a9543891ba),
+    (0x3feb2036576afce6, 0x3fce840b4ac4e4d2),
+    (0x3fe9c2d163a1aa2d, 0x3fd40645f0c6651c),
+    (0x3fe886e6037841ed, 0x3fd88e9c2c1b9ff8),
+    (0x3fe767dcf5534862, 0x3fdce0a44eb17bcc),
+];
+
+/// The coefficients of `log2(1 + r)`'s polynomial, highest first, as bits.
+const LOG2_POLY: [u64; 5] = [
+    0x3fd27616c9496e0b,
+    0xbfd71969a075c67a,
+    0x3fdec70a6ca7badd,
+    0xbfe7154748bef6c8,
+    0x3ff71547652ab82b,
+];
+
+/// glibc's `__exp2f_data.tab`: `2^(i/32)` as bits, less `i/32` in the exponent field.
+const EXP2_TABLE: [u64; 32] = [
+    0x3ff0000000000000,
+    0x3fefd9b0d3158574,
+    0x3fefb5586cf9890f,
+    0x3fef9301d0125b51,
+    0x3fef72b83c7d517b,
+    0x3fef54873168b9aa,
+    0x3fef387a6e756238,
+    0x3fef1e9df51fdee1,
+    0x3fef06fe0a31b715,
+    0x3feef1a7373aa9cb,
+    0x3feedea64c123422,
+    0x3feece086061892d,
+    0x3feebfdad5362a27,
+    0x3feeb42b569d4f82,
+    0x3feeab07dd485429,
+    0x3feea47eb03a5585,
+    0x3feea09e667f3bcd,
+    0x3fee9f75e8ec5f74,
+    0x3feea11473eb0187,
+    0x3feea589994cce13,
+    0x3feeace5422aa0db,
+    0x3feeb737b0cdc5e5,
+    0x3feec49182a3f090,
+    0x3feed503b23e255d,
+    0x3feee89f995ad3ad,
+    0x3feeff76f2fb5e47,
+    0x3fef199bdd85529c,
+    0x3fef3720dcef9069,
+    0x3fef5818dcfba487,
+    0x3fef7c97337b9b5f,
+    0x3fefa4afa2a490da,
+    0x3fefd0765b6e4540,
+];
+
+/// `0x1.8p52 / 32`: adding it rounds to a multiple of 1/32 and leaves that in the low bits.
+const EXP2_SHIFT: u64 = 0x42e8000000000000;
+
+/// The coefficients of `2^r`'s polynomial (after the constant 1), as bits.
+const EXP2_POLY: [u64; 3] = [0x3fac6af84b912394, 0x3fcebfce50fac4f3, 0x3fe62e42ff0c52d6];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Bit for bit `f32::powf` (glibc's, on the x86-64 Linux this is built for) on every
+    /// `step`-th `f32` in `[0, top]` and around the path's edges, for exponents `ms`.
+    fn check_powf_is_libms(step: usize, top: f32, ms: &[f32]) {
+        let edges = [
+            0.0f32,
+            -0.0,
+            1e-45,
+            1.1754942e-38,
+            f32::MIN_POSITIVE,
+            1.0,
+            f32::MAX,
+        ];
+        let odd = [-1.0, -0.5, f32::INFINITY, f32::NAN];
+        for &m in ms {
+            let xs = (0..=top.to_bits()).step_by(step).map(f32::from_bits);
+            for x in xs.chain(edges).chain(odd) {
+                assert_eq!(powf(x, m).to_bits(), x.powf(m).to_bits(), "{x:e}^{m:e}");
+            }
+        }
+    }
+
+    /// One `f32` in 997 of `[0, 2]`, for exponents of scenes and awkward ones (tiny, huge,
+    /// negative, fractional, non-finite).
+    #[cfg(all(target_arch = "x86_64", target_os = "linux", target_env = "gnu"))]
+    #[test]
+    fn powf_is_libms_sampled() {
+        let exponents = [
+            30.0f32,
+            20.0,
+            40.0,
+            2.0,
+            1.0,
+            0.5,
+            7.25,
+            100.0,
+            1e-7,
+            3e4,
+            -3.0,
+            -0.5,
+            0.0,
+            -0.0,
+            f32::INFINITY,
+            f32::NAN,
+            1.0e30,
+        ];
+        check_powf_is_libms(997, 2.0, &exponents);
+    }
+
+    /// Every `f32` of `[0, 1]` (where `N·H` lies) for the scenes' exponents: about 10^9
+    /// per exponent, so run by hand: `cargo test --release -p proof --lib -- --ignored
+    /// powf_is_libms`.
+    #[cfg(all(target_arch = "x86_64", target_os = "linux", target_env = "gnu"))]
+    #[test]
+    #[ignore = "exhaustive, minutes in release; the sampled test runs always"]
+    fn powf_is_libms() {
+        check_powf_is_libms(1, 1.0, &[20.0, 30.0, 40.0]);
     }
 }
