@@ -17,8 +17,9 @@
 //! over the lanes of one scalar function (world position, `V`, `H`, a light-source
 //! processor), which the compiler vectorises (with 8-lane AVX2 where the CPU has it);
 //! IEEE-754 add, multiply, divide and square root are exactly rounded and no step is fused
-//! or reordered, so every lane gives the bits the scalar function gives. Only `x^m` stays
-//! one `powf` call per lane, in a loop of its own, and a batch of [`BATCH`] leaves out the
+//! or reordered, so every lane gives the bits the scalar function gives. `x^m` is glibc's
+//! `powf` written out ([`power::powf`]), run over the lanes in a loop of its own (lanes off
+//! its main path call `f32::powf`), and a batch of [`BATCH`] leaves out the
 //! specular terms too small to change the colour's bits (see `negligible_specular`); the
 //! batch of one raises every term, so the renderer and `frame_from_lists` (the
 //! simulator's frame) compare the two.
