@@ -114,21 +114,23 @@ fn centres_meet_bounds(setup: &ObjectSetup, p: i32, axis: usize) -> bool {
 }
 
 /// The pixels of `r` whose subpixel centres meet the object's bounding box: where
-/// [`refined`] goes on to test the edges (outside it, `refined` says `None`). The test is
-/// monotone along each axis, so it trims `r` from each end.
+/// [`refined`] goes on to test the edges (outside it, `refined` says `None`). Along each
+/// axis the pixels that pass [`centres_meet_bounds`] are one interval, found by division
+/// (a shift) rather than by testing pixel after pixel.
 pub fn refined_box(setup: &ObjectSetup, r: PixelRect) -> PixelRect {
-    let (mut x0, mut x1, mut y0, mut y1) = (r.x0, r.x1, r.y0, r.y1);
-    while x0 < x1 && !centres_meet_bounds(setup, x0, 0) {
-        x0 += 1;
+    if r.is_empty() {
+        return r;
     }
-    while x1 > x0 && !centres_meet_bounds(setup, x1 - 1, 0) {
-        x1 -= 1;
-    }
-    while y0 < y1 && !centres_meet_bounds(setup, y0, 1) {
-        y0 += 1;
-    }
-    while y1 > y0 && !centres_meet_bounds(setup, y1 - 1, 1) {
-        y1 -= 1;
-    }
+    let (lo, hi) = setup.bounds;
+    // Pixel `p` passes when its last centre `p·PIXEL + PIXEL − SUBPIXEL/2` is at least
+    // `lo` and its first `p·PIXEL + SUBPIXEL/2` at most `hi`.
+    let passing = |lo: i64, hi: i64, p0: i32, p1: i32| -> (i32, i32) {
+        let first = -(PIXEL - SUBPIXEL / 2 - lo).div_euclid(PIXEL);
+        let last = (hi - SUBPIXEL / 2).div_euclid(PIXEL);
+        let start = first.clamp(p0 as i64, p1 as i64);
+        (start as i32, (last + 1).clamp(start, p1 as i64) as i32)
+    };
+    let (x0, x1) = passing(lo.x, hi.x, r.x0, r.x1);
+    let (y0, y1) = passing(lo.y, hi.y, r.y0, r.y1);
     PixelRect { x0, y0, x1, y1 }
 }

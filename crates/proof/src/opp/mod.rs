@@ -41,6 +41,13 @@ pub fn right_step(setup: &ObjectSetup) -> [i64; MAX_EDGES] {
     setup.edges.map(|e| e.a * PIXEL)
 }
 
+/// How much each distance changes one pixel down: what a scan adds to go from a row's
+/// first pixel to the next row's.
+#[inline]
+pub fn down_step(setup: &ObjectSetup) -> [i64; MAX_EDGES] {
+    setup.edges.map(|e| e.b * PIXEL)
+}
+
 /// What the object processor holding `setup` emits for pixel `(i, j)`, whose centre
 /// distances are `d`: `None` if the object does not cover the pixel.
 #[inline]
@@ -101,5 +108,50 @@ pub fn emit_entry_at_depth(
             None => setup.attr.map(|p| p.eval(x, y)),
         },
         distances: *d,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::geometry_processor;
+    use crate::scene::parse_scene;
+
+    /// Stepping the distances right and down from a corner of an object's box reaches
+    /// exactly the distances at every pixel of it.
+    #[test]
+    fn steps_right_and_down_are_the_distances() {
+        let text = r#"
+            [image]
+            width = 96
+            height = 80
+            [camera]
+            projection = "pixels"
+            [shading]
+            model = "unlit"
+            [[objects]]
+            triangles = [
+                [[-3.2, 2.5, 0.5], [90.1, 31.7, 0.5], [20.3, 75.9, 0.5]],
+                [[40.5, 10.25, 0.2], [41.0, 60.0, 0.2], [39.75, 33.3, 0.2]],
+                [[5.0, 70.0, 0.7], [88.8, 71.1, 0.7], [60.0, 72.4, 0.7]],
+            ]
+        "#;
+        let scene = parse_scene(text, std::path::Path::new("steps.toml")).unwrap();
+        let setup = geometry_processor(&scene);
+        assert!(!setup.objects.is_empty());
+        for object in &setup.objects {
+            let r = object.pixels;
+            let mut first = distances_at(object, r.x0, r.y0);
+            for j in r.y0..r.y1 {
+                let mut d = first;
+                for i in r.x0..r.x1 {
+                    assert_eq!(d, distances_at(object, i, j), "({i}, {j})");
+                    step_right(object, &mut d);
+                }
+                for (f, step) in first.iter_mut().zip(down_step(object)) {
+                    *f += step;
+                }
+            }
+        }
     }
 }

@@ -50,7 +50,8 @@ use crate::opp::coverage::{classify, exact, refined_box};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::lanes::Lanes;
 use crate::opp::{
-    distances_at, object_processor, right_step, Coverage, Entry, ObjectId, PixelRect, SubpixelMask,
+    distances_at, down_step, object_processor, right_step, Coverage, Entry, ObjectId, PixelRect,
+    SubpixelMask,
 };
 use crate::opp::{ObjectSetup, MAX_EDGES};
 use crate::scene::{ClassifierKind, Scene};
@@ -655,6 +656,9 @@ impl Scan<'_> {
             let margin = classifier_margin(setup.classifier, object);
             let margin_lanes = Lanes::new(margin);
             let step = Lanes::new(right_step(object));
+            let down = Lanes::new(down_step(object));
+            // The distances at each row's first pixel, stepped down from the box's corner.
+            let mut row_start = Lanes::new(distances_at(object, r.x0, r.y0));
             let mut offer = Offer {
                 id,
                 object,
@@ -664,6 +668,8 @@ impl Scan<'_> {
                 reach: setup.intersection_aa.then(|| depth_reach(object)),
             };
             for j in r.y0..r.y1 {
+                let at_x0 = row_start;
+                row_start = row_start + down;
                 // The tile's own columns of this row (none in the apron rows).
                 let (tx0, tx1) = if j >= tile.y0 && j < tile.y1 {
                     (r.x0.max(tile.x0), r.x1.min(tile.x1))
@@ -689,7 +695,11 @@ impl Scan<'_> {
                     covered: hit,
                     full: whole,
                 } = classify_row(
-                    Lanes::new(distances_at(object, lo, j)),
+                    if lo == r.x0 {
+                        at_x0
+                    } else {
+                        Lanes::new(distances_at(object, lo, j))
+                    },
                     step,
                     row.len(),
                     |d| classify(object, d, margin_lanes),
