@@ -33,7 +33,7 @@ use crate::geometry::lut::ObjectLut;
 use crate::geometry::FrameSetup;
 use crate::opp::comparator::{Candidate, PixelList};
 use crate::opp::{Entry, ObjectSetup, SubpixelMask};
-use crate::scene::Scene;
+use crate::scene::{Scene, ShadingModel};
 use crate::shade::fast_phong::FastPhongSetup;
 
 /// The default budget: 1 GiB.
@@ -102,11 +102,17 @@ const KEPT_GRID_BYTES_PER_TILE: u64 =
 
 /// What the frame's setup occupies (objects, LUT entries, fast Phong coefficients).
 pub fn setup_bytes(setup: &FrameSetup) -> u64 {
-    let fast_phong = setup
-        .objects
-        .iter()
-        .filter(|o| o.fast_phong.is_some())
-        .count();
+    // Only fast Phong gives objects coefficient sets, and counting them reads every
+    // object, a cache miss each (0.3 ms for the bunny's 69 k).
+    let fast_phong = if setup.shading.settings.model == ShadingModel::FastPhong {
+        setup
+            .objects
+            .iter()
+            .filter(|o| o.fast_phong.is_some())
+            .count()
+    } else {
+        0
+    };
     (setup.objects.capacity() * size_of::<ObjectSetup>()
         + setup.luts.objects.capacity() * size_of::<ObjectLut>()
         + fast_phong * size_of::<FastPhongSetup>()) as u64
@@ -119,7 +125,7 @@ pub fn setup_bytes(setup: &FrameSetup) -> u64 {
 pub fn scene_bytes(scene: &Scene) -> u64 {
     let per_object =
         2 * (size_of::<ObjectSetup>() + size_of::<ObjectLut>() + size_of::<u32>()) as u64;
-    let fast_phong = if scene.shading.model == crate::scene::ShadingModel::FastPhong {
+    let fast_phong = if scene.shading.model == ShadingModel::FastPhong {
         size_of::<FastPhongSetup>() as u64
     } else {
         0
@@ -145,7 +151,8 @@ pub fn scene_bytes(scene: &Scene) -> u64 {
 /// filter, without an apron if the kept grids fit too (see the module's doc).
 pub fn plan(budget: u64, setup: &FrameSetup, workers: usize, bin_entries: u64) -> Plan {
     let tent = needs_neighbours(setup.filter);
-    let with_apron = plan_tiles(budget, setup, workers, bin_entries, 0, APRON_TILE_PIXELS);
+    let fixed = setup_bytes(setup);
+    let with_apron = plan_tiles(budget, setup, workers, bin_entries, fixed, APRON_TILE_PIXELS);
     if !tent {
         return with_apron;
     }
@@ -153,7 +160,7 @@ pub fn plan(budget: u64, setup: &FrameSetup, workers: usize, bin_entries: u64) -
     let pixels = setup.width as u64 * setup.height as u64;
     let kept =
         pixels * KEPT_GRID_BYTES_PER_PIXEL + (columns * rows) as u64 * KEPT_GRID_BYTES_PER_TILE;
-    let without = plan_tiles(budget, setup, workers, bin_entries, kept, TILE_PIXELS);
+    let without = plan_tiles(budget, setup, workers, bin_entries, fixed + kept, TILE_PIXELS);
     let fits = |p: &Plan| p.passes == 1 && !p.over_budget;
     if fits(&with_apron) && fits(&without) && without.list_cap == with_apron.list_cap {
         without
@@ -165,7 +172,8 @@ pub fn plan(budget: u64, setup: &FrameSetup, workers: usize, bin_entries: u64) -
     }
 }
 
-/// [`plan`] with `kept` bytes kept for the whole frame and tiles of `tile_pixels` pixels.
+/// [`plan`] with `kept` bytes kept for the whole frame (the setup's among them) and tiles of
+/// `tile_pixels` pixels.
 fn plan_tiles(
     budget: u64,
     setup: &FrameSetup,
@@ -175,7 +183,7 @@ fn plan_tiles(
     tile_pixels: usize,
 ) -> Plan {
     let pixels = setup.width as u64 * setup.height as u64;
-    let fixed = setup_bytes(setup) + pixels * FRAME_BYTES_PER_PIXEL + kept;
+    let fixed = pixels * FRAME_BYTES_PER_PIXEL + kept;
     let left = budget.saturating_sub(fixed);
     // A quarter of what is left for the bins, the rest for the tiles' buffers.
     let bin_budget = (left / 4).max(1);

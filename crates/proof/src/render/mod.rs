@@ -170,9 +170,8 @@ impl Renderer {
             );
             plan.apron = apron;
         }
-        let mut frame = self
-            .pool
-            .install(|| FrameBuffer::new_parallel(setup.width, setup.height, setup.background));
+        // Every pixel is written by its tile (or, for a tile's borders, by `gather_borders`).
+        let mut frame = FrameBuffer::zeroed(setup.width, setup.height);
         let mut stats = FrameStats {
             width: setup.width,
             height: setup.height,
