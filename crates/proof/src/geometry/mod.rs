@@ -376,6 +376,9 @@ fn put(objects: &mut Vec<ObjectSetup>, index: usize, setup: ObjectSetup) {
 /// Where one chunk of triangles sets up its objects, in place, so that an object is
 /// written once and never moved: its own slots (one per triangle) in order, from the first; if it has more objects than triangles (clipping cut some into
 /// several pieces, more than it skipped), the rest go to an overflow list, in order.
+/// How many slots ahead of the one it writes a chunk fetches one into the cache.
+const SLOTS_AHEAD: usize = 4;
+
 struct ChunkSlots<'a> {
     slots: &'a mut [ObjectSetup],
     filled: usize,
@@ -418,6 +421,11 @@ impl ChunkSlots<'_> {
     /// The slot the next object is set up in (whatever it holds is overwritten).
     fn slot(&mut self) -> &mut ObjectSetup {
         if self.filled < self.slots.len() {
+            // The slots are last frame's objects, long out of the cache: fetch a later one
+            // while this one is written.
+            if let Some(ahead) = self.slots.get(self.filled + SLOTS_AHEAD) {
+                ahead.prefetch();
+            }
             return &mut self.slots[self.filled];
         }
         if self.overflow.len() == self.kept {

@@ -188,6 +188,22 @@ impl ObjectSetup {
         }
     }
 
+    /// Asks the CPU to bring the registers into the cache, for a scan that will soon read
+    /// or write them.
+    #[inline(always)]
+    pub fn prefetch(&self) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let base = (self as *const ObjectSetup).cast::<i8>();
+            for line in (0..std::mem::size_of::<ObjectSetup>()).step_by(64) {
+                // SAFETY: a prefetch is only a hint: it never faults and reads nothing the
+                // program sees, and the address is inside a live object.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(base.add(line)) };
+            }
+        }
+    }
+
     /// Whether the depth and attribute planes evaluate to finite values over the object's
     /// pixels ([`Plane::bounded_over`]). For depth in `[0, 1]` and unit normals this always
     /// holds (with vertices within ±`MAX_COORD` and the smallest non-zero doubled area of

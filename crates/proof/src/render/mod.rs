@@ -594,27 +594,6 @@ const NARROW_ROW: i32 = 16;
 /// and 8 were alike within the noise on the bunny).
 const PREFETCH_AHEAD: usize = 4;
 
-/// Asks the CPU to bring an object's registers into the cache: a tile's objects are in id
-/// order but, at 300 bytes each (21 MB for the bunny's), rarely still cached. Without it,
-/// the first loads of each object's registers were 45 % of the scan's cycles on the bunny
-/// (perf); with it the object processor pipeline takes 28 % less time there on one thread,
-/// and frames on two threads are 2–11 % faster on both peer scenes (three alternating runs).
-#[inline(always)]
-fn prefetch_object(object: &ObjectSetup) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        let base = (object as *const ObjectSetup).cast::<i8>();
-        for line in (0..std::mem::size_of::<ObjectSetup>()).step_by(64) {
-            // SAFETY: a prefetch is only a hint: it never faults and reads nothing the
-            // program sees, and the address is inside a live object.
-            unsafe { _mm_prefetch::<_MM_HINT_T0>(base.add(line)) };
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = object;
-}
-
 /// What [`tile_lists`] scans objects over.
 struct Scan<'a> {
     setup: &'a FrameSetup,
@@ -644,7 +623,12 @@ impl Scan<'_> {
         let (mut boxed, mut full, mut covered) = (0u64, 0u64, 0u64);
         for (k, &id) in bin.iter().enumerate() {
             if let Some(&ahead) = bin.get(k + PREFETCH_AHEAD) {
-                prefetch_object(&setup.objects[ahead as usize]);
+                // A tile's objects are in id order but, at 300 bytes each (21 MB for the
+                // bunny's), rarely still cached. Without it, the first loads of each
+                // object's registers were 45 % of the scan's cycles on the bunny (perf);
+                // with it the object processor pipeline takes 28 % less time there on one
+                // thread, and frames on two threads are 2–11 % faster on both peer scenes.
+                setup.objects[ahead as usize].prefetch();
             }
             let object = &setup.objects[id as usize];
             boxed += object.pixels.intersect(&tile).area();
