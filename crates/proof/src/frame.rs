@@ -8,6 +8,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
+use rayon::iter::ParallelExtend;
 
 use crate::scene::Encoding;
 
@@ -28,13 +29,17 @@ impl FrameBuffer {
         }
     }
 
-    /// A frame of zeros, for a writer that writes every pixel: a large zeroed allocation
-    /// comes from the system already zero, so nothing is written twice.
-    pub fn zeroed(width: u32, height: u32) -> FrameBuffer {
+    /// [`FrameBuffer::new`], filled on all threads of the pool it runs in.
+    pub fn new_parallel(width: u32, height: u32, fill: Vec3) -> FrameBuffer {
+        let mut pixels = Vec::new();
+        pixels.par_extend(rayon::iter::repeat_n(
+            fill,
+            width as usize * height as usize,
+        ));
         FrameBuffer {
             width,
             height,
-            pixels: vec![Vec3::ZERO; width as usize * height as usize],
+            pixels,
         }
     }
 

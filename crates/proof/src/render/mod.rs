@@ -170,8 +170,9 @@ impl Renderer {
             );
             plan.apron = apron;
         }
-        // Every pixel is written by its tile (or, for a tile's borders, by `gather_borders`).
-        let mut frame = FrameBuffer::zeroed(setup.width, setup.height);
+        let mut frame = self
+            .pool
+            .install(|| FrameBuffer::new_parallel(setup.width, setup.height, setup.background));
         let mut stats = FrameStats {
             width: setup.width,
             height: setup.height,
