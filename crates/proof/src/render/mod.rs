@@ -309,9 +309,10 @@ fn bin_entries(spans: &[[i32; 4]]) -> u64 {
 }
 
 /// Object ids per tile, in id order, for every object whose tiles `spans` ([`object_spans`])
-/// include it; for the tiles `pass` (indices in row-major order) only. One pass over the
-/// objects finds each row of tiles' objects; then each row is binned on its own, in
-/// parallel on the pool it runs in.
+/// include it; for the tiles `pass` (indices in row-major order) only. The objects are
+/// split into runs, each of which finds its objects of each row of tiles; then each row
+/// takes its runs' objects in order and bins them to its tiles. Both steps run in parallel
+/// on the pool they run in.
 fn bin_objects(
     setup: &FrameSetup,
     spans: &[[i32; 4]],
@@ -323,24 +324,33 @@ fn bin_objects(
     let (columns, _) = tile_grid(setup);
     let (first, last) = (pass.start as i32, pass.end as i32 - 1);
     let (row0, row1) = (first / columns, last / columns + 1);
-    let mut in_row: Vec<Vec<u32>> = vec![Vec::new(); (row1 - row0) as usize];
-    for (id, &[_, ty0, _, ty1]) in spans.iter().enumerate() {
-        for ty in ty0.max(row0)..ty1.min(row1) {
-            in_row[(ty - row0) as usize].push(id as u32);
-        }
-    }
+    let rows_of_runs: Vec<Vec<Vec<u32>>> = spans
+        .par_chunks(BIN_RUN)
+        .enumerate()
+        .map(|(run, spans)| {
+            let mut in_row: Vec<Vec<u32>> = vec![Vec::new(); (row1 - row0) as usize];
+            for (k, &[_, ty0, _, ty1]) in spans.iter().enumerate() {
+                let id = (run * BIN_RUN + k) as u32;
+                for ty in ty0.max(row0)..ty1.min(row1) {
+                    in_row[(ty - row0) as usize].push(id);
+                }
+            }
+            in_row
+        })
+        .collect();
     let rows: Vec<Vec<Vec<u32>>> = (row0..row1)
         .into_par_iter()
-        .zip(in_row.par_iter())
-        .map(|(ty, ids)| {
+        .map(|ty| {
             // The pass may start and end part-way along a row of tiles.
             let lo = (first - ty * columns).max(0);
             let hi = (last - ty * columns + 1).min(columns);
             let mut bins = vec![Vec::new(); (hi - lo) as usize];
-            for &id in ids {
-                let [tx0, _, tx1, _] = spans[id as usize];
-                for tx in tx0.max(lo)..tx1.min(hi) {
-                    bins[(tx - lo) as usize].push(id);
+            for in_row in &rows_of_runs {
+                for &id in &in_row[(ty - row0) as usize] {
+                    let [tx0, _, tx1, _] = spans[id as usize];
+                    for tx in tx0.max(lo)..tx1.min(hi) {
+                        bins[(tx - lo) as usize].push(id);
+                    }
                 }
             }
             bins
@@ -348,6 +358,9 @@ fn bin_objects(
         .collect();
     rows.into_iter().flatten().collect()
 }
+
+/// Objects per run of [`bin_objects`]' first step.
+const BIN_RUN: usize = 4096;
 
 /// A tile's rows of the frame buffer, top to bottom.
 type TileRows<'a> = Vec<&'a mut [Vec3]>;
