@@ -149,13 +149,14 @@ fn measure(
     frames: usize,
 ) -> BenchRow {
     for _ in 0..warmup {
-        renderer.render(scene);
+        renderer.recycle(renderer.render(scene).frame);
     }
     let mut samples = Vec::with_capacity(frames);
     let mut last = None;
     for _ in 0..frames {
         let r = renderer.render(scene);
         samples.push(r.stats.time_ms.clone());
+        renderer.recycle(r.frame);
         last = Some(r.stats);
     }
     let stats = last.expect("at least one frame");

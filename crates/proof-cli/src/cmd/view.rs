@@ -541,12 +541,15 @@ impl App {
         }
         let rgb = rendered.frame.to_rgb8(self.view.scene.image.encoding);
         present(&mut graphics.surface, w, h, &rgb)?;
-        self.shown = Some(Shown {
+        let shown = Shown {
             setup,
             frame: rendered.frame,
             rgb,
             stats: rendered.stats,
-        });
+        };
+        if let Some(old) = self.shown.replace(shown) {
+            self.renderer.recycle(old.frame);
+        }
         self.frames += 1;
         self.count_fps();
         if self.frame_limit == Some(self.frames) {

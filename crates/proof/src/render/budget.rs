@@ -152,7 +152,14 @@ pub fn scene_bytes(scene: &Scene) -> u64 {
 pub fn plan(budget: u64, setup: &FrameSetup, workers: usize, bin_entries: u64) -> Plan {
     let tent = needs_neighbours(setup.filter);
     let fixed = setup_bytes(setup);
-    let with_apron = plan_tiles(budget, setup, workers, bin_entries, fixed, APRON_TILE_PIXELS);
+    let with_apron = plan_tiles(
+        budget,
+        setup,
+        workers,
+        bin_entries,
+        fixed,
+        APRON_TILE_PIXELS,
+    );
     if !tent {
         return with_apron;
     }
@@ -160,7 +167,14 @@ pub fn plan(budget: u64, setup: &FrameSetup, workers: usize, bin_entries: u64) -
     let pixels = setup.width as u64 * setup.height as u64;
     let kept =
         pixels * KEPT_GRID_BYTES_PER_PIXEL + (columns * rows) as u64 * KEPT_GRID_BYTES_PER_TILE;
-    let without = plan_tiles(budget, setup, workers, bin_entries, fixed + kept, TILE_PIXELS);
+    let without = plan_tiles(
+        budget,
+        setup,
+        workers,
+        bin_entries,
+        fixed + kept,
+        TILE_PIXELS,
+    );
     let fits = |p: &Plan| p.passes == 1 && !p.over_budget;
     if fits(&with_apron) && fits(&without) && without.list_cap == with_apron.list_cap {
         without
