@@ -23,3 +23,5 @@ pub mod shade;
 pub mod stats;
 #[cfg(test)]
 mod test_rng;
+#[cfg(test)]
+mod test_scene;

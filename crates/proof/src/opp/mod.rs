@@ -114,21 +114,13 @@ pub fn emit_entry_at_depth(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::geometry_processor;
-    use crate::scene::parse_scene;
+    use crate::test_scene::pixel_setup;
 
     /// Stepping the distances right and down from a corner of an object's box reaches
     /// exactly the distances at every pixel of it.
     #[test]
     fn steps_right_and_down_are_the_distances() {
-        let text = r#"
-            [image]
-            width = 96
-            height = 80
-            [camera]
-            projection = "pixels"
-            [shading]
-            model = "unlit"
+        let objects = r#"
             [[objects]]
             triangles = [
                 [[-3.2, 2.5, 0.5], [90.1, 31.7, 0.5], [20.3, 75.9, 0.5]],
@@ -136,8 +128,7 @@ mod tests {
                 [[5.0, 70.0, 0.7], [88.8, 71.1, 0.7], [60.0, 72.4, 0.7]],
             ]
         "#;
-        let scene = parse_scene(text, std::path::Path::new("steps.toml")).unwrap();
-        let setup = geometry_processor(&scene);
+        let setup = pixel_setup(96, 80, [0.0; 3], "tent", objects);
         assert!(!setup.objects.is_empty());
         for object in &setup.objects {
             let r = object.pixels;

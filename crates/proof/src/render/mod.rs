@@ -1223,8 +1223,7 @@ pub fn pixel_list_capped(setup: &FrameSetup, i: i32, j: i32, cap: usize) -> (Vec
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::geometry_processor;
-    use crate::scene::parse_scene;
+    use crate::test_scene::pixel_setup;
 
     /// Tiles that no object meets, inside the image, take the flat shortcut: with objects
     /// inside, beside and one pixel off such tiles, the frame is the whole-frame grid's, bit
@@ -1233,18 +1232,8 @@ mod tests {
     #[test]
     fn tiles_no_object_meets_filter_as_the_whole_frame() {
         let scene = |second: &str| {
-            let text = format!(
+            let objects = format!(
                 r#"
-                [image]
-                width = 128
-                height = 128
-                background = [0.3, 0.1, 0.6]
-                [camera]
-                projection = "pixels"
-                [shading]
-                model = "unlit"
-                [filter]
-                kind = "tent"
                 [[objects]]
                 triangles = [[[40.2, 35.0, 0.5], [60.7, 38.1, 0.5], [45.0, 60.3, 0.5]]]
                 material = {{ kd = [0.9, 0.4, 0.2] }}
@@ -1253,8 +1242,7 @@ mod tests {
                 material = {{ kd = [0.2, 0.7, 0.9], opacity = 0.5 }}
             "#
             );
-            let scene = parse_scene(&text, std::path::Path::new("flat.toml")).unwrap();
-            geometry_processor(&scene)
+            pixel_setup(128, 128, [0.3, 0.1, 0.6], "tent", &objects)
         };
         // Ends a pixel before tile (2, 2) begins (its ring), or well inside tile (2, 2).
         let a = scene("[[70.0, 90.0, 0.3], [95.5, 63.2, 0.3], [90.0, 95.0, 0.3]]");
@@ -1282,25 +1270,11 @@ mod tests {
     #[test]
     fn frames_drawn_into_recycled_buffers_are_fresh_frames() {
         let scene = |filter: &str, corners: &str| {
-            let text = format!(
-                r#"
-                [image]
-                width = 160
-                height = 130
-                background = [0.3, 0.1, 0.6]
-                [camera]
-                projection = "pixels"
-                [shading]
-                model = "unlit"
-                [filter]
-                kind = "{filter}"
-                [[objects]]
-                triangles = [{corners}]
-                material = {{ kd = [0.9, 0.4, 0.2], opacity = 0.7 }}
-            "#
+            let objects = format!(
+                "[[objects]]\ntriangles = [{corners}]\n\
+                 material = {{ kd = [0.9, 0.4, 0.2], opacity = 0.7 }}\n"
             );
-            let scene = parse_scene(&text, std::path::Path::new("recycle.toml")).unwrap();
-            geometry_processor(&scene)
+            pixel_setup(160, 130, [0.3, 0.1, 0.6], filter, &objects)
         };
         // Each leaves tiles inside the image that no object meets where the other has one.
         let corners = [
@@ -1364,17 +1338,7 @@ mod tests {
     /// whole-frame grid of `frame_from_lists`, bit for bit, on 1 to 3 threads.
     #[test]
     fn the_tent_filter_across_tiles_is_the_apron_and_the_whole_frame() {
-        let text = r#"
-            [image]
-            width = 65
-            height = 34
-            background = [0.1, 0.2, 0.3]
-            [camera]
-            projection = "pixels"
-            [shading]
-            model = "unlit"
-            [filter]
-            kind = "tent"
+        let objects = r#"
             [[objects]]
             triangles = [[[-3.0, 2.5, 0.5], [70.0, 31.7, 0.5], [20.3, 40.0, 0.5]]]
             material = { kd = [0.9, 0.4, 0.2] }
@@ -1385,8 +1349,7 @@ mod tests {
             triangles = [[[0.0, 0.0, 0.7], [65.0, 0.0, 0.7], [0.0, 34.0, 0.7]]]
             material = { kd = [0.5, 0.5, 0.1] }
         "#;
-        let scene = parse_scene(text, std::path::Path::new("tiles.toml")).unwrap();
-        let setup = geometry_processor(&scene);
+        let setup = pixel_setup(65, 34, [0.1, 0.2, 0.3], "tent", objects);
         let (reference, _) = frame_from_lists(&setup, &opp_lists(&setup));
         for threads in 1..=3 {
             for apron in [false, true] {
