@@ -79,9 +79,10 @@ pub struct Renderer {
     /// The last frame's object setups, for the next frame to overwrite
     /// ([`geometry_processor_into`]).
     recycled: std::sync::Mutex<Vec<ObjectSetup>>,
-    /// The last frame's tent grids, one per tile, for the next frame to refill: the tiles
-    /// keep their grids until the frame's borders are gathered, so a thread's scratch
-    /// cannot lend them.
+    /// The last frame's tent grids, one per tile, for the next frame to refill: without the
+    /// apron the tiles keep their grids until the frame's borders are gathered, so a
+    /// thread's scratch cannot lend them (with it they stay empty; the budget counts the
+    /// kept grids only without it).
     grids: std::sync::Mutex<Vec<TentGrid>>,
     /// A frame buffer handed back ([`Renderer::recycle`]) for the next frame to draw into.
     spare_frame: std::sync::Mutex<Option<FrameBuffer>>,
@@ -836,8 +837,8 @@ struct TileScratch {
     visible: Vec<(Entry, SubpixelMask)>,
     visible_start: Vec<usize>,
     colours: Vec<Vec3>,
-    /// The tent grid of the tile being filtered (each tile brings its own, see
-    /// [`Renderer`]'s `grids`).
+    /// The tent grid of the tile being filtered: the thread's own with the apron, else the
+    /// tile's (see [`Renderer`]'s `grids`).
     tent: TentGrid,
     resolver: Resolver,
 }
@@ -850,7 +851,7 @@ fn render_tile(
     tile: PixelRect,
     bin: &[u32],
     s: &mut TileScratch,
-    grid: TentGrid,
+    mut grid: TentGrid,
     out: &mut [&mut [Vec3]],
 ) -> TileOut {
     let mut stats = FrameStats::default();
@@ -886,13 +887,18 @@ fn render_tile(
     } else {
         tile_entries(setup, plan, tile, ext, bin, s, &mut stats);
     }
-    s.tent = grid;
-    let tent = filter_tile(setup, plan, tile, ext, s, &mut stats, out);
-    TileOut {
-        stats,
-        grid: std::mem::take(&mut s.tent),
-        tent,
+    // A tile whose borders are gathered later keeps its grid until then; with the apron
+    // (what the budget picks when the grids would not fit) the thread's own grid serves
+    // tile after tile, and the tile's is handed back untouched.
+    let keeps_grid = needs_neighbours(setup.filter) && !plan.apron;
+    if keeps_grid {
+        std::mem::swap(&mut s.tent, &mut grid);
     }
+    let tent = filter_tile(setup, plan, tile, ext, s, &mut stats, out);
+    if keeps_grid {
+        std::mem::swap(&mut s.tent, &mut grid);
+    }
+    TileOut { stats, grid, tent }
 }
 
 /// Whether the image has pixels beyond each side of `tile`.
