@@ -67,7 +67,7 @@ pub fn powf(x: f32, y: f32) -> f32 {
 pub fn powf_main_path(x: f32, y: f32) -> (f32, bool) {
     let (ix, iy) = (x.to_bits(), y.to_bits());
     let x_normal = ix.wrapping_sub(0x0080_0000) < 0x7f80_0000 - 0x0080_0000;
-    let y_zero_inf_nan = (2 * iy).wrapping_sub(1) >= 2 * 0x7f80_0000 - 1;
+    let y_zero_inf_nan = iy.wrapping_mul(2).wrapping_sub(1) >= 2 * 0x7f80_0000 - 1;
 
     // log2(x) = k + log2(c) + log2(z/c), with z in [0x1.6p-1, 0x1.6p0) and 1/c from a
     // table indexed by z's leading mantissa bits.
