@@ -549,6 +549,7 @@ impl App {
         };
         if let Some(old) = self.shown.replace(shown) {
             self.renderer.recycle(old.frame);
+            self.renderer.recycle_setup(old.setup);
         }
         self.frames += 1;
         self.count_fps();

@@ -142,12 +142,19 @@ impl Renderer {
     /// Geometry processor, then the pixel stages.
     pub fn render(&self, scene: &Scene) -> Rendered {
         let (rendered, setup) = self.render_with_setup(scene);
-        let objects = setup.objects;
-        *self.recycled.lock().unwrap_or_else(|e| e.into_inner()) = objects;
+        self.recycle_setup(setup);
         rendered
     }
 
-    /// [`Renderer::render`], also handing back the frame's setup (for picking, statistics).
+    /// Hands back a frame's setup the caller is done with ([`Renderer::render_with_setup`]),
+    /// for the next frame's geometry processor to set its objects up in (as
+    /// [`Renderer::render`] does by itself).
+    pub fn recycle_setup(&self, setup: FrameSetup) {
+        *self.recycled.lock().unwrap_or_else(|e| e.into_inner()) = setup.objects;
+    }
+
+    /// [`Renderer::render`], also handing back the frame's setup (for picking, statistics);
+    /// hand it back with [`Renderer::recycle_setup`] when done.
     pub fn render_with_setup(&self, scene: &Scene) -> (Rendered, FrameSetup) {
         let start = Instant::now();
         let objects = std::mem::take(&mut *self.recycled.lock().unwrap_or_else(|e| e.into_inner()));
