@@ -140,7 +140,11 @@ fn crossing(
     // The distances have opposite signs, so t = d_from / (d_from − d_to) ∈ [0, 1] and the
     // denominator does not cancel.
     let t = d_from / (d_from - d_to);
-    let mut v = lerp(from, to, t);
+    // `t` rounds to 1 when `to` is on the plane but for rounding: the crossing is `to`
+    // itself. `from + (to − from)·1` is not `to` when `from` is much the larger in some
+    // coordinate (a `w` of 3e29 against the near plane's 1e-30 became 0, and its divide
+    // NaN), so `to` is taken as it is.
+    let mut v = if t == 1.0 { *to } else { lerp(from, to, t) };
     let c = &mut v.clip;
     match plane {
         0 => (c.w, c.z) = (planes.near_w, -planes.near_w),
