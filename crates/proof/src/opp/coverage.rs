@@ -106,31 +106,37 @@ pub fn refined(setup: &ObjectSetup, i: i32, j: i32, d: &[i64; MAX_EDGES]) -> Cov
 /// within the object's bounding box along that axis: the first half of [`refined`].
 #[inline]
 fn centres_meet_bounds(setup: &ObjectSetup, p: i32, axis: usize) -> bool {
+    let (first, last) = centres_in_bounds(setup, axis);
+    (first..=last).contains(&(p as i64))
+}
+
+/// The columns (`axis` 0) or rows (`axis` 1) of pixels whose subpixel centres lie within
+/// the object's bounding box along that axis, `first..=last`: pixel `p` is one when its
+/// last centre `p·PIXEL + PIXEL − SUBPIXEL/2` is at least the box's low end and its first
+/// `p·PIXEL + SUBPIXEL/2` at most its high end.
+#[inline]
+fn centres_in_bounds(setup: &ObjectSetup, axis: usize) -> (i64, i64) {
     let (lo, hi) = setup.bounds;
     let (lo, hi) = [(lo.x, hi.x), (lo.y, hi.y)][axis];
-    let first = p as i64 * PIXEL + SUBPIXEL / 2;
-    let last = p as i64 * PIXEL + PIXEL - SUBPIXEL / 2;
-    last >= lo && first <= hi
+    (
+        -(PIXEL - SUBPIXEL / 2 - lo).div_euclid(PIXEL),
+        (hi - SUBPIXEL / 2).div_euclid(PIXEL),
+    )
 }
 
 /// The pixels of `r` whose subpixel centres meet the object's bounding box: where
-/// [`refined`] goes on to test the edges (outside it, `refined` says `None`). Along each
-/// axis the pixels that pass [`centres_meet_bounds`] are one interval, found by division
-/// (a shift) rather than by testing pixel after pixel.
+/// [`refined`] goes on to test the edges (outside it, `refined` says `None`), `r` cut to
+/// [`centres_in_bounds`] along each axis.
 pub fn refined_box(setup: &ObjectSetup, r: PixelRect) -> PixelRect {
     if r.is_empty() {
         return r;
     }
-    let (lo, hi) = setup.bounds;
-    // Pixel `p` passes when its last centre `p·PIXEL + PIXEL − SUBPIXEL/2` is at least
-    // `lo` and its first `p·PIXEL + SUBPIXEL/2` at most `hi`.
-    let passing = |lo: i64, hi: i64, p0: i32, p1: i32| -> (i32, i32) {
-        let first = -(PIXEL - SUBPIXEL / 2 - lo).div_euclid(PIXEL);
-        let last = (hi - SUBPIXEL / 2).div_euclid(PIXEL);
+    let cut = |axis: usize, p0: i32, p1: i32| -> (i32, i32) {
+        let (first, last) = centres_in_bounds(setup, axis);
         let start = first.clamp(p0 as i64, p1 as i64);
         (start as i32, (last + 1).clamp(start, p1 as i64) as i32)
     };
-    let (x0, x1) = passing(lo.x, hi.x, r.x0, r.x1);
-    let (y0, y1) = passing(lo.y, hi.y, r.y0, r.y1);
+    let (x0, x1) = cut(0, r.x0, r.x1);
+    let (y0, y1) = cut(1, r.y0, r.y1);
     PixelRect { x0, y0, x1, y1 }
 }
