@@ -483,27 +483,10 @@ impl<const N: usize> Batch<N> {
             // One bit per lane that needs the power, so that the calls follow each other.
             let mut needed = 0u64;
             for k in k..run {
-                self.x_pow_m[k] = 0.0;
                 let x = self.x[k];
                 needed |= ((!adds_nothing(x, m) & (x > negligible)) as u64) << k;
             }
-            if *power == Power::Exact && m != 1.0 {
-                // glibc's `powf` side by side in the run's lanes (`powf_main_path`); the
-                // few lanes off its main path call it.
-                let mut off_path = 0u64;
-                for k in k..run {
-                    let (value, on_path) = power::powf_main_path(self.x[k], m);
-                    let wanted = needed >> k & 1 == 1;
-                    self.x_pow_m[k] = if wanted { value } else { 0.0 };
-                    off_path |= u64::from(wanted & !on_path) << k;
-                }
-                needed = off_path;
-            }
-            while needed != 0 {
-                let k = needed.trailing_zeros() as usize;
-                self.x_pow_m[k] = power.pow(self.x[k], m);
-                needed &= needed - 1;
-            }
+            power.pow_lanes(&self.x[k..run], m, needed >> k, &mut self.x_pow_m[k..run]);
             k = run;
         }
         for k in 0..N {

@@ -44,6 +44,34 @@ impl Power {
     }
 }
 
+impl Power {
+    /// Into each lane of `out`, [`Power::pow`] of the same lane of `x` if its bit in
+    /// `wanted` is set, else 0. Exact powers run [`powf_main_path`] over all the lanes side
+    /// by side (a select, not a branch, so that the loop vectorises) and call `f32::powf`
+    /// only for the wanted lanes off its path; tables, and `m = 1`, go lane by lane.
+    #[inline(always)]
+    pub fn pow_lanes(&self, x: &[f32], m: f32, wanted: u64, out: &mut [f32]) {
+        let mut one_by_one = wanted;
+        if *self == Power::Exact && m != 1.0 {
+            let mut off_path = 0u64;
+            for (k, (&x, out)) in x.iter().zip(out.iter_mut()).enumerate() {
+                let (value, on_path) = powf_main_path(x, m);
+                let lane_wanted = wanted >> k & 1 == 1;
+                *out = if lane_wanted { value } else { 0.0 };
+                off_path |= u64::from(lane_wanted & !on_path) << k;
+            }
+            one_by_one = off_path;
+        } else {
+            out.fill(0.0);
+        }
+        while one_by_one != 0 {
+            let k = one_by_one.trailing_zeros() as usize;
+            out[k] = self.pow(x[k], m);
+            one_by_one &= one_by_one - 1;
+        }
+    }
+}
+
 /// `x^y`, bit for bit what glibc's `powf` returns: its main path ([`powf_main_path`]) where
 /// that applies, else `f32::powf` (zero, subnormal, negative or non-finite `x`, a zero or
 /// non-finite `y`, and results near or beyond the range of `f32`).
