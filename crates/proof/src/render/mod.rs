@@ -682,6 +682,15 @@ impl Scan<'_> {
             let down = Lanes::new(down_step(object));
             // The distances at each row's first pixel, stepped down from the box's corner.
             let mut row_start = Lanes::new(distances_at(object, r.x0, r.y0));
+            // The tile's own columns of the box, bit `b` for column `r.x0 + b` (the rows of
+            // the apron have none).
+            let own_columns = bit_span(
+                tile.x0 - r.x0,
+                tile.x1 - r.x0,
+                (r.x1 - r.x0) as usize,
+            );
+            // Where row `j`'s lists begin, less `ext.x0`.
+            let mut row_lists = (r.y0 - ext.y0) as usize * ew;
             let mut offer = Offer {
                 id,
                 object,
@@ -693,12 +702,8 @@ impl Scan<'_> {
             for j in r.y0..r.y1 {
                 let at_x0 = row_start;
                 row_start = row_start + down;
-                // The tile's own columns of this row (none in the apron rows).
-                let (tx0, tx1) = if j >= tile.y0 && j < tile.y1 {
-                    (r.x0.max(tile.x0), r.x1.min(tile.x1))
-                } else {
-                    (0, 0)
-                };
+                let row_base = row_lists;
+                row_lists += ew;
                 // A narrow row is classified whole: finding its span costs a 64-bit
                 // division per edge, more than classifying the few pixels it would skip.
                 let (lo, hi) = if r.x1 - r.x0 <= NARROW_ROW {
@@ -709,7 +714,7 @@ impl Scan<'_> {
                 if lo >= hi {
                     continue;
                 }
-                let start = (j - ext.y0) as usize * ew + (lo - ext.x0) as usize;
+                let start = row_base + (lo - ext.x0) as usize;
                 let row = &mut lists[start..start + (hi - lo) as usize];
                 // First the row's classes, as bits (a row is at most `ext`'s width, which
                 // fits a word), then the offers of its covered pixels: two loops, so that
@@ -727,7 +732,12 @@ impl Scan<'_> {
                     row.len(),
                     |d| classify(object, d, margin_lanes),
                 );
-                let own = bit_span(tx0 - lo, tx1 - lo, row.len());
+                // `lo - r.x0` is below the box's width, which fits a word.
+                let own = if j >= tile.y0 && j < tile.y1 {
+                    own_columns >> (lo - r.x0)
+                } else {
+                    0
+                };
                 covered += u64::from((hit & own).count_ones());
                 full += u64::from((whole & own).count_ones());
                 let mut rest = hit;

@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# Speed of proof against llvmpipe, side by side: prints the README's Performance table.
+# Needs the llvmpipe peer (bash ../shared/peers/llvmpipe/install.sh) and builds proof.
+#
+#   scripts/side-by-side.sh [ROUNDS]     (default 5; about 50 s a round)
+#
+# The machine this runs on may be shared, and its speed then drifts within minutes, so
+# each round times all four renderers of a scene one right after the other: llvmpipe with
+# 1 and 4 samples, proof on 1 and 2 threads (512×512, Phong, two directional lights,
+# proof's `tent` filter; each a median of 40 frames after 5 warm-up frames). The ratios
+# are taken within a round; the table gives each column's median over the rounds and the
+# median of the rounds' ratios, with their range.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROUNDS=${1:-5}
+PEER=${PEER:-../shared/peers/llvmpipe}
+P=${PEER_VENV:-$HOME/.cache/llvmpipe-peer/venv}/bin/python
+cargo build --release -q
+PROOF=target/release/proof
+FRAMES=(--frames 40 --warmup 5)
+
+llvmpipe_ms() { # scene, samples: the median ms render.py prints
+  "$P" "$PEER/render.py" --scene "$PEER/scenes/$1.toml" --samples "$2" "${FRAMES[@]}" \
+    --threads 2 2>&1 | sed -nE 's/.*median ([0-9.]+) ms.*/\1/p'
+}
+proof_ms() { # scene, threads: the median ms column of `proof bench`
+  "$PROOF" bench "$PEER/scenes/$1.toml" "${FRAMES[@]}" --filter tent --threads "$2" \
+    | tail -1 | awk '{print $5}'
+}
+
+LOG=$(mktemp)
+trap 'rm -f "$LOG"' EXIT
+echo "$(date -u '+%Y-%m-%d %H:%M UTC'), $(nproc) CPUs: $(lscpu | sed -nE 's/^Model name: *//p')" >&2
+for r in $(seq "$ROUNDS"); do
+  for s in teapot bunny; do
+    line="$s $(llvmpipe_ms "$s" 1) $(llvmpipe_ms "$s" 4) $(proof_ms "$s" 1) $(proof_ms "$s" 2)"
+    echo "round $r: $line (ms: llvmpipe 1×, 4×, proof 1, 2 threads)" >&2
+    echo "$line" >>"$LOG"
+  done
+done
+
+echo "| scene | llvmpipe 1× | llvmpipe 4× MSAA | proof, 1 thread | proof, 2 threads | proof / llvmpipe 4× | proof / llvmpipe 1× | 2 threads / 1 |"
+echo "|---|---|---|---|---|---|---|---|"
+awk '
+  function median(list,   a, n, i, j, t) {
+    n = split(list, a, " ")
+    for (i = 2; i <= n; i++) for (j = i; j > 1 && a[j - 1] + 0 > a[j] + 0; j--) { t = a[j]; a[j] = a[j - 1]; a[j - 1] = t }
+    return n % 2 ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
+  }
+  function spread(list,   a, n, i, lo, hi) {
+    n = split(list, a, " "); lo = hi = a[1]
+    for (i = 2; i <= n; i++) { if (a[i] + 0 < lo + 0) lo = a[i]; if (a[i] + 0 > hi + 0) hi = a[i] }
+    return sprintf("%.2f× (%.2f–%.2f)", median(list), lo, hi)
+  }
+  {
+    s = $1; order[s] = order[s] ? order[s] : ++scenes; name[scenes] = s
+    for (c = 2; c <= 5; c++) col[s, c] = col[s, c] " " $c
+    r4[s] = r4[s] " " $3 / $5; r1[s] = r1[s] " " $2 / $5; sc[s] = sc[s] " " $4 / $5
+  }
+  END {
+    for (k = 1; k <= scenes; k++) {
+      s = name[k]
+      printf "| %s | %.2f ms | %.2f ms | %.2f ms | %.2f ms (%.0f fps) | %s | %s | %s |\n", s,
+        median(col[s, 2]), median(col[s, 3]), median(col[s, 4]), median(col[s, 5]),
+        1000 / median(col[s, 5]), spread(r4[s]), spread(r1[s]), spread(sc[s])
+    }
+  }' "$LOG"
