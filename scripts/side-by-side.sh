@@ -59,8 +59,8 @@ awk '
   }
   END {
     for (k = 1; k <= scenes; k++) {
-      s = name[k]
-      printf "| %s | %.2f ms | %.2f ms | %.2f ms | %.2f ms (%.0f fps) | %s | %s | %s |\n", s,
+      s = name[k]; label = s == "teapot" ? "fine teapot" : s
+      printf "| %s | %.2f ms | %.2f ms | %.2f ms | %.2f ms (%.0f fps) | %s | %s | %s |\n", label,
         median(col[s, 2]), median(col[s, 3]), median(col[s, 4]), median(col[s, 5]),
         1000 / median(col[s, 5]), spread(r4[s]), spread(r1[s]), spread(sc[s])
     }

@@ -684,11 +684,7 @@ impl Scan<'_> {
             let mut row_start = Lanes::new(distances_at(object, r.x0, r.y0));
             // The tile's own columns of the box, bit `b` for column `r.x0 + b` (the rows of
             // the apron have none).
-            let own_columns = bit_span(
-                tile.x0 - r.x0,
-                tile.x1 - r.x0,
-                (r.x1 - r.x0) as usize,
-            );
+            let own_columns = bit_span(tile.x0 - r.x0, tile.x1 - r.x0, (r.x1 - r.x0) as usize);
             // Where row `j`'s lists begin, less `ext.x0`.
             let mut row_lists = (r.y0 - ext.y0) as usize * ew;
             let mut offer = Offer {
