@@ -53,7 +53,7 @@ awk '
     return sprintf("%.2f× (%.2f–%.2f)", median(list), lo, hi)
   }
   {
-    s = $1; order[s] = order[s] ? order[s] : ++scenes; name[scenes] = s
+    s = $1; if (!(s in seen)) { seen[s] = 1; name[++scenes] = s }
     for (c = 2; c <= 5; c++) col[s, c] = col[s, c] " " $c
     r4[s] = r4[s] " " $3 / $5; r1[s] = r1[s] " " $2 / $5; sc[s] = sc[s] " " $4 / $5
   }

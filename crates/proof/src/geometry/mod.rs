@@ -373,12 +373,13 @@ fn put(objects: &mut Vec<ObjectSetup>, index: usize, setup: ObjectSetup) {
     }
 }
 
-/// Where one chunk of triangles sets up its objects, in place, so that an object is
-/// written once and never moved: its own slots (one per triangle) in order, from the first; if it has more objects than triangles (clipping cut some into
-/// several pieces, more than it skipped), the rest go to an overflow list, in order.
 /// How many slots ahead of the one it writes a chunk fetches one into the cache.
 const SLOTS_AHEAD: usize = 4;
 
+/// Where one chunk of triangles sets up its objects, in place, so that an object is
+/// written once and never moved: its own slots (one per triangle) in order, from the
+/// first; if it has more objects than triangles (clipping cut some into several pieces,
+/// more than it skipped), the rest go to an overflow list, in order.
 struct ChunkSlots<'a> {
     slots: &'a mut [ObjectSetup],
     filled: usize,

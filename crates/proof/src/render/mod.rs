@@ -1307,22 +1307,18 @@ mod tests {
                 (Some(false), None),
                 (None, Some(1 << 10)),
             ] {
-                let fresh = |setup: &FrameSetup| {
+                let new_renderer = || {
                     let mut renderer = Renderer::new(2);
                     renderer.force_apron = apron;
-                    if let Some(bytes) = budget {
-                        renderer = renderer.with_memory_budget(bytes);
+                    match budget {
+                        Some(bytes) => renderer.with_memory_budget(bytes),
+                        None => renderer,
                     }
-                    renderer.render_setup(setup)
                 };
-                let mut renderer = Renderer::new(2);
-                renderer.force_apron = apron;
-                if let Some(bytes) = budget {
-                    renderer = renderer.with_memory_budget(bytes);
-                }
+                let renderer = new_renderer();
                 for setup in [&setups[0], &setups[1], &setups[0]] {
                     let rendered = renderer.render_setup(setup);
-                    let expected = fresh(setup);
+                    let expected = new_renderer().render_setup(setup);
                     if budget.is_some() {
                         assert!(rendered.stats.budget.passes > 1);
                     }

@@ -42,9 +42,7 @@ impl Power {
             }
         }
     }
-}
 
-impl Power {
     /// Into each lane of `out`, [`Power::pow`] of the same lane of `x` if its bit in
     /// `wanted` is set, else 0. Exact powers run [`powf_main_path`] over all the lanes side
     /// by side (a select, not a branch, so that the loop vectorises) and call `f32::powf`
