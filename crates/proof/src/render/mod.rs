@@ -574,6 +574,11 @@ fn tile_lists(
     }
     let lists = &mut s.lists[..n];
     lists.iter_mut().for_each(PixelList::clear);
+    let ew = (ext.x1 - ext.x0) as usize;
+    let rows = (ext.y1 - ext.y0) as usize;
+    s.offered.clear();
+    s.offered.resize(rows, 0);
+    let offered = &mut s.offered[..];
     // One copy of the scan loop per classifier, so the pixel loop does not dispatch.
     let scan = Scan {
         setup,
@@ -585,41 +590,50 @@ fn tile_lists(
     // (`against_margins`, here in vector lanes); refined also needs the pixel's subpixel
     // centres inside the bounding box, which holds exactly on `refined_box`.
     match setup.classifier {
-        ClassifierKind::Grown => scan.objects(bin, lists, stats, |_, r| r, |_, d, m| d.against(m)),
+        ClassifierKind::Grown => {
+            scan.objects(bin, lists, offered, stats, |_, r| r, |_, d, m| d.against(m))
+        }
         ClassifierKind::Refined => {
-            scan.objects(bin, lists, stats, refined_box, |_, d, m| d.against(m))
+            scan.objects(bin, lists, offered, stats, refined_box, |_, d, m| {
+                d.against(m)
+            })
         }
         ClassifierKind::Exact => scan.objects(
             bin,
             lists,
+            offered,
             stats,
             |_, r| r,
             |o, d, _| exact(o, &d.to_array()),
         ),
     }
-    let ew = (ext.x1 - ext.x0) as usize;
     // Summed in locals: the histogram's stores would otherwise make the compiler keep
     // these in memory, a store-to-load chain through every pixel.
-    let (mut empty, mut dropped, mut truncated) = (0, 0, 0);
-    for (row, j) in lists.chunks_mut(ew).zip(ext.y0..ext.y1) {
-        let row_in_tile = j >= tile.y0 && j < tile.y1;
-        for (list, i) in row.iter_mut().zip(ext.x0..ext.x1) {
-            // Most pixels of a frame have nothing to finish.
+    let (mut listed, mut dropped, mut truncated) = (0, 0, 0);
+    // The tile's own columns of a row of `ext`.
+    let own = bit_span(tile.x0 - ext.x0, tile.x1 - ext.x0, ew);
+    for ((row, j), &offered) in lists.chunks_mut(ew).zip(ext.y0..ext.y1).zip(&*offered) {
+        let own = if j >= tile.y0 && j < tile.y1 { own } else { 0 };
+        // Only pixels that were offered an entry have anything to finish or count.
+        let mut rest = offered;
+        while rest != 0 {
+            let k = rest.trailing_zeros() as usize;
+            rest &= rest - 1;
+            let list = &mut row[k];
             if !list.entries.is_empty() {
                 list.finish(setup, cap);
             }
-            if row_in_tile && i >= tile.x0 && i < tile.x1 {
-                if list.entries.is_empty() {
-                    empty += 1;
-                } else {
+            if own >> k & 1 == 1 {
+                if !list.entries.is_empty() {
                     stats.count_list(list.entries.len());
+                    listed += 1;
                 }
                 dropped += list.dropped;
                 truncated += u64::from(list.dropped > 0);
             }
         }
     }
-    stats.count_lists(0, empty);
+    stats.count_lists(0, tile.area() - listed);
     stats.budget.entries_dropped += dropped;
     stats.budget.pixels_truncated += truncated;
 }
@@ -652,6 +666,7 @@ impl Scan<'_> {
         &self,
         bin: &[u32],
         lists: &mut [PixelList],
+        offered: &mut [u64],
         stats: &mut FrameStats,
         scanned: impl Fn(&ObjectSetup, PixelRect) -> PixelRect,
         classify: impl Fn(&ObjectSetup, Lanes, Lanes) -> Coverage,
@@ -734,6 +749,7 @@ impl Scan<'_> {
                 } else {
                     0
                 };
+                offered[(j - ext.y0) as usize] |= hit << (lo - ext.x0);
                 covered += u64::from((hit & own).count_ones());
                 full += u64::from((whole & own).count_ones());
                 let mut rest = hit;
@@ -849,6 +865,9 @@ struct TileScratch {
     /// pixel `p`'s begin.
     visible: Vec<(Entry, SubpixelMask)>,
     visible_start: Vec<usize>,
+    /// Per row of the tile and its apron, a bit per pixel that was offered an entry (the
+    /// others' lists are empty).
+    offered: Vec<u64>,
     colours: Vec<Vec3>,
     /// The tent grid of the tile being filtered: the thread's own with the apron, else the
     /// tile's (see [`Renderer`]'s `grids`).
@@ -943,16 +962,28 @@ fn tile_entries(
     s.visible_start.clear();
     s.visible_start.reserve(n + 1);
     let mut hidden = 0;
-    for (row, j) in s.lists[..n].chunks_exact(ew.max(1)).zip(ext.y0..) {
-        let row_in_tile = j >= tile.y0 && j < tile.y1;
-        for (list, i) in row.iter().zip(ext.x0..) {
-            s.visible_start.push(s.visible.len());
-            let list = &list.entries;
-            let walked = visible_entries(setup, list, i, j, &mut s.visible);
-            if row_in_tile && i >= tile.x0 && i < tile.x1 {
+    let own = bit_span(tile.x0 - ext.x0, tile.x1 - ext.x0, ew);
+    let rows = s.lists[..n].chunks_exact(ew.max(1)).zip(ext.y0..);
+    for ((row, j), &offered) in rows.zip(&s.offered) {
+        let own = if j >= tile.y0 && j < tile.y1 { own } else { 0 };
+        // Pixels never offered an entry have empty lists: nothing to walk.
+        let mut next = 0;
+        let mut rest = offered;
+        while rest != 0 {
+            let k = rest.trailing_zeros() as usize;
+            rest &= rest - 1;
+            let len = s.visible.len();
+            s.visible_start
+                .extend(std::iter::repeat_n(len, k + 1 - next));
+            next = k + 1;
+            let list = &row[k].entries;
+            let walked = visible_entries(setup, list, ext.x0 + k as i32, j, &mut s.visible);
+            if own >> k & 1 == 1 {
                 hidden += (list.len() - walked) as u64;
             }
         }
+        let len = s.visible.len();
+        s.visible_start.extend(std::iter::repeat_n(len, ew - next));
     }
     stats.entries_hidden += hidden;
     s.visible_start.push(s.visible.len());
