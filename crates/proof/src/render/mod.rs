@@ -575,9 +575,8 @@ fn tile_lists(
     let lists = &mut s.lists[..n];
     lists.iter_mut().for_each(PixelList::clear);
     let ew = (ext.x1 - ext.x0) as usize;
-    let rows = (ext.y1 - ext.y0) as usize;
     s.offered.clear();
-    s.offered.resize(rows, 0);
+    s.offered.resize((ext.y1 - ext.y0) as usize, 0);
     let offered = &mut s.offered[..];
     // One copy of the scan loop per classifier, so the pixel loop does not dispatch.
     let scan = Scan {
@@ -610,8 +609,7 @@ fn tile_lists(
     // Summed in locals: the histogram's stores would otherwise make the compiler keep
     // these in memory, a store-to-load chain through every pixel.
     let (mut listed, mut dropped, mut truncated) = (0, 0, 0);
-    // The tile's own columns of a row of `ext`.
-    let own = bit_span(tile.x0 - ext.x0, tile.x1 - ext.x0, ew);
+    let own = own_columns(tile, ext);
     for ((row, j), &offered) in lists.chunks_mut(ew).zip(ext.y0..ext.y1).zip(&*offered) {
         let own = if j >= tile.y0 && j < tile.y1 { own } else { 0 };
         // Only pixels that were offered an entry have anything to finish or count.
@@ -800,6 +798,16 @@ fn classify_row(
     RowClasses { covered, full }
 }
 
+/// The tile's own columns of a row of `ext` (the tile and its apron), bit `k` for column
+/// `ext.x0 + k`.
+fn own_columns(tile: PixelRect, ext: PixelRect) -> u64 {
+    bit_span(
+        tile.x0 - ext.x0,
+        tile.x1 - ext.x0,
+        (ext.x1 - ext.x0) as usize,
+    )
+}
+
 /// The bits `lo..hi` of a row of `n` (at most 64) pixels, each end clamped to the row.
 #[inline]
 fn bit_span(lo: i32, hi: i32, n: usize) -> u64 {
@@ -962,7 +970,7 @@ fn tile_entries(
     s.visible_start.clear();
     s.visible_start.reserve(n + 1);
     let mut hidden = 0;
-    let own = bit_span(tile.x0 - ext.x0, tile.x1 - ext.x0, ew);
+    let own = own_columns(tile, ext);
     let rows = s.lists[..n].chunks_exact(ew.max(1)).zip(ext.y0..);
     for ((row, j), &offered) in rows.zip(&s.offered) {
         let own = if j >= tile.y0 && j < tile.y1 { own } else { 0 };
