@@ -43,18 +43,28 @@ pub struct Entry {
 /// and the pixel, so the renderer emits it ([`Listed::emit`]) only for the entries the
 /// filter stage walks, not for those the rule or the visibility pass discards.
 ///
-/// The object and depth are kept as their [`sort_key`], so sorting compares one integer.
+/// All three are one integer, so that sorting compares and moves eight bytes: the depth's
+/// rank as in [`sort_key`] above the object's id above one bit for `Full`. Keys order as
+/// `sort_key` orders (depth, id), since the objects of one list are distinct; the id then
+/// has 31 bits ([`MAX_OBJECTS`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Candidate {
     key: u64,
-    pub coverage: Coverage,
 }
 
+/// How many objects a frame may have for its ids to fit a [`Candidate`] (`2^31`): at the
+/// 300 bytes an object's setup takes, 640 GB of objects.
+pub const MAX_OBJECTS: usize = 1 << 31;
+
 impl Candidate {
+    /// A candidate of a class other than `None` (the object processors offer no `None`
+    /// entries) of an object whose id is below [`MAX_OBJECTS`].
+    #[inline]
     pub fn new(object: ObjectId, coverage: Coverage, depth: f32) -> Candidate {
+        debug_assert!(coverage != Coverage::None && (object.0 as usize) < MAX_OBJECTS);
+        let ranked = sort_key(depth, 0);
         Candidate {
-            key: sort_key(depth, object.0),
-            coverage,
+            key: ranked | u64::from(object.0) << 1 | u64::from(coverage == Coverage::Full),
         }
     }
 }
@@ -95,11 +105,15 @@ impl Listed for Entry {
 impl Listed for Candidate {
     #[inline]
     fn object(&self) -> ObjectId {
-        ObjectId(self.key as u32)
+        ObjectId((self.key as u32) >> 1)
     }
     #[inline]
     fn coverage(&self) -> Coverage {
-        self.coverage
+        if self.key & 1 == 1 {
+            Coverage::Full
+        } else {
+            Coverage::Partial
+        }
     }
     #[inline]
     fn depth(&self) -> f32 {
@@ -116,7 +130,7 @@ impl Listed for Candidate {
         let id = self.object();
         let object = &setup.objects[id.0 as usize];
         let d = distances_at(object, i, j);
-        emit_entry_at_depth(id, object, self.coverage, self.depth(), i, j, &d)
+        emit_entry_at_depth(id, object, self.coverage(), self.depth(), i, j, &d)
     }
 }
 
@@ -367,7 +381,7 @@ impl Offer<'_> {
         // The comparator's early cut looks at the depth alone: interpolate the rest only
         // for entries that stay. What `cuts_list` decides: opaque and covering the pixel.
         let depth = entry_depth(self.object, i, j);
-        let key = sort_key(depth, self.id);
+        let key = Candidate::new(ObjectId(self.id), self.coverage, depth).key;
         let cuts = self.opaque && self.coverage == Coverage::Full;
         match self.reach {
             None => {
@@ -392,10 +406,7 @@ impl Offer<'_> {
                 }
             }
         }
-        list.entries.push(Candidate {
-            key,
-            coverage: self.coverage,
-        });
+        list.entries.push(Candidate { key });
         if list.entries.len() >= cap.saturating_mul(2) {
             list.bound_to(setup, cap);
         }
@@ -415,10 +426,7 @@ fn sort_candidates(list: &mut [Candidate]) {
         list.sort_unstable_by_key(|c| c.key);
         return;
     }
-    let mut sorted = [Candidate {
-        key: 0,
-        coverage: Coverage::None,
-    }; RANK_SORT_MAX];
+    let mut sorted = [Candidate { key: 0 }; RANK_SORT_MAX];
     for c in list.iter() {
         let rank: usize = list.iter().map(|o| usize::from(o.key < c.key)).sum();
         sorted[rank] = *c;

@@ -45,7 +45,7 @@ use crate::filter::{
 };
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor_into, FrameSetup};
-use crate::opp::comparator::{apply_list_rule, depth_reach, Listed, Offer, PixelList};
+use crate::opp::comparator::{apply_list_rule, depth_reach, Listed, Offer, PixelList, MAX_OBJECTS};
 use crate::opp::coverage::{classify, exact, refined_box};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::lanes::Lanes;
@@ -178,6 +178,11 @@ impl Renderer {
     /// The pixel stages for a frame the geometry processor has set up.
     pub fn render_setup(&self, setup: &FrameSetup) -> Rendered {
         let start = Instant::now();
+        // No memory holds this many (`check_budget` refuses them long before).
+        assert!(
+            setup.objects.len() <= MAX_OBJECTS,
+            "a frame holds at most 2^31 objects"
+        );
         let tiles = tiles(setup);
         let spans = self.pool.install(|| object_spans(setup, apron(setup)));
         let mut plan = budget::plan(self.budget, setup, self.threads, bin_entries(&spans));
