@@ -204,6 +204,19 @@ impl ObjectSetup {
         }
     }
 
+    /// [`ObjectSetup::prefetch`] for the pixel box alone.
+    #[inline(always)]
+    pub fn prefetch_pixels(&self) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let at = (&self.pixels as *const PixelRect).cast::<i8>();
+            // SAFETY: a prefetch is only a hint: it never faults and reads nothing the
+            // program sees, and the address is inside a live object.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(at) };
+        }
+    }
+
     /// Whether the depth and attribute planes evaluate to finite values over the object's
     /// pixels ([`Plane::bounded_over`]). For depth in `[0, 1]` and unit normals this always
     /// holds (with vertices within ±`MAX_COORD` and the smallest non-zero doubled area of

@@ -324,12 +324,28 @@ fn object_tiles(object: &ObjectSetup, a: i32, (columns, rows): (i32, i32)) -> [i
 /// Every object's [`object_tiles`] with the apron `a`, on all threads of the pool it runs in.
 fn object_spans(setup: &FrameSetup, a: i32) -> Vec<[i32; 4]> {
     let grid = tile_grid(setup);
-    setup
-        .objects
-        .par_iter()
-        .map(|o| object_tiles(o, a, grid))
-        .collect()
+    let objects = &setup.objects;
+    let mut spans = vec![[0; 4]; objects.len()];
+    spans
+        .par_chunks_mut(SPAN_RUN)
+        .enumerate()
+        .for_each(|(run, spans)| {
+            let first = run * SPAN_RUN;
+            for (k, span) in spans.iter_mut().enumerate() {
+                if let Some(ahead) = objects.get(first + k + SPANS_AHEAD) {
+                    ahead.prefetch_pixels();
+                }
+                *span = object_tiles(&objects[first + k], a, grid);
+            }
+        });
+    spans
 }
+
+/// Objects per task of [`object_spans`].
+const SPAN_RUN: usize = 4096;
+
+/// How many objects ahead [`object_spans`] asks for an object's box.
+const SPANS_AHEAD: usize = 16;
 
 /// Entries all tiles' bins would hold at once: what the budget plans the passes by.
 fn bin_entries(spans: &[[i32; 4]]) -> u64 {
