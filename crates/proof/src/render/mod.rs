@@ -32,6 +32,7 @@
 //! passes. A frame within the budget is exact; beyond it the farthest entries of the
 //! longest lists are dropped, and counted (`budget.entries_dropped`).
 
+mod bins;
 pub mod budget;
 
 use std::time::Instant;
@@ -57,6 +58,7 @@ use crate::opp::{ObjectSetup, MAX_EDGES};
 use crate::scene::{ClassifierKind, Scene};
 use crate::shade::{shade_pixels, shade_visible};
 use crate::stats::{BudgetStats, FrameStats};
+use bins::Bins;
 use budget::Plan;
 
 /// Tile side in pixels. With the apron, 32 beat 64 by 5–9 % on two threads (finer work for
@@ -86,6 +88,8 @@ pub struct Renderer {
     grids: std::sync::Mutex<Vec<TentGrid>>,
     /// A frame buffer handed back ([`Renderer::recycle`]) for the next frame to draw into.
     spare_frame: std::sync::Mutex<Option<FrameBuffer>>,
+    /// The last frame's bins, for the next frame to refill.
+    bins: std::sync::Mutex<Bins>,
 }
 
 /// A rendered frame.
@@ -110,6 +114,7 @@ impl Renderer {
             recycled: std::sync::Mutex::default(),
             grids: std::sync::Mutex::default(),
             spare_frame: std::sync::Mutex::default(),
+            bins: std::sync::Mutex::default(),
         }
     }
 
@@ -184,8 +189,9 @@ impl Renderer {
             "a frame holds at most 2^31 objects"
         );
         let tiles = tiles(setup);
-        let spans = self.pool.install(|| object_spans(setup, apron(setup)));
-        let mut plan = budget::plan(self.budget, setup, self.threads, bin_entries(&spans));
+        let mut bins = std::mem::take(&mut *self.bins.lock().unwrap_or_else(|e| e.into_inner()));
+        let entries = self.pool.install(|| bins.count(setup, apron(setup)));
+        let mut plan = budget::plan(self.budget, setup, self.threads, entries);
         if let (Some(apron), true) = (self.force_apron, needs_neighbours(setup.filter)) {
             assert!(
                 apron || plan.passes == 1,
@@ -217,11 +223,12 @@ impl Renderer {
         for first in (0..tiles.len()).step_by(per_pass) {
             let pass = first..(first + per_pass).min(tiles.len());
             let results: Vec<TileOut> = self.pool.install(|| {
-                let bins = bin_objects(setup, &spans, pass.clone());
+                bins.fill(pass.clone());
+                let bins = &bins;
                 // Busiest tiles first (by objects binned), so that the last tiles the
                 // threads take are light ones and none is left alone with a heavy one.
-                let mut order: Vec<usize> = (0..bins.len()).collect();
-                order.sort_by_key(|&k| std::cmp::Reverse(bins[k].len()));
+                let mut order: Vec<usize> = (0..pass.len()).collect();
+                order.sort_by_key(|&k| std::cmp::Reverse(bins.len(pass.start + k)));
                 let mut rows: Vec<Option<TileRows>> = tile_rows(&mut frame, &tiles, pass.clone())
                     .into_iter()
                     .map(Some)
@@ -239,7 +246,11 @@ impl Renderer {
                     .map(|(k, mut out, grid)| {
                         let tile = tiles[pass.start + k];
                         let result = SCRATCH.with_borrow_mut(|s| {
-                            render_tile(setup, plan, tile, &bins[k], s, grid, &mut out)
+                            let mut gathered = std::mem::take(&mut s.bin);
+                            let bin = bins.bin(pass.start + k, &mut gathered);
+                            let result = render_tile(setup, plan, tile, bin, s, grid, &mut out);
+                            s.bin = gathered;
+                            result
                         });
                         (k, result)
                     })
@@ -260,6 +271,7 @@ impl Renderer {
             }
         }
         *self.grids.lock().unwrap_or_else(|e| e.into_inner()) = grids;
+        *self.bins.lock().unwrap_or_else(|e| e.into_inner()) = bins;
         stats.budget = BudgetStats {
             budget_mib: budget::mib(self.budget),
             list_cap: plan.list_cap,
@@ -308,106 +320,6 @@ fn tile_grid(setup: &FrameSetup) -> (i32, i32) {
     let rows = (setup.height as i32 + TILE - 1) / TILE;
     (columns, rows)
 }
-
-/// The tiles `(tx0, ty0, tx1, ty1)` (exclusive ends) that an object's bounding box, grown by
-/// the apron `a`, meets.
-fn object_tiles(object: &ObjectSetup, a: i32, (columns, rows): (i32, i32)) -> [i32; 4] {
-    let r = object.pixels;
-    [
-        ((r.x0 - a).max(0) / TILE).min(columns),
-        ((r.y0 - a).max(0) / TILE).min(rows),
-        ((r.x1 + a - 1).max(0) / TILE + 1).min(columns),
-        ((r.y1 + a - 1).max(0) / TILE + 1).min(rows),
-    ]
-}
-
-/// Every object's [`object_tiles`] with the apron `a`, on all threads of the pool it runs in.
-fn object_spans(setup: &FrameSetup, a: i32) -> Vec<[i32; 4]> {
-    let grid = tile_grid(setup);
-    let objects = &setup.objects;
-    let mut spans = vec![[0; 4]; objects.len()];
-    spans
-        .par_chunks_mut(SPAN_RUN)
-        .enumerate()
-        .for_each(|(run, spans)| {
-            let first = run * SPAN_RUN;
-            for (k, span) in spans.iter_mut().enumerate() {
-                if let Some(ahead) = objects.get(first + k + SPANS_AHEAD) {
-                    ahead.prefetch_pixels();
-                }
-                *span = object_tiles(&objects[first + k], a, grid);
-            }
-        });
-    spans
-}
-
-/// Objects per task of [`object_spans`].
-const SPAN_RUN: usize = 4096;
-
-/// How many objects ahead [`object_spans`] asks for an object's box.
-const SPANS_AHEAD: usize = 16;
-
-/// Entries all tiles' bins would hold at once: what the budget plans the passes by.
-fn bin_entries(spans: &[[i32; 4]]) -> u64 {
-    spans
-        .iter()
-        .map(|&[tx0, ty0, tx1, ty1]| ((tx1 - tx0).max(0) as u64) * ((ty1 - ty0).max(0) as u64))
-        .sum()
-}
-
-/// Object ids per tile, in id order, for every object whose tiles `spans` ([`object_spans`])
-/// include it; for the tiles `pass` (indices in row-major order) only. The objects are
-/// split into runs, each of which finds its objects of each row of tiles; then each row
-/// takes its runs' objects in order and bins them to its tiles. Both steps run in parallel
-/// on the pool they run in.
-fn bin_objects(
-    setup: &FrameSetup,
-    spans: &[[i32; 4]],
-    pass: std::ops::Range<usize>,
-) -> Vec<Vec<u32>> {
-    if pass.is_empty() {
-        return Vec::new();
-    }
-    let (columns, _) = tile_grid(setup);
-    let (first, last) = (pass.start as i32, pass.end as i32 - 1);
-    let (row0, row1) = (first / columns, last / columns + 1);
-    let rows_of_runs: Vec<Vec<Vec<u32>>> = spans
-        .par_chunks(BIN_RUN)
-        .enumerate()
-        .map(|(run, spans)| {
-            let mut in_row: Vec<Vec<u32>> = vec![Vec::new(); (row1 - row0) as usize];
-            for (k, &[_, ty0, _, ty1]) in spans.iter().enumerate() {
-                let id = (run * BIN_RUN + k) as u32;
-                for ty in ty0.max(row0)..ty1.min(row1) {
-                    in_row[(ty - row0) as usize].push(id);
-                }
-            }
-            in_row
-        })
-        .collect();
-    let rows: Vec<Vec<Vec<u32>>> = (row0..row1)
-        .into_par_iter()
-        .map(|ty| {
-            // The pass may start and end part-way along a row of tiles.
-            let lo = (first - ty * columns).max(0);
-            let hi = (last - ty * columns + 1).min(columns);
-            let mut bins = vec![Vec::new(); (hi - lo) as usize];
-            for in_row in &rows_of_runs {
-                for &id in &in_row[(ty - row0) as usize] {
-                    let [tx0, _, tx1, _] = spans[id as usize];
-                    for tx in tx0.max(lo)..tx1.min(hi) {
-                        bins[(tx - lo) as usize].push(id);
-                    }
-                }
-            }
-            bins
-        })
-        .collect();
-    rows.into_iter().flatten().collect()
-}
-
-/// Objects per run of [`bin_objects`]' first step.
-const BIN_RUN: usize = 4096;
 
 /// A tile's rows of the frame buffer, top to bottom.
 type TileRows<'a> = Vec<&'a mut [Vec3]>;
@@ -846,12 +758,16 @@ fn bit_span(lo: i32, hi: i32, n: usize) -> u64 {
 /// whole frame's lists are in memory at once). For benchmarks and tools that study the lists.
 pub fn opp_lists(setup: &FrameSetup) -> Vec<Vec<Entry>> {
     let tiles = tiles(setup);
-    let bins = bin_objects(setup, &object_spans(setup, 0), 0..tiles.len());
+    let mut bins = Bins::default();
+    bins.count(setup, 0);
+    bins.fill(0..tiles.len());
     let per_tile: Vec<Vec<Vec<Entry>>> = tiles
         .par_iter()
-        .zip(bins.par_iter())
-        .map(|(tile, bin)| {
+        .enumerate()
+        .map(|(t, tile)| {
             SCRATCH.with_borrow_mut(|s| {
+                let mut gathered = Vec::new();
+                let bin = bins.bin(t, &mut gathered);
                 let mut stats = FrameStats::default();
                 tile_lists(setup, usize::MAX, *tile, *tile, bin, s, &mut stats);
                 let tw = (tile.x1 - tile.x0) as usize;
@@ -894,6 +810,8 @@ struct TileScratch {
     /// pixel `p`'s begin.
     visible: Vec<(Entry, SubpixelMask)>,
     visible_start: Vec<usize>,
+    /// A tile's bin when it is gathered from several runs ([`Bins::bin`]).
+    bin: Vec<u32>,
     /// Per row of the tile and its apron, a bit per pixel that was offered an entry (the
     /// others' lists are empty).
     offered: Vec<u64>,

@@ -1,0 +1,213 @@
+//! Tile binning: which objects each tile scans.
+//!
+//! In: the frame's object setups and the tile grid. Out: per tile, the ids of the objects
+//! whose bounding boxes (grown by the tent filter's one-pixel apron, if the tiles resolve
+//! one) meet it, in id order. The objects are split into runs; each run finds its objects'
+//! tiles and counts them per tile ([`Bins::count`], which also gives the total the memory
+//! budget plans by), then, for the tiles of a pass, lays its ids out tile by tile by those
+//! counts ([`Bins::fill`]). A tile's bin is its runs' pieces in run order ([`Bins::bin`]).
+//! The runs' buffers are kept from frame to frame, so a frame allocates nothing here once
+//! they have grown.
+
+use std::ops::Range;
+
+use rayon::prelude::*;
+
+use super::TILE;
+use crate::geometry::FrameSetup;
+use crate::opp::ObjectSetup;
+
+/// A frame's bins, in runs of objects.
+#[derive(Default)]
+pub(super) struct Bins {
+    runs: Vec<Run>,
+    /// Tiles across and down.
+    grid: (i32, i32),
+    /// The tiles [`Bins::fill`] laid out last.
+    pass: Range<usize>,
+}
+
+/// One run of consecutive objects and its pieces of the tiles' bins.
+#[derive(Default)]
+struct Run {
+    /// The run's first object.
+    first: usize,
+    /// Per object of the run, the tiles `[tx0, ty0, tx1, ty1]` (exclusive ends) it meets.
+    spans: Vec<[i32; 4]>,
+    /// Per tile of the frame (row-major), how many of the run's objects it holds (from the
+    /// last [`Bins::fill`]).
+    counts: Vec<u32>,
+    /// Per tile of the pass, where its ids begin in `ids`; one more for the end.
+    start: Vec<u32>,
+    ids: Vec<u32>,
+    /// While filling, per tile of the pass, where its next id goes.
+    next: Vec<u32>,
+}
+
+/// A run holds at least this many objects (fewer only if the frame has fewer)...
+const MIN_RUN: usize = 4096;
+
+/// ...and a frame has at most this many runs, so that the counts stay small (16 per tile).
+const MAX_RUNS: usize = 16;
+
+/// How many objects ahead the spans ask for an object's box: the walk over the 300-byte
+/// setups otherwise misses the cache at every object (bunny, 1 thread: 2.5–2.8 ms a frame
+/// without, 1.5–1.7 ms with).
+const SPANS_AHEAD: usize = 16;
+
+impl Bins {
+    /// Finds every object's tiles with the apron `a` and counts them per tile, a run per
+    /// task on the pool it runs in. Returns how many ids all the tiles' bins hold.
+    pub(super) fn count(&mut self, setup: &FrameSetup, a: i32) -> u64 {
+        let columns = (setup.width as i32 + TILE - 1) / TILE;
+        let rows = (setup.height as i32 + TILE - 1) / TILE;
+        self.grid = (columns, rows);
+        self.pass = 0..0;
+        let objects = &setup.objects;
+        let size = MIN_RUN.max(objects.len().div_ceil(MAX_RUNS));
+        let runs = objects.len().div_ceil(size);
+        self.runs.resize_with(runs, Run::default);
+        self.runs
+            .par_iter_mut()
+            .enumerate()
+            .map(|(k, run)| {
+                run.first = k * size;
+                let ids = run.first..(run.first + size).min(objects.len());
+                run.count(objects, ids, a, (columns, rows))
+            })
+            .sum()
+    }
+
+    /// Lays out the bins of the tiles `pass` (indices in row-major order), a run per task
+    /// on the pool it runs in.
+    pub(super) fn fill(&mut self, pass: Range<usize>) {
+        let (columns, rows) = self.grid;
+        let tiles = (columns * rows) as usize;
+        self.runs
+            .par_iter_mut()
+            .for_each(|run| run.fill(pass.clone(), columns, tiles));
+        self.pass = pass;
+    }
+
+    /// How many objects tile `t` of the last [`Bins::fill`] holds.
+    pub(super) fn len(&self, t: usize) -> usize {
+        self.runs.iter().map(|r| r.counts[t] as usize).sum()
+    }
+
+    /// Tile `t`'s bin (of the last [`Bins::fill`]): the one run's piece that holds
+    /// anything, else the pieces in run order, gathered into `gathered`.
+    pub(super) fn bin<'a>(&'a self, t: usize, gathered: &'a mut Vec<u32>) -> &'a [u32] {
+        let k = t - self.pass.start;
+        let piece = |run: &'a Run| &run.ids[run.start[k] as usize..run.start[k + 1] as usize];
+        let mut holding = self.runs.iter().filter(|r| r.counts[t] > 0);
+        match (holding.next(), holding.next()) {
+            (None, _) => &[],
+            (Some(run), None) => piece(run),
+            _ => {
+                gathered.clear();
+                for run in &self.runs {
+                    gathered.extend_from_slice(piece(run));
+                }
+                gathered
+            }
+        }
+    }
+}
+
+impl Run {
+    /// The spans of `objects[ids]`; returns how many ids their tiles' bins hold.
+    fn count(
+        &mut self,
+        objects: &[ObjectSetup],
+        ids: Range<usize>,
+        a: i32,
+        grid: (i32, i32),
+    ) -> u64 {
+        self.spans.clear();
+        let mut total = 0u64;
+        for id in ids {
+            if let Some(ahead) = objects.get(id + SPANS_AHEAD) {
+                ahead.prefetch_pixels();
+            }
+            let span = match object_tiles(&objects[id], a, grid) {
+                [tx0, ty0, tx1, ty1] if tx0 < tx1 && ty0 < ty1 => [tx0, ty0, tx1, ty1],
+                _ => [0; 4],
+            };
+            let [tx0, ty0, tx1, ty1] = span;
+            total += ((tx1 - tx0) * (ty1 - ty0)) as u64;
+            self.spans.push(span);
+        }
+        total
+    }
+
+    /// The run's ids for the tiles `pass`, tile by tile, each tile's in id order.
+    fn fill(&mut self, pass: Range<usize>, columns: i32, tiles: usize) {
+        self.count_per_tile(columns, tiles);
+        self.start.clear();
+        let mut end = 0u32;
+        self.start.push(0);
+        for t in pass.clone() {
+            end += self.counts[t];
+            self.start.push(end);
+        }
+        self.ids.clear();
+        self.ids.resize(end as usize, 0);
+        self.next.clear();
+        self.next.extend_from_slice(&self.start[..pass.len()]);
+        let (first, last) = (pass.start as i32, pass.end as i32);
+        for (k, &[tx0, ty0, tx1, ty1]) in self.spans.iter().enumerate() {
+            let id = (self.first + k) as u32;
+            for ty in ty0..ty1 {
+                // The pass may start and end part-way along a row of tiles.
+                let lo = (ty * columns + tx0).max(first);
+                let hi = (ty * columns + tx1).min(last);
+                for t in lo..hi {
+                    let slot = &mut self.next[(t - first) as usize];
+                    self.ids[*slot as usize] = id;
+                    *slot += 1;
+                }
+            }
+        }
+    }
+}
+
+impl Run {
+    /// `counts` from `spans`. Consecutive objects mostly fall in the same single tile: such
+    /// a run of them is counted in a register, not by incrementing the tile's count in
+    /// memory once per object, a chain of stores and loads.
+    fn count_per_tile(&mut self, columns: i32, tiles: usize) {
+        self.counts.clear();
+        self.counts.resize(tiles, 0);
+        let (mut tile, mut same) = (0usize, 0u32);
+        for &[tx0, ty0, tx1, ty1] in &self.spans {
+            if tx1 - tx0 == 1 && ty1 - ty0 == 1 {
+                let t = (ty0 * columns + tx0) as usize;
+                if t != tile {
+                    self.counts[tile] += same;
+                    (tile, same) = (t, 0);
+                }
+                same += 1;
+                continue;
+            }
+            for ty in ty0..ty1 {
+                let row = (ty * columns) as usize;
+                for count in &mut self.counts[row + tx0 as usize..row + tx1 as usize] {
+                    *count += 1;
+                }
+            }
+        }
+        self.counts[tile] += same;
+    }
+}
+
+/// The tiles `(tx0, ty0, tx1, ty1)` (exclusive ends) that an object's bounding box, grown by
+/// the apron `a`, meets.
+fn object_tiles(object: &ObjectSetup, a: i32, (columns, rows): (i32, i32)) -> [i32; 4] {
+    let r = object.pixels;
+    [
+        ((r.x0 - a).max(0) / TILE).min(columns),
+        ((r.y0 - a).max(0) / TILE).min(rows),
+        ((r.x1 + a - 1).max(0) / TILE + 1).min(columns),
+        ((r.y1 + a - 1).max(0) / TILE + 1).min(rows),
+    ]
+}
