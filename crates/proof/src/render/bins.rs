@@ -211,3 +211,94 @@ fn object_tiles(object: &ObjectSetup, a: i32, (columns, rows): (i32, i32)) -> [i
         ((r.y1 + a - 1).max(0) / TILE + 1).min(rows),
     ]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::opp::PixelRect;
+    use crate::test_rng::XorShift;
+    use crate::test_scene::pixel_setup;
+
+    /// Every tile's bin is the objects whose box, grown by the apron, meets the tile, in id
+    /// order, and [`Bins::count`] their total: over several runs of objects, for the whole
+    /// frame and for passes that start and end part-way along a row of tiles, with buffers
+    /// refilled from the frame before.
+    #[test]
+    fn bins_are_the_objects_meeting_each_tile_in_id_order() {
+        let (width, height) = (300u32, 200u32);
+        let mut rng = XorShift(0x9e37_79b9_7f4a_7c15);
+        let mut coordinate = |range: f64| (rng.next_u64() % 10_000) as f64 / 10_000.0 * range;
+        // Mostly small triangles, some spanning several tiles, some reaching past the edges.
+        let mut triangles = Vec::new();
+        for k in 0..3 * MIN_RUN + 500 {
+            let size = if k % 97 == 0 { 90.0 } else { 3.0 };
+            let (x, y) = (coordinate(340.0) - 20.0, coordinate(240.0) - 20.0);
+            let corners: Vec<String> = (0..3)
+                .map(|_| {
+                    format!(
+                        "[{:.3}, {:.3}, 0.5]",
+                        x + coordinate(size),
+                        y + coordinate(size)
+                    )
+                })
+                .collect();
+            triangles.push(format!("[{}]", corners.join(", ")));
+        }
+        let objects = format!(
+            "[[objects]]\ntriangles = [{}]\nmaterial = {{ kd = [0.5, 0.5, 0.5] }}\n",
+            triangles.join(",\n")
+        );
+        let setup = pixel_setup(width, height, [0.0; 3], "tent", &objects);
+        assert!(
+            setup.objects.len() > 2 * MIN_RUN,
+            "{} objects",
+            setup.objects.len()
+        );
+        let (columns, rows) = (width.div_ceil(TILE as u32), height.div_ceil(TILE as u32));
+        let tiles = (columns * rows) as usize;
+        let tile_rect = |t: usize| {
+            let (tx, ty) = ((t % columns as usize) as i32, (t / columns as usize) as i32);
+            PixelRect {
+                x0: tx * TILE,
+                y0: ty * TILE,
+                x1: ((tx + 1) * TILE).min(width as i32),
+                y1: ((ty + 1) * TILE).min(height as i32),
+            }
+        };
+        let mut bins = Bins::default();
+        for a in [1, 0] {
+            let meets = |o: &ObjectSetup, t: usize| {
+                let r = o.pixels;
+                let grown = PixelRect {
+                    x0: r.x0 - a,
+                    y0: r.y0 - a,
+                    x1: r.x1 + a,
+                    y1: r.y1 + a,
+                };
+                !r.is_empty() && !grown.intersect(&tile_rect(t)).is_empty()
+            };
+            let expected: Vec<Vec<u32>> = (0..tiles)
+                .map(|t| {
+                    let ids = setup.objects.iter().enumerate();
+                    ids.filter(|(_, o)| meets(o, t))
+                        .map(|(id, _)| id as u32)
+                        .collect()
+                })
+                .collect();
+            let total: usize = expected.iter().map(Vec::len).sum();
+            assert_eq!(bins.count(&setup, a), total as u64, "apron {a}");
+            for pass in [0..tiles, 3..tiles - 4, 11..12] {
+                bins.fill(pass.clone());
+                let mut gathered = Vec::new();
+                for t in pass {
+                    assert_eq!(
+                        bins.bin(t, &mut gathered),
+                        expected[t],
+                        "apron {a}, tile {t}"
+                    );
+                    assert_eq!(bins.len(t), expected[t].len());
+                }
+            }
+        }
+    }
+}
