@@ -83,6 +83,9 @@ const BYTES_PER_PIXEL: usize = size_of::<PixelList>()
 /// it, and the 8-bit image the PNG encoder writes.
 const FRAME_BYTES_PER_PIXEL: u64 = (2 * size_of::<Vec3>() + 3) as u64;
 
+/// Bytes per object of the binning's spans, kept from frame to frame.
+const SPAN_BYTES: u64 = size_of::<[i32; 4]>() as u64;
+
 /// Pixels of a tile with its one-pixel apron.
 const APRON_TILE_PIXELS: usize = ((TILE + 2) * (TILE + 2)) as usize;
 
@@ -123,8 +126,9 @@ pub fn setup_bytes(setup: &FrameSetup) -> u64 {
 /// before they are joined, so the objects exist twice for a moment). Clipping can cut one
 /// primitive into several objects; that is rare and not counted.
 pub fn scene_bytes(scene: &Scene) -> u64 {
-    let per_object =
-        2 * (size_of::<ObjectSetup>() + size_of::<ObjectLut>() + size_of::<u32>()) as u64;
+    let per_object = 2
+        * (size_of::<ObjectSetup>() + size_of::<ObjectLut>() + size_of::<u32>()) as u64
+        + SPAN_BYTES;
     let fast_phong = if scene.shading.model == ShadingModel::FastPhong {
         size_of::<FastPhongSetup>() as u64
     } else {
@@ -151,7 +155,7 @@ pub fn scene_bytes(scene: &Scene) -> u64 {
 /// filter, without an apron if the kept grids fit too (see the module's doc).
 pub fn plan(budget: u64, setup: &FrameSetup, workers: usize, bin_entries: u64) -> Plan {
     let tent = needs_neighbours(setup.filter);
-    let fixed = setup_bytes(setup);
+    let fixed = setup_bytes(setup) + setup.objects.len() as u64 * SPAN_BYTES;
     let with_apron = plan_tiles(
         budget,
         setup,
