@@ -3,8 +3,8 @@
 //! In: the frame's object setups and the tile grid. Out: per tile, the ids of the objects
 //! whose bounding boxes (grown by the tent filter's one-pixel apron, if the tiles resolve
 //! one) meet it, in id order. The objects are split into runs; each run finds its objects'
-//! tiles and counts them per tile ([`Bins::count`], which also gives the total the memory
-//! budget plans by), then, for the tiles of a pass, lays its ids out tile by tile by those
+//! tiles ([`Bins::count`], which also totals them for the memory budget's plan), then, for
+//! the tiles of a pass, counts them per tile and lays its ids out tile by tile by those
 //! counts ([`Bins::fill`]). A tile's bin is its runs' pieces in run order ([`Bins::bin`]).
 //! The runs' buffers are kept from frame to frame, so a frame allocates nothing here once
 //! they have grown.
@@ -56,8 +56,8 @@ const MAX_RUNS: usize = 16;
 const SPANS_AHEAD: usize = 16;
 
 impl Bins {
-    /// Finds every object's tiles with the apron `a` and counts them per tile, a run per
-    /// task on the pool it runs in. Returns how many ids all the tiles' bins hold.
+    /// Finds every object's tiles with the apron `a`, a run per task on the pool it runs
+    /// in. Returns how many ids all the tiles' bins hold.
     pub(super) fn count(&mut self, setup: &FrameSetup, a: i32) -> u64 {
         let columns = (setup.width as i32 + TILE - 1) / TILE;
         let rows = (setup.height as i32 + TILE - 1) / TILE;
