@@ -126,7 +126,7 @@ fn centres_in_bounds(setup: &ObjectSetup, axis: usize) -> (i64, i64) {
 
 /// The pixels of `r` whose subpixel centres meet the object's bounding box: where
 /// [`refined`] goes on to test the edges (outside it, `refined` says `None`), `r` cut to
-/// [`centres_in_bounds`] along each axis.
+/// `centres_in_bounds` along each axis.
 pub fn refined_box(setup: &ObjectSetup, r: PixelRect) -> PixelRect {
     if r.is_empty() {
         return r;

@@ -1,7 +1,7 @@
 //! Scene files: the TOML scene format of DESIGN.md §4, and bare mesh files as scenes.
 //!
 //! In: a path (or TOML text and the path it came from). Out: a validated
-//! [`Scene`](super::Scene), or a [`SceneError`] naming the file, the line or key, and what is
+//! [`Scene`], or a [`SceneError`] naming the file, the line or key, and what is
 //! wrong. Parsing happens in two steps, as ripgrep does with flags: the raw tables exactly as
 //! written (serde, unknown keys refused), then validation into the scene model with defaults.
 
