@@ -3,8 +3,8 @@
 //! In: the frame's object setups and the tile grid. Out: per tile, the ids of the objects
 //! whose bounding boxes (grown by the tent filter's one-pixel apron, if the tiles resolve
 //! one) meet it, in id order. The objects are split into runs; each run finds its objects'
-//! tiles ([`Bins::count`], which also totals them for the memory budget's plan), then, for
-//! the tiles of a pass, counts them per tile and lays its ids out tile by tile by those
+//! tiles and counts them per tile ([`Bins::count`], which also gives the total the memory
+//! budget plans by), then, for the tiles of a pass, lays its ids out tile by tile by those
 //! counts ([`Bins::fill`]). A tile's bin is its runs' pieces in run order ([`Bins::bin`]).
 //! The runs' buffers are kept from frame to frame, so a frame allocates nothing here once
 //! they have grown.
@@ -34,8 +34,7 @@ struct Run {
     first: usize,
     /// Per object of the run, the tiles `[tx0, ty0, tx1, ty1]` (exclusive ends) it meets.
     spans: Vec<[i32; 4]>,
-    /// Per tile of the frame (row-major), how many of the run's objects it holds (from the
-    /// last [`Bins::fill`]).
+    /// Per tile of the frame (row-major), how many of the run's objects it holds.
     counts: Vec<u32>,
     /// Per tile of the pass, where its ids begin in `ids`; one more for the end.
     start: Vec<u32>,
@@ -56,13 +55,14 @@ const MAX_RUNS: usize = 16;
 const SPANS_AHEAD: usize = 16;
 
 impl Bins {
-    /// Finds every object's tiles with the apron `a`, a run per task on the pool it runs
-    /// in. Returns how many ids all the tiles' bins hold.
+    /// Finds every object's tiles with the apron `a` and counts them per tile, a run per
+    /// task on the pool it runs in. Returns how many ids all the tiles' bins hold.
     pub(super) fn count(&mut self, setup: &FrameSetup, a: i32) -> u64 {
         let columns = (setup.width as i32 + TILE - 1) / TILE;
         let rows = (setup.height as i32 + TILE - 1) / TILE;
         self.grid = (columns, rows);
         self.pass = 0..0;
+        let tiles = (columns * rows) as usize;
         let objects = &setup.objects;
         let size = MIN_RUN.max(objects.len().div_ceil(MAX_RUNS));
         let runs = objects.len().div_ceil(size);
@@ -73,7 +73,7 @@ impl Bins {
             .map(|(k, run)| {
                 run.first = k * size;
                 let ids = run.first..(run.first + size).min(objects.len());
-                run.count(objects, ids, a, (columns, rows))
+                run.count(objects, ids, a, (columns, rows), tiles)
             })
             .sum()
     }
@@ -81,15 +81,14 @@ impl Bins {
     /// Lays out the bins of the tiles `pass` (indices in row-major order), a run per task
     /// on the pool it runs in.
     pub(super) fn fill(&mut self, pass: Range<usize>) {
-        let (columns, rows) = self.grid;
-        let tiles = (columns * rows) as usize;
+        let columns = self.grid.0;
         self.runs
             .par_iter_mut()
-            .for_each(|run| run.fill(pass.clone(), columns, tiles));
+            .for_each(|run| run.fill(pass.clone(), columns));
         self.pass = pass;
     }
 
-    /// How many objects tile `t` of the last [`Bins::fill`] holds.
+    /// How many objects tile `t` holds.
     pub(super) fn len(&self, t: usize) -> usize {
         self.runs.iter().map(|r| r.counts[t] as usize).sum()
     }
@@ -115,15 +114,19 @@ impl Bins {
 }
 
 impl Run {
-    /// The spans of `objects[ids]`; returns how many ids their tiles' bins hold.
+    /// The spans of `objects[ids]` and their counts per tile (of `tiles`); returns how
+    /// many ids their tiles' bins hold.
     fn count(
         &mut self,
         objects: &[ObjectSetup],
         ids: Range<usize>,
         a: i32,
         grid: (i32, i32),
+        tiles: usize,
     ) -> u64 {
         self.spans.clear();
+        self.counts.clear();
+        self.counts.resize(tiles, 0);
         let mut total = 0u64;
         for id in ids {
             if let Some(ahead) = objects.get(id + SPANS_AHEAD) {
@@ -134,6 +137,12 @@ impl Run {
                 _ => [0; 4],
             };
             let [tx0, ty0, tx1, ty1] = span;
+            for ty in ty0..ty1 {
+                let row = (ty * grid.0) as usize;
+                for count in &mut self.counts[row + tx0 as usize..row + tx1 as usize] {
+                    *count += 1;
+                }
+            }
             total += ((tx1 - tx0) * (ty1 - ty0)) as u64;
             self.spans.push(span);
         }
@@ -141,8 +150,7 @@ impl Run {
     }
 
     /// The run's ids for the tiles `pass`, tile by tile, each tile's in id order.
-    fn fill(&mut self, pass: Range<usize>, columns: i32, tiles: usize) {
-        self.count_per_tile(columns, tiles);
+    fn fill(&mut self, pass: Range<usize>, columns: i32) {
         self.start.clear();
         let mut end = 0u32;
         self.start.push(0);
@@ -168,35 +176,6 @@ impl Run {
                 }
             }
         }
-    }
-}
-
-impl Run {
-    /// `counts` from `spans`. Consecutive objects mostly fall in the same single tile: such
-    /// a run of them is counted in a register, not by incrementing the tile's count in
-    /// memory once per object, a chain of stores and loads.
-    fn count_per_tile(&mut self, columns: i32, tiles: usize) {
-        self.counts.clear();
-        self.counts.resize(tiles, 0);
-        let (mut tile, mut same) = (0usize, 0u32);
-        for &[tx0, ty0, tx1, ty1] in &self.spans {
-            if tx1 - tx0 == 1 && ty1 - ty0 == 1 {
-                let t = (ty0 * columns + tx0) as usize;
-                if t != tile {
-                    self.counts[tile] += same;
-                    (tile, same) = (t, 0);
-                }
-                same += 1;
-                continue;
-            }
-            for ty in ty0..ty1 {
-                let row = (ty * columns) as usize;
-                for count in &mut self.counts[row + tx0 as usize..row + tx1 as usize] {
-                    *count += 1;
-                }
-            }
-        }
-        self.counts[tile] += same;
     }
 }
 
