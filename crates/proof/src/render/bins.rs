@@ -21,8 +21,8 @@ use crate::opp::ObjectSetup;
 #[derive(Default)]
 pub(super) struct Bins {
     runs: Vec<Run>,
-    /// Tiles across and down.
-    grid: (i32, i32),
+    /// Tiles across.
+    columns: i32,
     /// The tiles [`Bins::fill`] laid out last.
     pass: Range<usize>,
 }
@@ -49,6 +49,10 @@ const MIN_RUN: usize = 4096;
 /// ...and a frame has at most this many runs, so that the counts stay small (16 per tile).
 const MAX_RUNS: usize = 16;
 
+/// Bytes per object of the spans the runs keep from frame to frame (the memory budget
+/// counts them with the setup).
+pub(super) const SPAN_BYTES: u64 = std::mem::size_of::<[i32; 4]>() as u64;
+
 /// How many objects ahead the spans ask for an object's box: the walk over the 300-byte
 /// setups otherwise misses the cache at every object (bunny, 1 thread: 2.5–2.8 ms a frame
 /// without, 1.5–1.7 ms with).
@@ -58,9 +62,8 @@ impl Bins {
     /// Finds every object's tiles with the apron `a` and counts them per tile, a run per
     /// task on the pool it runs in. Returns how many ids all the tiles' bins hold.
     pub(super) fn count(&mut self, setup: &FrameSetup, a: i32) -> u64 {
-        let columns = (setup.width as i32 + TILE - 1) / TILE;
-        let rows = (setup.height as i32 + TILE - 1) / TILE;
-        self.grid = (columns, rows);
+        let (columns, rows) = super::tile_grid(setup);
+        self.columns = columns;
         self.pass = 0..0;
         let tiles = (columns * rows) as usize;
         let objects = &setup.objects;
@@ -81,7 +84,7 @@ impl Bins {
     /// Lays out the bins of the tiles `pass` (indices in row-major order), a run per task
     /// on the pool it runs in.
     pub(super) fn fill(&mut self, pass: Range<usize>) {
-        let columns = self.grid.0;
+        let columns = self.columns;
         self.runs
             .par_iter_mut()
             .for_each(|run| run.fill(pass.clone(), columns));

@@ -27,6 +27,7 @@ use std::mem::size_of;
 
 use glam::{Vec3, Vec3A};
 
+use super::bins::SPAN_BYTES;
 use super::TILE;
 use crate::filter::{needs_neighbours, TentGrid};
 use crate::geometry::lut::ObjectLut;
@@ -82,9 +83,6 @@ const BYTES_PER_PIXEL: usize = size_of::<PixelList>()
 /// Bytes per frame-buffer pixel: the frame, the tiles' results before they are copied into
 /// it, and the 8-bit image the PNG encoder writes.
 const FRAME_BYTES_PER_PIXEL: u64 = (2 * size_of::<Vec3>() + 3) as u64;
-
-/// Bytes per object of the binning's spans, kept from frame to frame.
-const SPAN_BYTES: u64 = size_of::<[i32; 4]>() as u64;
 
 /// Pixels of a tile with its one-pixel apron.
 const APRON_TILE_PIXELS: usize = ((TILE + 2) * (TILE + 2)) as usize;
