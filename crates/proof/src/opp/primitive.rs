@@ -224,6 +224,9 @@ impl ObjectSetup {
     /// values beyond ~2^77 (a Gouraud colour of an absurd light) can fail it.
     pub fn planes_representable(&self) -> bool {
         let planes = [&self.depth, &self.attr[0], &self.attr[1], &self.attr[2]];
+        if surely_bounded(&planes, &self.pixels) {
+            return true;
+        }
         let (x0, y0) = (self.depth.x0.to_bits(), self.depth.y0.to_bits());
         if planes
             .iter()
@@ -237,6 +240,33 @@ impl ObjectSetup {
             planes.iter().all(|p| p.bounded_over(&self.pixels))
         }
     }
+}
+
+/// The largest value and slope, and the largest reference point and pixel box coordinate,
+/// that [`surely_bounded`] accepts without computing the bound.
+const SURE_VALUE: f32 = (1u64 << 60) as f32;
+const SURE_REACH: i32 = 1 << 30;
+
+/// A sufficient condition for [`Plane::bounded_over`] on every plane, cheap enough for every
+/// triangle: with `|v0|, |dx|, |dy| ≤ 2^60` and the reference point and the box within
+/// ±2^30 pixels, each span is at most `2^30 + 2^30 + 1` and the bound at most
+/// `2^60 + 2·2^60·(2^31 + 1) < 2^93`, far below `f32::MAX / 4 ≈ 2^126` (rounding
+/// included). A NaN fails every comparison, so it is left to the full check. The usual
+/// triangle (depth in `[0, 1]`, unit normals, `|dx| < 2^34`) passes it.
+#[inline]
+fn surely_bounded(planes: &[&Plane; 4], r: &PixelRect) -> bool {
+    // The magnitude's bits order as the magnitude, and a NaN's lie above every finite
+    // value's: a maximum of integers, which has no branch and cannot lose a NaN.
+    let magnitude = |v: f32| v.to_bits() & !(1 << 31);
+    let (mut values, mut points) = (0, 0);
+    for p in planes {
+        values = values.max(magnitude(p.v0).max(magnitude(p.dx)).max(magnitude(p.dy)));
+        points = points.max(magnitude(p.x0).max(magnitude(p.y0)));
+    }
+    let pixels = [r.x0, r.y0, r.x1, r.y1].map(i32::unsigned_abs);
+    values <= SURE_VALUE.to_bits()
+        && points <= (SURE_REACH as f32).to_bits()
+        && pixels.iter().all(|&c| c <= SURE_REACH as u32)
 }
 
 /// A screen-space vertex as the geometry processor hands it on.
@@ -428,6 +458,58 @@ impl PrimitiveProcessor for VectorPrimitive {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// What `surely_bounded` accepts, `bounded_over` accepts: planes at its limits (values,
+    /// slopes, reference points and box corners at ±the largest it takes) are bounded over
+    /// the box; one step past a limit, or a NaN anywhere, and it leaves the answer to the
+    /// full check.
+    #[test]
+    fn surely_bounded_planes_are_bounded() {
+        let reach = SURE_REACH as f32;
+        let at_limits = |sign: f32| Plane {
+            x0: sign * reach,
+            y0: -sign * reach,
+            v0: sign * SURE_VALUE,
+            dx: SURE_VALUE,
+            dy: -SURE_VALUE,
+        };
+        let boxes = [
+            PixelRect {
+                x0: -SURE_REACH,
+                y0: -SURE_REACH,
+                x1: SURE_REACH,
+                y1: SURE_REACH,
+            },
+            PixelRect {
+                x0: 3,
+                y0: -2,
+                x1: 9,
+                y1: 4,
+            },
+        ];
+        for r in boxes {
+            for sign in [1.0, -1.0] {
+                let p = at_limits(sign);
+                assert!(surely_bounded(&[&p; 4], &r));
+                assert!(p.bounded_over(&r));
+                let past = |f: &dyn Fn(&mut Plane)| {
+                    let mut q = p;
+                    f(&mut q);
+                    !surely_bounded(&[&p, &p, &q, &p], &r)
+                };
+                let above = |v: f32| v * (1.0 + f32::EPSILON);
+                assert!(past(&|q| q.v0 = above(q.v0)));
+                assert!(past(&|q| q.dy = above(q.dy)));
+                assert!(past(&|q| q.x0 = above(q.x0)));
+                assert!(past(&|q| q.dx = f32::NAN));
+                assert!(past(&|q| q.y0 = f32::NAN));
+            }
+            let mut wide = r;
+            wide.x1 = SURE_REACH + 1;
+            let p = Plane::constant(0.5);
+            assert!(!surely_bounded(&[&p; 4], &wide));
+        }
+    }
 
     /// `planes_representable` must answer as `bounded_over` plane by plane, whether the planes
     /// share their reference point (the shortcut) or not.
