@@ -637,7 +637,6 @@ impl Scan<'_> {
                 id,
                 object,
                 coverage: Coverage::None,
-                opaque: setup.luts.objects[id as usize].opaque,
                 // With intersection anti-aliasing the early cut compares depth ranges.
                 reach: setup.intersection_aa.then(|| depth_reach(object)),
             };
@@ -1207,7 +1206,6 @@ pub fn pixel_list_capped(setup: &FrameSetup, i: i32, j: i32, cap: usize) -> (Vec
             id: id as u32,
             object,
             coverage,
-            opaque: setup.luts.objects[id].opaque,
             reach: setup.intersection_aa.then(|| depth_reach(object)),
         };
         offer.gather(setup, cap, &mut list, i, j);
