@@ -259,12 +259,20 @@ fn model_objects(
         None => mesh.smooth_normals().into(),
     };
     // Vertices are shared by several triangles: transform, light and project each once.
-    let vertices: Vec<Vertex> = mesh
+    // Beside them, each one's screen vertex where a triangle of such corners needs nothing
+    // else (see `ready`): the common case reads these 40 bytes, not the whole vertex.
+    let (vertices, screen): (Vec<Vertex>, Vec<Option<ScreenVertex>>) = mesh
         .positions
         .par_iter()
         .zip(model_normals.par_iter())
-        .map(|(p, n)| Vertex::new(scene, model, ctx, power, t, *p, *n))
-        .collect();
+        .map(|(p, n)| {
+            let v = Vertex::new(scene, model, ctx, power, t, *p, *n);
+            let ready = v.ready();
+            (v, ready)
+        })
+        .unzip();
+    // Flat colours are lit per triangle, from the corners' world positions and normals.
+    let flat = scene.shading.model == ShadingModel::Flat;
     // Fast Phong: one `x^m` per model, shared by its objects' coefficient sets.
     let fast_phong_power = (scene.shading.model == ShadingModel::FastPhong)
         .then(|| std::sync::Arc::new(power.clone()));
@@ -294,6 +302,12 @@ fn model_objects(
             let mut scratch = ClipScratch::default();
             for tri in chunk {
                 stats.primitives += 1;
+                if !flat {
+                    if let [Some(a), Some(b), Some(c)] = tri.map(|i| screen[i as usize]) {
+                        emit_screen_triangle(t, &[a, b, c], &mut stats, &mut sink, &finish);
+                        continue;
+                    }
+                }
                 let corners = tri.map(|i| &vertices[i as usize]);
                 let Some(attrs) = triangle_attrs(scene, model, ctx, power, corners) else {
                     stats.non_finite += 1;
@@ -499,6 +513,14 @@ struct Vertex {
 }
 
 impl Vertex {
+    /// The screen vertex, if the vertex is on the grid and a triangle of such corners goes
+    /// to its primitive processor as they are: its position and normal finite, its
+    /// attribute finite in `f32` (what [`triangle_attrs`] asks of every corner outside
+    /// flat shading), so that such a triangle is neither skipped nor clipped.
+    fn ready(&self) -> Option<ScreenVertex> {
+        self.screen.filter(|_| self.finite && self.attr_finite)
+    }
+
     fn new(
         scene: &Scene,
         model: &Model,
