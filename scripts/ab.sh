@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# Two builds of proof against each other: is a change faster?
+#
+#   scripts/ab.sh BEFORE AFTER [ROUNDS] [THREADS] [SCENE...]
+#
+# BEFORE and AFTER are `proof` binaries (copy target/release/proof aside before and after
+# the change); ROUNDS defaults to 6, THREADS to 2, the scenes to the llvmpipe peer's fine
+# teapot and bunny with the `tent` filter. The machine may be shared and its speed drifts
+# within minutes, so the two binaries alternate, scene by scene, round by round, each a
+# `proof bench` of 30 frames after 3 warm-up frames. Printed per scene and binary: the
+# median over the rounds of the frame medians, and the least frame time of all (others'
+# work only ever adds time, so the least is the steadiest figure); then AFTER's times as a
+# fraction of BEFORE's. Differences under about 5 % in the medians are noise here.
+set -euo pipefail
+[ $# -ge 2 ] || { sed -n '2,13p' "$0"; exit 2; }
+BEFORE=$1 AFTER=$2 ROUNDS=${3:-6} THREADS=${4:-2}
+shift $(($# < 4 ? $# : 4))
+PEER=${PEER:-$(dirname "$0")/../../shared/peers/llvmpipe}
+SCENES=("$@")
+[ ${#SCENES[@]} -gt 0 ] || SCENES=("$PEER/scenes/teapot.toml" "$PEER/scenes/bunny.toml")
+
+LOG=$(mktemp)
+trap 'rm -f "$LOG"' EXIT
+for r in $(seq "$ROUNDS"); do
+  for scene in "${SCENES[@]}"; do
+    for bin in "$BEFORE" "$AFTER"; do
+      # `proof bench`'s last line: ... median ms, min ms in columns 5 and 6.
+      line=$("$bin" bench "$scene" --frames 30 --warmup 3 --filter tent --threads "$THREADS" | tail -1)
+      echo "$(basename "$scene") $([ "$bin" = "$BEFORE" ] && echo before || echo after) $(echo "$line" | awk '{print $5, $6}')" >>"$LOG"
+    done
+  done
+  echo "round $r of $ROUNDS done" >&2
+done
+
+awk '
+  function median(list,   a, n, i, j, t) {
+    n = split(list, a, " ")
+    for (i = 2; i <= n; i++) for (j = i; j > 1 && a[j - 1] + 0 > a[j] + 0; j--) { t = a[j]; a[j] = a[j - 1]; a[j - 1] = t }
+    return n % 2 ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
+  }
+  {
+    k = $1 SUBSEP $2; med[k] = med[k] " " $3
+    if (!(k in least) || $4 + 0 < least[k] + 0) least[k] = $4
+    if (!($1 in seen)) { seen[$1] = 1; scenes[++n] = $1 }
+  }
+  END {
+    printf "%-16s %22s %22s %16s\n", "scene", "before: median, least", "after: median, least", "after / before"
+    for (s = 1; s <= n; s++) {
+      b = scenes[s] SUBSEP "before"; a = scenes[s] SUBSEP "after"
+      mb = median(med[b]); ma = median(med[a])
+      printf "%-16s %13.2f %8.2f %13.2f %8.2f %8.3f %7.3f\n", scenes[s], mb, least[b], ma, least[a], ma / mb, least[a] / least[b]
+    }
+  }' "$LOG"
