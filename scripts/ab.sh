@@ -5,12 +5,12 @@
 #
 # BEFORE and AFTER are `proof` binaries (copy target/release/proof aside before and after
 # the change); ROUNDS defaults to 6, THREADS to 2, the scenes to the llvmpipe peer's fine
-# teapot and bunny with the `tent` filter. The machine may be shared and its speed drifts
-# within minutes, so the two binaries alternate, scene by scene, round by round, each a
-# `proof bench` of 30 frames after 3 warm-up frames. Printed per scene and binary: the
-# median over the rounds of the frame medians, and the least frame time of all (others'
-# work only ever adds time, so the least is the steadiest figure); then AFTER's times as a
-# fraction of BEFORE's. Differences under about 5 % in the medians are noise here.
+# teapot and bunny (every scene is drawn with the `tent` filter). The machine is shared and
+# its speed drifts within minutes, so the two binaries alternate, scene by scene, round by
+# round, each a `proof bench` of 30 frames after 3 warm-up frames. Printed per scene and
+# binary: the median over the rounds of the frame medians, and the least frame time of all
+# (others' work only ever adds time, so the least is the steadiest figure); then AFTER's
+# times as a fraction of BEFORE's. Differences under about 5 % in the medians are noise.
 set -euo pipefail
 [ $# -ge 2 ] || { sed -n '2,13p' "$0"; exit 2; }
 BEFORE=$1 AFTER=$2 ROUNDS=${3:-6} THREADS=${4:-2}
