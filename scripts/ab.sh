@@ -32,12 +32,7 @@ for r in $(seq "$ROUNDS"); do
   echo "round $r of $ROUNDS done" >&2
 done
 
-awk '
-  function median(list,   a, n, i, j, t) {
-    n = split(list, a, " ")
-    for (i = 2; i <= n; i++) for (j = i; j > 1 && a[j - 1] + 0 > a[j] + 0; j--) { t = a[j]; a[j] = a[j - 1]; a[j - 1] = t }
-    return n % 2 ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
-  }
+awk -f "$(dirname "$0")/median.awk" -f /dev/stdin "$LOG" <<'AWK'
   {
     k = $1 SUBSEP $2; med[k] = med[k] " " $3
     if (!(k in least) || $4 + 0 < least[k] + 0) least[k] = $4
@@ -50,4 +45,5 @@ awk '
       mb = median(med[b]); ma = median(med[a])
       printf "%-16s %13.2f %8.2f %13.2f %8.2f %8.3f %7.3f\n", scenes[s], mb, least[b], ma, least[a], ma / mb, least[a] / least[b]
     }
-  }' "$LOG"
+  }
+AWK

@@ -41,12 +41,7 @@ done
 
 echo "| scene | llvmpipe 1× | llvmpipe 4× MSAA | proof, 1 thread | proof, 2 threads | proof / llvmpipe 4× | proof / llvmpipe 1× | 2 threads / 1 |"
 echo "|---|---|---|---|---|---|---|---|"
-awk '
-  function median(list,   a, n, i, j, t) {
-    n = split(list, a, " ")
-    for (i = 2; i <= n; i++) for (j = i; j > 1 && a[j - 1] + 0 > a[j] + 0; j--) { t = a[j]; a[j] = a[j - 1]; a[j - 1] = t }
-    return n % 2 ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
-  }
+awk -f scripts/median.awk -f /dev/stdin "$LOG" <<'AWK'
   function spread(list,   a, n, i, lo, hi) {
     n = split(list, a, " "); lo = hi = a[1]
     for (i = 2; i <= n; i++) { if (a[i] + 0 < lo + 0) lo = a[i]; if (a[i] + 0 > hi + 0) hi = a[i] }
@@ -64,4 +59,5 @@ awk '
         median(col[s, 2]), median(col[s, 3]), median(col[s, 4]), median(col[s, 5]),
         1000 / median(col[s, 5]), spread(r4[s]), spread(r1[s]), spread(sc[s])
     }
-  }' "$LOG"
+  }
+AWK

@@ -314,15 +314,12 @@ fn model_objects(
                     continue;
                 };
                 match corners.map(|v| v.screen) {
-                    // The common case: nothing to clip, the vertices are already on the grid.
+                    // On the grid, nothing to clip: flat shading's triangles (the others took
+                    // the path above). Their corners carry the triangle's colour.
                     [Some(a), Some(b), Some(c)] => {
                         let mut screen = [a, b, c];
-                        // The other algorithms' attributes are the vertices', which the
-                        // screen vertices already carry.
-                        if scene.shading.model == ShadingModel::Flat {
-                            for (v, attr) in screen.iter_mut().zip(&attrs) {
-                                v.attr = attr.map(|x| x as f32);
-                            }
+                        for (v, attr) in screen.iter_mut().zip(&attrs) {
+                            v.attr = attr.map(|x| x as f32);
                         }
                         emit_screen_triangle(t, &screen, &mut stats, &mut sink, &finish);
                     }
