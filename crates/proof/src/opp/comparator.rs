@@ -48,6 +48,7 @@ pub struct Entry {
 /// `sort_key` orders (depth, id), since the objects of one list are distinct; the id then
 /// has 31 bits ([`MAX_OBJECTS`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(transparent)]
 pub struct Candidate {
     key: u64,
 }
@@ -427,10 +428,46 @@ fn sort_candidates(list: &mut [Candidate]) {
         list.sort_unstable_by_key(|c| c.key);
         return;
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: `rank_sort_avx512` requires AVX-512F alone, which the CPU has (just
+        // detected), and a list of at most `RANK_SORT_MAX` (checked above).
+        return unsafe { rank_sort_avx512(list) };
+    }
+    rank_sort(list)
+}
+
+/// [`sort_candidates`]'s rank sort of a list of at most [`RANK_SORT_MAX`], portably (the
+/// compiler vectorises the count).
+fn rank_sort(list: &mut [Candidate]) {
     let mut sorted = [Candidate { key: 0 }; RANK_SORT_MAX];
     for c in list.iter() {
         let rank: usize = list.iter().map(|o| usize::from(o.key < c.key)).sum();
         sorted[rank] = *c;
+    }
+    list.copy_from_slice(&sorted[..list.len()]);
+}
+
+/// [`sort_candidates`]'s rank sort with the list's keys in one 512-bit register (a list of
+/// at most [`RANK_SORT_MAX`] = 8): each candidate's rank is the number of lanes whose key
+/// is smaller, one unsigned compare into a mask and a count (teapot: the object processor
+/// pipeline 6 % faster, bunny 3 %, one thread, 4 alternating rounds).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn rank_sort_avx512(list: &mut [Candidate]) {
+    use std::arch::x86_64::*;
+    const _: () = assert!(RANK_SORT_MAX <= 8);
+    let n = list.len();
+    debug_assert!(n <= RANK_SORT_MAX);
+    let valid = ((1u32 << n) - 1) as __mmask8;
+    // SAFETY: a masked load reads only the lanes of `valid`, the list's `n` keys (a
+    // `Candidate` is its `u64`, `repr(transparent)`); the others are neither read nor able
+    // to fault.
+    let keys = unsafe { _mm512_maskz_loadu_epi64(valid, list.as_ptr().cast::<i64>()) };
+    let mut sorted = [Candidate { key: 0 }; RANK_SORT_MAX];
+    for c in list.iter() {
+        let smaller = _mm512_mask_cmplt_epu64_mask(valid, keys, _mm512_set1_epi64(c.key as i64));
+        sorted[smaller.count_ones() as usize] = *c;
     }
     list.copy_from_slice(&sorted[..n]);
 }
@@ -510,6 +547,18 @@ mod tests {
                     .collect();
                 let mut expected = list.clone();
                 expected.sort_by_key(|c| c.key);
+                // Each path the CPU has, whichever `sort_candidates` picks.
+                if n <= RANK_SORT_MAX {
+                    let mut portable = list.clone();
+                    rank_sort(&mut portable);
+                    assert_eq!(portable, expected);
+                    #[cfg(target_arch = "x86_64")]
+                    if std::arch::is_x86_feature_detected!("avx512f") {
+                        let mut wide = list.clone();
+                        unsafe { rank_sort_avx512(&mut wide) };
+                        assert_eq!(wide, expected);
+                    }
+                }
                 sort_candidates(&mut list);
                 assert_eq!(list, expected);
             }
