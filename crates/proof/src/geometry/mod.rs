@@ -518,6 +518,7 @@ impl Vertex {
         self.screen.filter(|_| self.finite && self.attr_finite)
     }
 
+    #[inline(always)]
     fn new(
         scene: &Scene,
         model: &Model,
@@ -671,6 +672,7 @@ fn emit_triangle(
 
 /// Sets up the triangles of a convex screen polygon (a fan from its first vertex, which
 /// covers it exactly once), each in `sink`, finished by `finish`.
+#[inline(always)]
 fn emit_screen_triangle(
     t: &ModelTransform,
     screen: &[ScreenVertex],

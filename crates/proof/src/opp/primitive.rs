@@ -343,6 +343,7 @@ impl TrianglePrimitive {
     /// overwritten) where `setup` gives `None`. The geometry processor sets up each triangle
     /// in its slot of the frame's objects, so the registers are written once, not built and
     /// then moved.
+    #[inline(always)]
     pub fn setup_into(&self, out: &mut ObjectSetup) -> bool {
         let mut v = self.vertices;
         let area = doubled_area(v.map(|v| v.pos));
