@@ -342,7 +342,7 @@ impl TrianglePrimitive {
     /// [`PrimitiveProcessor::setup`] into `out`, whatever it held; `false` (with `out` partly
     /// overwritten) where `setup` gives `None`. The geometry processor sets up each triangle
     /// in its slot of the frame's objects, so the registers are written once, not built and
-    /// then moved.
+    /// then moved. Inlined into the geometry processor's loop (see `emit_screen_triangle`).
     #[inline(always)]
     pub fn setup_into(&self, out: &mut ObjectSetup) -> bool {
         let mut v = self.vertices;
