@@ -59,6 +59,9 @@ pub struct BenchRow {
     pub mean_list_length: f64,
     /// Peak resident memory of the process so far (VmHWM), MiB.
     pub peak_memory_mib: Option<f64>,
+    /// The vector unit the shading batches ran on (`Avx512`, `Avx2` or `Portable`: the
+    /// CPU's widest), which the stage's time depends on.
+    pub vector_unit: String,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -184,6 +187,7 @@ fn measure(
         shading_ms: median(&|t| t.shading),
         filter_ms: median(&|t| t.filter),
         mean_list_length: stats.mean_list_length,
+        vector_unit: format!("{:?}", proof::shade::VectorUnit::best()),
         peak_memory_mib: common::peak_memory_mib(),
     }
 }
