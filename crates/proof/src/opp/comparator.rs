@@ -555,6 +555,8 @@ mod tests {
                     #[cfg(target_arch = "x86_64")]
                     if std::arch::is_x86_feature_detected!("avx512f") {
                         let mut wide = list.clone();
+                        // SAFETY: the CPU has AVX-512F (just detected); `n` is at most
+                        // `RANK_SORT_MAX`.
                         unsafe { rank_sort_avx512(&mut wide) };
                         assert_eq!(wide, expected);
                     }
