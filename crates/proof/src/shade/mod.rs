@@ -55,33 +55,32 @@ pub enum VectorUnit {
 }
 
 impl VectorUnit {
-    /// The widest unit this CPU has.
-    pub fn best() -> VectorUnit {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return VectorUnit::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                return VectorUnit::Avx2;
-            }
+    /// Every unit, narrowest first.
+    const ALL: [VectorUnit; 3] = [VectorUnit::Portable, VectorUnit::Avx2, VectorUnit::Avx512];
+
+    /// Whether this CPU has the unit (the one place that asks the CPU).
+    pub fn is_available(self) -> bool {
+        match self {
+            VectorUnit::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            VectorUnit::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            VectorUnit::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
         }
-        VectorUnit::Portable
     }
 
     /// Every unit this CPU has, narrowest first.
-    pub fn available() -> Vec<VectorUnit> {
-        let mut units = vec![VectorUnit::Portable];
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                units.push(VectorUnit::Avx2);
-            }
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                units.push(VectorUnit::Avx512);
-            }
-        }
-        units
+    pub fn available() -> impl Iterator<Item = VectorUnit> {
+        VectorUnit::ALL.into_iter().filter(|u| u.is_available())
+    }
+
+    /// The widest unit this CPU has.
+    pub fn best() -> VectorUnit {
+        VectorUnit::available()
+            .last()
+            .expect("the portable unit is always there")
     }
 }
 
@@ -714,17 +713,15 @@ impl<'a, const N: usize> Stage<'a, N> {
     /// Shades the batch's entries into their slots and empties it.
     fn flush(&mut self, colours: &mut [Vec3]) {
         #[cfg(target_arch = "x86_64")]
-        match self.unit {
-            VectorUnit::Avx512 if std::arch::is_x86_feature_detected!("avx512f") => {
+        if self.unit.is_available() {
+            match self.unit {
                 // SAFETY: `flush_avx512` only requires AVX-512F, and the CPU has it (just
-                // detected).
-                return unsafe { self.flush_avx512(colours) };
+                // asked).
+                VectorUnit::Avx512 => return unsafe { self.flush_avx512(colours) },
+                // SAFETY: `flush_avx2` only requires AVX2, and the CPU has it (just asked).
+                VectorUnit::Avx2 => return unsafe { self.flush_avx2(colours) },
+                VectorUnit::Portable => {}
             }
-            VectorUnit::Avx2 if std::arch::is_x86_feature_detected!("avx2") => {
-                // SAFETY: `flush_avx2` only requires AVX2, and the CPU has it (just detected).
-                return unsafe { self.flush_avx2(colours) };
-            }
-            _ => {}
         }
         self.flush_lanes(colours)
     }
@@ -832,7 +829,7 @@ mod tests {
 
     #[test]
     fn the_best_unit_is_the_widest_available() {
-        assert_eq!(Some(&VectorUnit::best()), VectorUnit::available().last());
+        assert_eq!(Some(VectorUnit::best()), VectorUnit::available().last());
     }
 
     #[test]
