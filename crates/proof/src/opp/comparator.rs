@@ -448,28 +448,49 @@ fn rank_sort(list: &mut [Candidate]) {
     list.copy_from_slice(&sorted[..list.len()]);
 }
 
-/// [`sort_candidates`]'s rank sort with the list's keys in one 512-bit register (a list of
-/// at most [`RANK_SORT_MAX`] = 8): each candidate's rank is the number of lanes whose key
-/// is smaller, one unsigned compare into a mask and a count (teapot: the object processor
-/// pipeline 6 % faster, bunny 3 %, one thread, 4 alternating rounds).
+/// [`sort_candidates`]'s sort with the list's keys in one 512-bit register (a list of at
+/// most [`RANK_SORT_MAX`] = 8, the lanes past it filled with `u64::MAX`, which sort last):
+/// Batcher's bitonic network, six compare-exchange stages of a permute, an unsigned minimum
+/// and maximum and a blend each, then a masked store of the first `n` lanes. Nothing leaves
+/// the registers: the rank sort it replaces wrote its result to the stack and copied it
+/// back with a call to `memcpy` (1.3–1.7 % of a teapot frame's cycles, perf).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn rank_sort_avx512(list: &mut [Candidate]) {
     use std::arch::x86_64::*;
     const _: () = assert!(RANK_SORT_MAX <= 8);
+    /// Per stage, the lane each lane is compared with (`i ^ j`) and the lanes that keep
+    /// the larger key: for the bitonic stage `(k, j)`, lane `i` keeps the maximum when
+    /// `i & j` and `i & k` differ in being zero (ascending runs where `i & k` is zero).
+    const STAGES: [(i64, __mmask8); 6] = [
+        (1, 0x66), // k = 2, j = 1
+        (2, 0x3c), // k = 4, j = 2
+        (1, 0x5a), // k = 4, j = 1
+        (4, 0xf0), // k = 8, j = 4
+        (2, 0xcc), // k = 8, j = 2
+        (1, 0xaa), // k = 8, j = 1
+    ];
     let n = list.len();
     debug_assert!(n <= RANK_SORT_MAX);
     let valid = ((1u32 << n) - 1) as __mmask8;
+    let lanes = _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 6, 7);
     // SAFETY: a masked load reads only the lanes of `valid`, the list's `n` keys (a
     // `Candidate` is its `u64`, `repr(transparent)`); the others are neither read nor able
-    // to fault.
-    let keys = unsafe { _mm512_maskz_loadu_epi64(valid, list.as_ptr().cast::<i64>()) };
-    let mut sorted = [Candidate { key: 0 }; RANK_SORT_MAX];
-    for c in list.iter() {
-        let smaller = _mm512_mask_cmplt_epu64_mask(valid, keys, _mm512_set1_epi64(c.key as i64));
-        sorted[smaller.count_ones() as usize] = *c;
+    // to fault, and are set to `u64::MAX`.
+    let mut keys =
+        unsafe { _mm512_mask_loadu_epi64(_mm512_set1_epi64(-1), valid, list.as_ptr().cast()) };
+    for (j, keeps_max) in STAGES {
+        let partner = _mm512_permutexvar_epi64(_mm512_xor_si512(lanes, _mm512_set1_epi64(j)), keys);
+        let (lo, hi) = (
+            _mm512_min_epu64(keys, partner),
+            _mm512_max_epu64(keys, partner),
+        );
+        keys = _mm512_mask_blend_epi64(keeps_max, lo, hi);
     }
-    list.copy_from_slice(&sorted[..n]);
+    // SAFETY: a masked store writes only the lanes of `valid`, the list's `n` keys; the
+    // padding sorted to lanes `n..` (keys are unique, so at most the padding is `MAX`
+    // besides one key, and equal keys are the same value).
+    unsafe { _mm512_mask_storeu_epi64(list.as_mut_ptr().cast(), valid, keys) };
 }
 
 /// Removes the entries that lie behind `far` (an opaque `Full` entry's farthest depth over
