@@ -418,9 +418,10 @@ impl Offer<'_> {
 /// Lists up to this long are sorted by rank, without branches on the data.
 const RANK_SORT_MAX: usize = 8;
 
-/// Sorts candidates into the comparator's order. A short list (most are) is sorted by rank:
-/// each candidate's place is the number of keys smaller than its own (keys are unique),
-/// counted without a branch, where an insertion sort mispredicts about once per element.
+/// Sorts candidates into the comparator's order. A short list (most are) is sorted without
+/// branches on the data, where an insertion sort mispredicts about once per element: by a
+/// sorting network in one register where the CPU has AVX-512, else by rank (each
+/// candidate's place is the number of keys smaller than its own; keys are unique).
 #[inline]
 fn sort_candidates(list: &mut [Candidate]) {
     let n = list.len();
@@ -430,9 +431,9 @@ fn sort_candidates(list: &mut [Candidate]) {
     }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
-        // SAFETY: `rank_sort_avx512` requires AVX-512F alone, which the CPU has (just
+        // SAFETY: `network_sort_avx512` requires AVX-512F alone, which the CPU has (just
         // detected), and a list of at most `RANK_SORT_MAX` (checked above).
-        return unsafe { rank_sort_avx512(list) };
+        return unsafe { network_sort_avx512(list) };
     }
     rank_sort(list)
 }
@@ -456,7 +457,7 @@ fn rank_sort(list: &mut [Candidate]) {
 /// back with a call to `memcpy` (1.3–1.7 % of a teapot frame's cycles, perf).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn rank_sort_avx512(list: &mut [Candidate]) {
+unsafe fn network_sort_avx512(list: &mut [Candidate]) {
     use std::arch::x86_64::*;
     const _: () = assert!(RANK_SORT_MAX <= 8);
     /// Per stage, the lane each lane is compared with (`i ^ j`) and the lanes that keep
@@ -544,7 +545,7 @@ mod tests {
         }
     }
 
-    /// The rank sort gives the order a comparison sort gives, for every length up to past
+    /// The rank sort and the sorting network give the order a comparison sort gives, for every length up to past
     /// its limit, on keys with equal depths and awkward ids.
     #[test]
     fn candidates_sort_as_the_comparator_orders() {
@@ -578,7 +579,7 @@ mod tests {
                         let mut wide = list.clone();
                         // SAFETY: the CPU has AVX-512F (just detected); `n` is at most
                         // `RANK_SORT_MAX`.
-                        unsafe { rank_sort_avx512(&mut wide) };
+                        unsafe { network_sort_avx512(&mut wide) };
                         assert_eq!(wide, expected);
                     }
                 }
