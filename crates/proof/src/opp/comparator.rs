@@ -415,25 +415,29 @@ impl Offer<'_> {
     }
 }
 
-/// Lists up to this long are sorted by rank, without branches on the data.
+/// Lists up to this long are sorted by rank, without branches on the data...
 const RANK_SORT_MAX: usize = 8;
+
+/// ...and up to this long by a sorting network in two 512-bit registers, where the CPU has
+/// AVX-512 (a fifth of the bunny's covered pixels have lists of 9 to 16).
+const NETWORK_SORT_MAX: usize = 16;
 
 /// Sorts candidates into the comparator's order. A short list (most are) is sorted without
 /// branches on the data, where an insertion sort mispredicts about once per element: by a
-/// sorting network in one register where the CPU has AVX-512, else by rank (each
-/// candidate's place is the number of keys smaller than its own; keys are unique).
+/// sorting network in registers where the CPU has AVX-512, else by rank (each candidate's
+/// place is the number of keys smaller than its own; keys are unique).
 #[inline]
 fn sort_candidates(list: &mut [Candidate]) {
     let n = list.len();
+    #[cfg(target_arch = "x86_64")]
+    if n <= NETWORK_SORT_MAX && std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: `network_sort_avx512` requires AVX-512F alone, which the CPU has (just
+        // detected), and a list of at most `NETWORK_SORT_MAX` (checked).
+        return unsafe { network_sort_avx512(list) };
+    }
     if n > RANK_SORT_MAX {
         list.sort_unstable_by_key(|c| c.key);
         return;
-    }
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        // SAFETY: `network_sort_avx512` requires AVX-512F alone, which the CPU has (just
-        // detected), and a list of at most `RANK_SORT_MAX` (checked above).
-        return unsafe { network_sort_avx512(list) };
     }
     rank_sort(list)
 }
@@ -449,20 +453,23 @@ fn rank_sort(list: &mut [Candidate]) {
     list.copy_from_slice(&sorted[..list.len()]);
 }
 
-/// [`sort_candidates`]'s sort with the list's keys in one 512-bit register (a list of at
-/// most [`RANK_SORT_MAX`] = 8, the lanes past it filled with `u64::MAX`, which sort last):
-/// Batcher's bitonic network, six compare-exchange stages of a permute, an unsigned minimum
-/// and maximum and a blend each, then a masked store of the first `n` lanes. Nothing leaves
-/// the registers: the rank sort it replaces wrote its result to the stack and copied it
-/// back with a call to `memcpy` (1.3–1.7 % of a teapot frame's cycles, perf).
+/// [`sort_candidates`]'s sort of a list of at most [`NETWORK_SORT_MAX`] = 16 in two 512-bit
+/// registers of eight keys, the lanes past the list filled with `u64::MAX`, which sort last:
+/// Batcher's bitonic network. Each register is sorted by six compare-exchange stages (a
+/// permute, an unsigned minimum and maximum and a blend each); for more than eight keys the
+/// two sorted halves are merged (the second reversed, the lane-wise minima and maxima, then
+/// the last three stages in each). Then masked stores of the first `n` lanes. Nothing
+/// leaves the registers: the rank sort it replaces wrote its result to the stack and copied
+/// it back with a call to `memcpy` (1.3–1.7 % of a teapot frame's cycles, perf), and lists
+/// of 9 to 16 went to the standard library's insertion sort.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn network_sort_avx512(list: &mut [Candidate]) {
     use std::arch::x86_64::*;
-    const _: () = assert!(RANK_SORT_MAX <= 8);
     /// Per stage, the lane each lane is compared with (`i ^ j`) and the lanes that keep
     /// the larger key: for the bitonic stage `(k, j)`, lane `i` keeps the maximum when
     /// `i & j` and `i & k` differ in being zero (ascending runs where `i & k` is zero).
+    /// The last three (`k = 8`) sort a bitonic sequence of eight.
     const STAGES: [(i64, __mmask8); 6] = [
         (1, 0x66), // k = 2, j = 1
         (2, 0x3c), // k = 4, j = 2
@@ -471,27 +478,42 @@ unsafe fn network_sort_avx512(list: &mut [Candidate]) {
         (2, 0xcc), // k = 8, j = 2
         (1, 0xaa), // k = 8, j = 1
     ];
-    let n = list.len();
-    debug_assert!(n <= RANK_SORT_MAX);
-    let valid = ((1u32 << n) - 1) as __mmask8;
     let lanes = _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 6, 7);
-    // SAFETY: a masked load reads only the lanes of `valid`, the list's `n` keys (a
-    // `Candidate` is its `u64`, `repr(transparent)`); the others are neither read nor able
-    // to fault, and are set to `u64::MAX`.
-    let mut keys =
-        unsafe { _mm512_mask_loadu_epi64(_mm512_set1_epi64(-1), valid, list.as_ptr().cast()) };
-    for (j, keeps_max) in STAGES {
+    let exchange = |keys: __m512i, (j, keeps_max): (i64, __mmask8)| {
         let partner = _mm512_permutexvar_epi64(_mm512_xor_si512(lanes, _mm512_set1_epi64(j)), keys);
         let (lo, hi) = (
             _mm512_min_epu64(keys, partner),
             _mm512_max_epu64(keys, partner),
         );
-        keys = _mm512_mask_blend_epi64(keeps_max, lo, hi);
+        _mm512_mask_blend_epi64(keeps_max, lo, hi)
+    };
+    let n = list.len();
+    debug_assert!(n <= NETWORK_SORT_MAX);
+    let valid = ((1u32 << n) - 1) as u16;
+    let (first, second) = (valid as __mmask8, (valid >> 8) as __mmask8);
+    let keys = list.as_mut_ptr().cast::<i64>();
+    // SAFETY (the loads and stores): a masked load or store touches only the lanes of its
+    // mask, keys of the list (a `Candidate` is its `u64`, `repr(transparent)`): `first` the
+    // list's first up to eight, `second` the rest, from `keys + 8` (a list of more than
+    // eight). The other lanes are neither read nor written nor able to fault; loaded, they
+    // are `u64::MAX`, and the sort leaves them past the list's keys (keys are unique, so
+    // besides the padding at most one key is `MAX`, and equal keys are the same value).
+    let mut low = unsafe { _mm512_mask_loadu_epi64(_mm512_set1_epi64(-1), first, keys) };
+    low = STAGES.into_iter().fold(low, exchange);
+    if n > 8 {
+        let high = unsafe { _mm512_mask_loadu_epi64(_mm512_set1_epi64(-1), second, keys.add(8)) };
+        let high = STAGES.into_iter().fold(high, exchange);
+        let reversed = _mm512_permutexvar_epi64(_mm512_setr_epi64(7, 6, 5, 4, 3, 2, 1, 0), high);
+        // The eight smallest and the eight largest, each a bitonic sequence.
+        let (lo, hi) = (
+            _mm512_min_epu64(low, reversed),
+            _mm512_max_epu64(low, reversed),
+        );
+        low = STAGES[3..].iter().copied().fold(lo, exchange);
+        let high = STAGES[3..].iter().copied().fold(hi, exchange);
+        unsafe { _mm512_mask_storeu_epi64(keys.add(8), second, high) };
     }
-    // SAFETY: a masked store writes only the lanes of `valid`, the list's `n` keys; the
-    // padding sorted to lanes `n..` (keys are unique, so at most the padding is `MAX`
-    // besides one key, and equal keys are the same value).
-    unsafe { _mm512_mask_storeu_epi64(list.as_mut_ptr().cast(), valid, keys) };
+    unsafe { _mm512_mask_storeu_epi64(keys, first, low) };
 }
 
 /// Removes the entries that lie behind `far` (an opaque `Full` entry's farthest depth over
@@ -545,13 +567,13 @@ mod tests {
         }
     }
 
-    /// The rank sort and the sorting network give the order a comparison sort gives, for every length up to past
-    /// its limit, on keys with equal depths and awkward ids.
+    /// The rank sort and the sorting network give the order a comparison sort gives, for
+    /// every length up to past their limits, on keys with equal depths and awkward ids.
     #[test]
     fn candidates_sort_as_the_comparator_orders() {
         let mut rng = crate::test_rng::XorShift(0x2545_f491_4f6c_dd1d);
         let mut next = || rng.next_u64();
-        for n in 0..=RANK_SORT_MAX + 4 {
+        for n in 0..=NETWORK_SORT_MAX + 4 {
             for _ in 0..200 {
                 let mut ids: Vec<u32> = Vec::new();
                 while ids.len() < n {
@@ -574,11 +596,13 @@ mod tests {
                     let mut portable = list.clone();
                     rank_sort(&mut portable);
                     assert_eq!(portable, expected);
+                }
+                if n <= NETWORK_SORT_MAX {
                     #[cfg(target_arch = "x86_64")]
                     if std::arch::is_x86_feature_detected!("avx512f") {
                         let mut wide = list.clone();
                         // SAFETY: the CPU has AVX-512F (just detected); `n` is at most
-                        // `RANK_SORT_MAX`.
+                        // `NETWORK_SORT_MAX`.
                         unsafe { network_sort_avx512(&mut wide) };
                         assert_eq!(wide, expected);
                     }
