@@ -420,6 +420,7 @@ const RANK_SORT_MAX: usize = 8;
 
 /// ...and up to this long by a sorting network in two 512-bit registers, where the CPU has
 /// AVX-512 (a fifth of the bunny's covered pixels have lists of 9 to 16).
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 const NETWORK_SORT_MAX: usize = 16;
 
 /// Sorts candidates into the comparator's order. A short list (most are) is sorted without
