@@ -1,5 +1,7 @@
 //! An object processor's edge distances in vector lanes: the four distances of one pixel
-//! side by side, stepped along a scanline and classified in a handful of instructions.
+//! side by side, stepped along a scanline and classified in a handful of instructions; and,
+//! for an object whose box is at most [`ROW_LANES`] pixels wide, a whole row of its box at
+//! once, eight pixels side by side in 32-bit lanes per edge ([`RowLanes`]).
 //!
 //! In: the centre distances of a pixel ([`super::distances_at`]), the per-edge step of one
 //! pixel to the right ([`super::step_right`]) and the classifier's per-edge margins. Out:
@@ -19,8 +21,105 @@ use super::MAX_EDGES;
 // these blocks add no requirement (the `proof` binary checks the CPU before it starts).
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod imp {
-    use super::{Coverage, MAX_EDGES};
+    use super::{box_fits, Coverage, LANES_MAGNITUDE, MAX_EDGES, ROW_LANES};
     use std::arch::x86_64::*;
+
+    /// The rows of a narrow box, one at a time: per edge the offsets of the row's eight
+    /// pixels from its first, with the margin added (`outside`) and taken off
+    /// (`not_inside`), and the first pixels' distances.
+    #[derive(Clone, Copy)]
+    pub struct RowLanes {
+        outside: [__m256i; MAX_EDGES],
+        not_inside: [__m256i; MAX_EDGES],
+        /// The current row's first distances (lanes 0..4) and the step down to the next.
+        first: __m128i,
+        down: __m128i,
+        row: u64,
+    }
+
+    impl RowLanes {
+        /// `None` unless [`fits_lanes`] accepts the box.
+        #[inline(always)]
+        pub fn new(
+            d: Lanes,
+            step: Lanes,
+            down: Lanes,
+            margin: Lanes,
+            width: i32,
+            height: i32,
+        ) -> Option<RowLanes> {
+            if !box_fits(width, height) {
+                return None;
+            }
+            unsafe {
+                // `v ^ (v < 0 ? −1 : 0)` is `v` or, where `v` is negative, `−v − 1`: below
+                // 2^26 in every lane of every input exactly when each input lies in
+                // `−2^26..2^26`, as `fits_lanes` asks.
+                let magnitude =
+                    |v: __m256i| _mm256_xor_si256(v, _mm256_cmpgt_epi64(_mm256_setzero_si256(), v));
+                let all = _mm256_or_si256(
+                    _mm256_or_si256(magnitude(d.0), magnitude(step.0)),
+                    _mm256_or_si256(magnitude(down.0), magnitude(margin.0)),
+                );
+                let high = _mm256_set1_epi64x(!(LANES_MAGNITUDE - 1));
+                if _mm256_testz_si256(all, high) == 0 {
+                    return None;
+                }
+            }
+            // The low halves of the four 64-bit lanes: exact for what fits, and the sums
+            // below wrap as 32-bit sums do, which lands on the distances, which fit.
+            let low = |v: Lanes| unsafe {
+                _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
+                    v.0,
+                    _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6),
+                ))
+            };
+            let (steps, margins) = (low(step), low(margin));
+            let pixel = unsafe { _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7) };
+            let edge = |e: usize| unsafe {
+                let pick = _mm256_set1_epi32(e as i32);
+                let wide =
+                    |v: __m128i| _mm256_permutevar8x32_epi32(_mm256_castsi128_si256(v), pick);
+                let offsets = _mm256_mullo_epi32(wide(steps), pixel);
+                let m = wide(margins);
+                (_mm256_add_epi32(offsets, m), _mm256_sub_epi32(offsets, m))
+            };
+            let edges: [(__m256i, __m256i); MAX_EDGES] = std::array::from_fn(edge);
+            Some(RowLanes {
+                outside: edges.map(|e| e.0),
+                not_inside: edges.map(|e| e.1),
+                first: low(d),
+                down: low(down),
+                row: (1u64 << width) - 1,
+            })
+        }
+
+        /// The current row's classes, bit `k` for its `k`th pixel (covered at all, covered
+        /// whole); then steps down a row.
+        #[inline(always)]
+        pub fn next_row(&mut self) -> (u64, u64) {
+            unsafe {
+                let mut outside = _mm256_setzero_si256();
+                let mut not_inside = _mm256_setzero_si256();
+                for e in 0..MAX_EDGES {
+                    let first = _mm256_permutevar8x32_epi32(
+                        _mm256_castsi128_si256(self.first),
+                        _mm256_set1_epi32(e as i32),
+                    );
+                    outside = _mm256_or_si256(outside, _mm256_add_epi32(first, self.outside[e]));
+                    not_inside =
+                        _mm256_or_si256(not_inside, _mm256_add_epi32(first, self.not_inside[e]));
+                }
+                self.first = _mm_add_epi32(self.first, self.down);
+                // A lane's sign bit is set where some edge says `None` (or not `Full`).
+                let sign = |v: __m256i| _mm256_movemask_ps(_mm256_castsi256_ps(v)) as u64;
+                let covered = !sign(outside) & self.row;
+                (covered, !sign(not_inside) & covered)
+            }
+        }
+    }
+
+    const _: () = assert!(ROW_LANES == 8);
 
     /// Four `i64` lanes, one per edge.
     #[derive(Clone, Copy)]
@@ -73,7 +172,52 @@ mod imp {
 
 #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
 mod imp {
-    use super::{Coverage, MAX_EDGES};
+    use super::{fits_lanes, Coverage, MAX_EDGES};
+
+    /// The rows of a narrow box, one at a time (each pixel's lanes by themselves here).
+    #[derive(Clone, Copy)]
+    pub struct RowLanes {
+        first: [i64; MAX_EDGES],
+        step: [i64; MAX_EDGES],
+        down: [i64; MAX_EDGES],
+        margin: [i64; MAX_EDGES],
+        width: i32,
+    }
+
+    impl RowLanes {
+        #[inline(always)]
+        pub fn new(
+            d: Lanes,
+            step: Lanes,
+            down: Lanes,
+            margin: Lanes,
+            width: i32,
+            height: i32,
+        ) -> Option<RowLanes> {
+            let [d, step, down, margin] = [d, step, down, margin].map(Lanes::to_array);
+            fits_lanes(&d, &step, &down, &margin, width, height).then_some(RowLanes {
+                first: d,
+                step,
+                down,
+                margin,
+                width,
+            })
+        }
+
+        #[inline(always)]
+        pub fn next_row(&mut self) -> (u64, u64) {
+            let (mut covered, mut full) = (0, 0);
+            let mut d = Lanes::new(self.first);
+            for k in 0..self.width {
+                let coverage = d.against(Lanes::new(self.margin));
+                covered |= u64::from(coverage != Coverage::None) << k;
+                full |= u64::from(coverage == Coverage::Full) << k;
+                d = d.plus(Lanes::new(self.step));
+            }
+            self.first = (Lanes::new(self.first).plus(Lanes::new(self.down))).to_array();
+            (covered, full)
+        }
+    }
 
     /// Four `i64` lanes, one per edge.
     #[derive(Clone, Copy)]
@@ -101,7 +245,45 @@ mod imp {
     }
 }
 
-pub use imp::Lanes;
+pub use imp::{Lanes, RowLanes};
+
+/// The widest box whose rows [`RowLanes`] classifies whole.
+pub const ROW_LANES: i32 = 8;
+
+/// The tallest box whose rows [`RowLanes`] classifies whole, and the bound of its inputs:
+/// each in `−2^26..2^26`, a distance in the box with its margin added or taken off is at
+/// most `2^26·(1 + 7 + 22 + 1) < 2^31` in magnitude.
+const ROW_LANES_HEIGHT: i32 = 23;
+const LANES_MAGNITUDE: i64 = 1 << 26;
+
+/// Whether a box of `width` by `height` pixels is one [`RowLanes`] can take.
+#[inline(always)]
+fn box_fits(width: i32, height: i32) -> bool {
+    (1..=ROW_LANES).contains(&width) && (1..=ROW_LANES_HEIGHT).contains(&height)
+}
+
+/// Whether [`RowLanes`] takes a box `width` by `height` pixels whose first pixel is at
+/// distances `d`, each next one `step` to the right and `down` below, with margins
+/// `margin`: at most [`ROW_LANES`] by [`ROW_LANES_HEIGHT`] pixels, and every input in
+/// `−LANES_MAGNITUDE..LANES_MAGNITUDE`, so that every distance of the box with its margin
+/// added or taken off, `d + x·step + y·down ± margin`, fits 32 bits: then the 32-bit sums of
+/// [`RowLanes`] are the 64-bit ones of [`Lanes`], and so are their signs. (The AVX2 path
+/// tests the same in vector lanes.)
+#[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
+fn fits_lanes(
+    d: &[i64; MAX_EDGES],
+    step: &[i64; MAX_EDGES],
+    down: &[i64; MAX_EDGES],
+    margin: &[i64; MAX_EDGES],
+    width: i32,
+    height: i32,
+) -> bool {
+    box_fits(width, height)
+        && [d, step, down, margin].iter().all(|v| {
+            v.iter()
+                .all(|x| (-LANES_MAGNITUDE..LANES_MAGNITUDE).contains(x))
+        })
+}
 
 impl std::ops::Add for Lanes {
     type Output = Lanes;
@@ -117,6 +299,85 @@ impl std::ops::Add for Lanes {
 mod tests {
     use super::*;
     use crate::opp::coverage::against_margins;
+
+    /// A narrow box's rows classify as its pixels one by one, wherever the 32-bit lanes are
+    /// accepted; boxes whose distances leave 32 bits are refused.
+    #[test]
+    fn row_lanes_classify_as_pixels_one_by_one() {
+        let mut rng = crate::test_rng::XorShift(0x2545_f491_4f6c_dd1d);
+        let mut next = || rng.next_u64();
+        let (mut accepted, mut refused) = (0, 0);
+        for round in 0..50_000 {
+            // Distances near the classes' edges, and now and then near the 32-bit limit.
+            let scale: i64 = match round % 10 {
+                0 => 1 << 28,
+                1 => 1 << 24,
+                _ => 4096,
+            };
+            let pick = |r: u64, s: i64| (r % (2 * s as u64 + 1)) as i64 - s;
+            let d: [i64; MAX_EDGES] = std::array::from_fn(|_| pick(next(), 4 * scale));
+            let step: [i64; MAX_EDGES] = std::array::from_fn(|_| pick(next(), scale));
+            let down: [i64; MAX_EDGES] = std::array::from_fn(|_| pick(next(), scale));
+            let margin: [i64; MAX_EDGES] = std::array::from_fn(|_| pick(next(), scale).abs());
+            let (width, height) = (1 + (next() % 9) as i32, 1 + (next() % 25) as i32);
+            let taken = RowLanes::new(
+                Lanes::new(d),
+                Lanes::new(step),
+                Lanes::new(down),
+                Lanes::new(margin),
+                width,
+                height,
+            );
+            assert_eq!(
+                taken.is_some(),
+                fits_lanes(&d, &step, &down, &margin, width, height),
+                "{d:?} {step:?} {down:?} {margin:?}"
+            );
+            let Some(mut rows) = taken else {
+                refused += 1;
+                continue;
+            };
+            accepted += 1;
+            let mut first = Lanes::new(d);
+            for _ in 0..height {
+                let (covered, full) = rows.next_row();
+                let mut at = first;
+                for k in 0..width {
+                    let class = at.against(Lanes::new(margin));
+                    assert_eq!(covered >> k & 1 == 1, class != Coverage::None, "{d:?} {k}");
+                    assert_eq!(full >> k & 1 == 1, class == Coverage::Full, "{d:?} {k}");
+                    at = at + Lanes::new(step);
+                }
+                assert_eq!(covered >> width, 0);
+                first = first + Lanes::new(down);
+            }
+        }
+        assert!(accepted > 10_000 && refused > 1_000, "{accepted} {refused}");
+        // At the bound exactly, in each input.
+        for v in [
+            LANES_MAGNITUDE - 1,
+            LANES_MAGNITUDE,
+            -LANES_MAGNITUDE,
+            -LANES_MAGNITUDE - 1,
+        ] {
+            for input in 0..4 {
+                let mut inputs = [[3i64, -5, 7, 0]; 4];
+                inputs[input][input] = v;
+                let [d, step, down, margin] = inputs;
+                let taken = RowLanes::new(
+                    Lanes::new(d),
+                    Lanes::new(step),
+                    Lanes::new(down),
+                    Lanes::new(margin),
+                    8,
+                    ROW_LANES_HEIGHT,
+                );
+                let fits = fits_lanes(&d, &step, &down, &margin, 8, ROW_LANES_HEIGHT);
+                assert_eq!(taken.is_some(), fits, "{v} in input {input}");
+                assert_eq!(fits, (-LANES_MAGNITUDE..LANES_MAGNITUDE).contains(&v));
+            }
+        }
+    }
 
     /// Lane for lane the scalar sums and classes, on values around zero and the margins
     /// (where the classes change) and on large ones.

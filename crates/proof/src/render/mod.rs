@@ -6,7 +6,8 @@
 //!
 //! Objects are binned to 32×32-pixel tiles by their bounding boxes; each tile builds its
 //! pixels' lists object by object (stepping the edge distances incrementally along each
-//! scanline, the four of a pixel side by side in vector lanes, [`crate::opp::lanes`]; a
+//! scanline, the four of a pixel side by side in vector lanes, or for a box at most eight
+//! pixels wide a row's eight pixels side by side, [`crate::opp::lanes`]; a
 //! list holds what the rule reads, [`crate::opp::comparator::Candidate`]s), then runs the
 //! filter stage's visibility pass (which emits the whole entry of each entry it walks), the
 //! shading stage on the entries that are still visible, and the filter, writing its pixels
@@ -49,7 +50,7 @@ use crate::geometry::{geometry_processor_into, FrameSetup};
 use crate::opp::comparator::{apply_list_rule, depth_reach, Listed, Offer, PixelList, MAX_OBJECTS};
 use crate::opp::coverage::{classify, exact, refined_box};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
-use crate::opp::lanes::Lanes;
+use crate::opp::lanes::{Lanes, RowLanes};
 use crate::opp::{
     distances_at, down_step, object_processor, right_step, Coverage, Entry, ObjectId, PixelRect,
     SubpixelMask,
@@ -523,14 +524,14 @@ fn tile_lists(
     // centres inside the bounding box, which holds exactly on `refined_box`.
     match setup.classifier {
         ClassifierKind::Grown => {
-            scan.objects(bin, lists, offered, stats, |_, r| r, |_, d, m| d.against(m))
+            scan.objects::<true>(bin, lists, offered, stats, |_, r| r, |_, d, m| d.against(m))
         }
         ClassifierKind::Refined => {
-            scan.objects(bin, lists, offered, stats, refined_box, |_, d, m| {
+            scan.objects::<true>(bin, lists, offered, stats, refined_box, |_, d, m| {
                 d.against(m)
             })
         }
-        ClassifierKind::Exact => scan.objects(
+        ClassifierKind::Exact => scan.objects::<false>(
             bin,
             lists,
             offered,
@@ -591,9 +592,11 @@ impl Scan<'_> {
     /// Each object of `bin` over its pixels in `ext` that `scanned` keeps of a rectangle, row
     /// by row, stepping the edge distances incrementally; every pixel that `classify` (of
     /// the distances and the classifier's margins) says is covered offers its entry to
-    /// that pixel's list. Pixels outside what `scanned` keeps must be `None`.
+    /// that pixel's list. Pixels outside what `scanned` keeps must be `None`. With
+    /// `MARGINS`, `classify` must be the distances against the margins
+    /// ([`Lanes::against`]): a narrow box's rows are then classified whole ([`RowLanes`]).
     #[inline(always)]
-    fn objects(
+    fn objects<const MARGINS: bool>(
         &self,
         bin: &[u32],
         lists: &mut [PixelList],
@@ -631,8 +634,6 @@ impl Scan<'_> {
             // The tile's own columns of the box, bit `b` for column `r.x0 + b` (the rows of
             // the apron have none).
             let own_columns = bit_span(tile.x0 - r.x0, tile.x1 - r.x0, (r.x1 - r.x0) as usize);
-            // Where row `j`'s lists begin, less `ext.x0`.
-            let mut row_lists = (r.y0 - ext.y0) as usize * ew;
             let mut offer = Offer {
                 id,
                 object,
@@ -640,39 +641,55 @@ impl Scan<'_> {
                 // With intersection anti-aliasing the early cut compares depth ranges.
                 reach: setup.intersection_aa.then(|| depth_reach(object)),
             };
-            for j in r.y0..r.y1 {
-                let at_x0 = row_start;
-                row_start = row_start + down;
-                let row_base = row_lists;
-                row_lists += ew;
-                // A narrow row is classified whole: finding its span costs a 64-bit
-                // division per edge, more than classifying the few pixels it would skip.
-                let (lo, hi) = if r.x1 - r.x0 <= NARROW_ROW {
-                    (r.x0, r.x1)
-                } else {
-                    row_span(object, &margin, j, r.x0, r.x1)
-                };
-                if lo >= hi {
-                    continue;
-                }
-                let start = row_base + (lo - ext.x0) as usize;
-                let row = &mut lists[start..start + (hi - lo) as usize];
-                // First the row's classes, as bits (a row is at most `ext`'s width, which
-                // fits a word), then the offers of its covered pixels: two loops, so that
-                // the classifying one keeps its few values in registers.
-                let RowClasses {
-                    covered: hit,
-                    full: whole,
-                } = classify_row(
-                    if lo == r.x0 {
-                        at_x0
-                    } else {
-                        Lanes::new(distances_at(object, lo, j))
-                    },
+            // Most objects of a fine mesh are a few pixels wide: their rows are classified
+            // whole, eight pixels a register, where the distances allow.
+            let mut box_rows = if MARGINS {
+                RowLanes::new(
+                    row_start,
                     step,
-                    row.len(),
-                    |d| classify(object, d, margin_lanes),
-                );
+                    down,
+                    margin_lanes,
+                    r.x1 - r.x0,
+                    r.y1 - r.y0,
+                )
+            } else {
+                None
+            };
+            for j in r.y0..r.y1 {
+                // The row's covered pixels in `lo..hi`, as bits (a row is at most `ext`'s
+                // width, which fits a word), and which of them are `Full`.
+                let (lo, hi, hit, whole) = if let Some(rows) = &mut box_rows {
+                    let (hit, whole) = rows.next_row();
+                    (r.x0, r.x1, hit, whole)
+                } else {
+                    let at_x0 = row_start;
+                    row_start = row_start + down;
+                    // A narrow row is classified whole: finding its span costs a 64-bit
+                    // division per edge, more than classifying the few pixels it would skip.
+                    let (lo, hi) = if r.x1 - r.x0 <= NARROW_ROW {
+                        (r.x0, r.x1)
+                    } else {
+                        row_span(object, &margin, j, r.x0, r.x1)
+                    };
+                    if lo >= hi {
+                        continue;
+                    }
+                    // First the row's classes, then the offers of its covered pixels: two
+                    // loops, so that the classifying one keeps its few values in registers.
+                    let RowClasses { covered, full } = classify_row(
+                        if lo == r.x0 {
+                            at_x0
+                        } else {
+                            Lanes::new(distances_at(object, lo, j))
+                        },
+                        step,
+                        (hi - lo) as usize,
+                        |d| classify(object, d, margin_lanes),
+                    );
+                    (lo, hi, covered, full)
+                };
+                let start = (j - ext.y0) as usize * ew + (lo - ext.x0) as usize;
+                let row = &mut lists[start..start + (hi - lo) as usize];
                 // `lo - r.x0` is below the box's width, which fits a word.
                 let own = if j >= tile.y0 && j < tile.y1 {
                     own_columns >> (lo - r.x0)
