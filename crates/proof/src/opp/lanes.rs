@@ -1,7 +1,7 @@
 //! An object processor's edge distances in vector lanes: the four distances of one pixel
 //! side by side, stepped along a scanline and classified in a handful of instructions; and,
 //! for an object whose box is at most [`ROW_LANES`] pixels wide, a whole row of its box at
-//! once, eight pixels side by side in 32-bit lanes per edge ([`RowLanes`]).
+//! once, eight pixels side by side in 32-bit lanes per edge and register ([`BoxRows`]).
 //!
 //! In: the centre distances of a pixel ([`super::distances_at`]), the per-edge step of one
 //! pixel to the right ([`super::step_right`]) and the classifier's per-edge margins. Out:
@@ -21,24 +21,24 @@ use super::MAX_EDGES;
 // these blocks add no requirement (the `proof` binary checks the CPU before it starts).
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod imp {
-    use super::{box_fits, Coverage, LANES_MAGNITUDE, MAX_EDGES, ROW_LANES};
+    use super::{box_fits, Coverage, LANES_MAGNITUDE, MAX_EDGES};
     use std::arch::x86_64::*;
 
-    /// The rows of a narrow box, one at a time: per edge the offsets of the row's eight
-    /// pixels from its first, with the margin added (`outside`) and taken off
-    /// (`not_inside`), and the first pixels' distances.
+    /// The rows of a narrow box, one at a time: per edge the offsets of the row's pixels
+    /// from its first, eight to a register (`R` registers), with the margin added
+    /// (`outside`) and taken off (`not_inside`), and the first pixels' distances.
     #[derive(Clone, Copy)]
-    pub struct RowLanes {
-        outside: [__m256i; MAX_EDGES],
-        not_inside: [__m256i; MAX_EDGES],
+    pub struct RowLanes<const R: usize> {
+        outside: [[__m256i; R]; MAX_EDGES],
+        not_inside: [[__m256i; R]; MAX_EDGES],
         /// The current row's first distances (lanes 0..4) and the step down to the next.
         first: __m128i,
         down: __m128i,
         row: u64,
     }
 
-    impl RowLanes {
-        /// `None` unless [`fits_lanes`] accepts the box.
+    impl<const R: usize> RowLanes<R> {
+        /// `None` unless [`fits_lanes`] accepts the box for `R` registers.
         #[inline(always)]
         pub fn new(
             d: Lanes,
@@ -47,14 +47,14 @@ mod imp {
             margin: Lanes,
             width: i32,
             height: i32,
-        ) -> Option<RowLanes> {
-            if !box_fits(width, height) {
+        ) -> Option<RowLanes<R>> {
+            if !box_fits::<R>(width, height) {
                 return None;
             }
             unsafe {
                 // `v ^ (v < 0 ? −1 : 0)` is `v` or, where `v` is negative, `−v − 1`: below
-                // 2^26 in every lane of every input exactly when each input lies in
-                // `−2^26..2^26`, as `fits_lanes` asks.
+                // 2^25 in every lane of every input exactly when each input lies in
+                // `−2^25..2^25`, as `fits_lanes` asks.
                 let magnitude =
                     |v: __m256i| _mm256_xor_si256(v, _mm256_cmpgt_epi64(_mm256_setzero_si256(), v));
                 let all = _mm256_or_si256(
@@ -75,16 +75,26 @@ mod imp {
                 ))
             };
             let (steps, margins) = (low(step), low(margin));
-            let pixel = unsafe { _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7) };
+            // Register `q` holds pixels `8q..8q + 8` of a row.
+            let pixels = |q: usize| unsafe {
+                _mm256_add_epi32(
+                    _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+                    _mm256_set1_epi32(8 * q as i32),
+                )
+            };
             let edge = |e: usize| unsafe {
                 let pick = _mm256_set1_epi32(e as i32);
                 let wide =
                     |v: __m128i| _mm256_permutevar8x32_epi32(_mm256_castsi128_si256(v), pick);
-                let offsets = _mm256_mullo_epi32(wide(steps), pixel);
-                let m = wide(margins);
-                (_mm256_add_epi32(offsets, m), _mm256_sub_epi32(offsets, m))
+                let (s, m) = (wide(steps), wide(margins));
+                let offsets: [__m256i; R] =
+                    std::array::from_fn(|q| _mm256_mullo_epi32(s, pixels(q)));
+                (
+                    offsets.map(|o| _mm256_add_epi32(o, m)),
+                    offsets.map(|o| _mm256_sub_epi32(o, m)),
+                )
             };
-            let edges: [(__m256i, __m256i); MAX_EDGES] = std::array::from_fn(edge);
+            let edges: [([__m256i; R], [__m256i; R]); MAX_EDGES] = std::array::from_fn(edge);
             Some(RowLanes {
                 outside: edges.map(|e| e.0),
                 not_inside: edges.map(|e| e.1),
@@ -99,27 +109,36 @@ mod imp {
         #[inline(always)]
         pub fn next_row(&mut self) -> (u64, u64) {
             unsafe {
-                let mut outside = _mm256_setzero_si256();
-                let mut not_inside = _mm256_setzero_si256();
+                let mut outside = [_mm256_setzero_si256(); R];
+                let mut not_inside = [_mm256_setzero_si256(); R];
                 for e in 0..MAX_EDGES {
                     let first = _mm256_permutevar8x32_epi32(
                         _mm256_castsi128_si256(self.first),
                         _mm256_set1_epi32(e as i32),
                     );
-                    outside = _mm256_or_si256(outside, _mm256_add_epi32(first, self.outside[e]));
-                    not_inside =
-                        _mm256_or_si256(not_inside, _mm256_add_epi32(first, self.not_inside[e]));
+                    for q in 0..R {
+                        outside[q] = _mm256_or_si256(
+                            outside[q],
+                            _mm256_add_epi32(first, self.outside[e][q]),
+                        );
+                        not_inside[q] = _mm256_or_si256(
+                            not_inside[q],
+                            _mm256_add_epi32(first, self.not_inside[e][q]),
+                        );
+                    }
                 }
                 self.first = _mm_add_epi32(self.first, self.down);
                 // A lane's sign bit is set where some edge says `None` (or not `Full`).
-                let sign = |v: __m256i| _mm256_movemask_ps(_mm256_castsi256_ps(v)) as u64;
-                let covered = !sign(outside) & self.row;
-                (covered, !sign(not_inside) & covered)
+                let sign = |v: &[__m256i; R]| {
+                    (0..R).fold(0u64, |bits, q| {
+                        bits | (_mm256_movemask_ps(_mm256_castsi256_ps(v[q])) as u64) << (8 * q)
+                    })
+                };
+                let covered = !sign(&outside) & self.row;
+                (covered, !sign(&not_inside) & covered)
             }
         }
     }
-
-    const _: () = assert!(ROW_LANES == 8);
 
     /// Four `i64` lanes, one per edge.
     #[derive(Clone, Copy)]
@@ -174,9 +193,10 @@ mod imp {
 mod imp {
     use super::{fits_lanes, Coverage, MAX_EDGES};
 
-    /// The rows of a narrow box, one at a time (each pixel's lanes by themselves here).
+    /// The rows of a narrow box, one at a time (each pixel's lanes by themselves here,
+    /// whatever `R`).
     #[derive(Clone, Copy)]
-    pub struct RowLanes {
+    pub struct RowLanes<const R: usize> {
         first: [i64; MAX_EDGES],
         step: [i64; MAX_EDGES],
         down: [i64; MAX_EDGES],
@@ -184,7 +204,7 @@ mod imp {
         width: i32,
     }
 
-    impl RowLanes {
+    impl<const R: usize> RowLanes<R> {
         #[inline(always)]
         pub fn new(
             d: Lanes,
@@ -193,9 +213,9 @@ mod imp {
             margin: Lanes,
             width: i32,
             height: i32,
-        ) -> Option<RowLanes> {
+        ) -> Option<RowLanes<R>> {
             let [d, step, down, margin] = [d, step, down, margin].map(Lanes::to_array);
-            fits_lanes(&d, &step, &down, &margin, width, height).then_some(RowLanes {
+            fits_lanes::<R>(&d, &step, &down, &margin, width, height).then_some(RowLanes {
                 first: d,
                 step,
                 down,
@@ -247,30 +267,70 @@ mod imp {
 
 pub use imp::{Lanes, RowLanes};
 
-/// The widest box whose rows [`RowLanes`] classifies whole.
-pub const ROW_LANES: i32 = 8;
+/// The widest box whose rows [`RowLanes`] classifies whole (in two registers per edge).
+pub const ROW_LANES: i32 = 16;
 
 /// The tallest box whose rows [`RowLanes`] classifies whole, and the bound of its inputs:
-/// each in `−2^26..2^26`, a distance in the box with its margin added or taken off is at
-/// most `2^26·(1 + 7 + 22 + 1) < 2^31` in magnitude.
+/// each in `−2^25..2^25`, a distance in the box with its margin added or taken off is at
+/// most `2^25·(1 + 15 + 22 + 1) < 2^31` in magnitude.
 const ROW_LANES_HEIGHT: i32 = 23;
-const LANES_MAGNITUDE: i64 = 1 << 26;
+const LANES_MAGNITUDE: i64 = 1 << 25;
 
-/// Whether a box of `width` by `height` pixels is one [`RowLanes`] can take.
+/// Whether a box of `width` by `height` pixels is one a [`RowLanes`] of `R` registers per
+/// edge can take.
 #[inline(always)]
-fn box_fits(width: i32, height: i32) -> bool {
-    (1..=ROW_LANES).contains(&width) && (1..=ROW_LANES_HEIGHT).contains(&height)
+fn box_fits<const R: usize>(width: i32, height: i32) -> bool {
+    (1..=8 * R as i32).contains(&width)
+        && 8 * R as i32 <= ROW_LANES
+        && (1..=ROW_LANES_HEIGHT).contains(&height)
+}
+
+/// A narrow box's rows, in one register per edge when eight pixels wide at most, else two.
+#[derive(Clone, Copy)]
+pub enum BoxRows {
+    One(RowLanes<1>),
+    Two(RowLanes<2>),
+}
+
+impl BoxRows {
+    /// [`RowLanes::new`] with as few registers as the box's width needs; `None` where
+    /// that refuses the box.
+    #[inline(always)]
+    pub fn new(
+        d: Lanes,
+        step: Lanes,
+        down: Lanes,
+        margin: Lanes,
+        width: i32,
+        height: i32,
+    ) -> Option<BoxRows> {
+        if width <= 8 {
+            RowLanes::new(d, step, down, margin, width, height).map(BoxRows::One)
+        } else {
+            RowLanes::new(d, step, down, margin, width, height).map(BoxRows::Two)
+        }
+    }
+
+    /// [`RowLanes::next_row`].
+    #[inline(always)]
+    pub fn next_row(&mut self) -> (u64, u64) {
+        match self {
+            BoxRows::One(rows) => rows.next_row(),
+            BoxRows::Two(rows) => rows.next_row(),
+        }
+    }
 }
 
 /// Whether [`RowLanes`] takes a box `width` by `height` pixels whose first pixel is at
 /// distances `d`, each next one `step` to the right and `down` below, with margins
-/// `margin`: at most [`ROW_LANES`] by [`ROW_LANES_HEIGHT`] pixels, and every input in
+/// `margin` in `R` registers per edge: at most `8·R` (and [`ROW_LANES`]) by
+/// [`ROW_LANES_HEIGHT`] pixels, and every input in
 /// `−LANES_MAGNITUDE..LANES_MAGNITUDE`, so that every distance of the box with its margin
 /// added or taken off, `d + x·step + y·down ± margin`, fits 32 bits: then the 32-bit sums of
 /// [`RowLanes`] are the 64-bit ones of [`Lanes`], and so are their signs. (The AVX2 path
 /// tests the same in vector lanes.)
 #[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
-fn fits_lanes(
+fn fits_lanes<const R: usize>(
     d: &[i64; MAX_EDGES],
     step: &[i64; MAX_EDGES],
     down: &[i64; MAX_EDGES],
@@ -278,7 +338,7 @@ fn fits_lanes(
     width: i32,
     height: i32,
 ) -> bool {
-    box_fits(width, height)
+    box_fits::<R>(width, height)
         && [d, step, down, margin].iter().all(|v| {
             v.iter()
                 .all(|x| (-LANES_MAGNITUDE..LANES_MAGNITUDE).contains(x))
@@ -306,12 +366,20 @@ mod tests {
     fn row_lanes_classify_as_pixels_one_by_one() {
         let mut rng = crate::test_rng::XorShift(0x2545_f491_4f6c_dd1d);
         let mut next = || rng.next_u64();
-        let (mut accepted, mut refused) = (0, 0);
+        let (mut accepted, mut refused, mut two) = (0, 0, 0);
+        // What `BoxRows` picks: one register per edge up to eight pixels, else two.
+        let fits = |d: &_, step: &_, down: &_, margin: &_, width: i32, height: i32| {
+            if width <= 8 {
+                fits_lanes::<1>(d, step, down, margin, width, height)
+            } else {
+                fits_lanes::<2>(d, step, down, margin, width, height)
+            }
+        };
         for round in 0..50_000 {
             // Distances near the classes' edges, and now and then near the 32-bit limit.
             let scale: i64 = match round % 10 {
-                0 => 1 << 28,
-                1 => 1 << 24,
+                0 => 1 << 27,
+                1 => 1 << 23,
                 _ => 4096,
             };
             let pick = |r: u64, s: i64| (r % (2 * s as u64 + 1)) as i64 - s;
@@ -319,8 +387,8 @@ mod tests {
             let step: [i64; MAX_EDGES] = std::array::from_fn(|_| pick(next(), scale));
             let down: [i64; MAX_EDGES] = std::array::from_fn(|_| pick(next(), scale));
             let margin: [i64; MAX_EDGES] = std::array::from_fn(|_| pick(next(), scale).abs());
-            let (width, height) = (1 + (next() % 9) as i32, 1 + (next() % 25) as i32);
-            let taken = RowLanes::new(
+            let (width, height) = (1 + (next() % 18) as i32, 1 + (next() % 25) as i32);
+            let taken = BoxRows::new(
                 Lanes::new(d),
                 Lanes::new(step),
                 Lanes::new(down),
@@ -330,14 +398,15 @@ mod tests {
             );
             assert_eq!(
                 taken.is_some(),
-                fits_lanes(&d, &step, &down, &margin, width, height),
-                "{d:?} {step:?} {down:?} {margin:?}"
+                fits(&d, &step, &down, &margin, width, height),
+                "{d:?} {step:?} {down:?} {margin:?} {width}×{height}"
             );
             let Some(mut rows) = taken else {
                 refused += 1;
                 continue;
             };
             accepted += 1;
+            two += usize::from(matches!(rows, BoxRows::Two(_)));
             let mut first = Lanes::new(d);
             for _ in 0..height {
                 let (covered, full) = rows.next_row();
@@ -352,29 +421,34 @@ mod tests {
                 first = first + Lanes::new(down);
             }
         }
-        assert!(accepted > 10_000 && refused > 1_000, "{accepted} {refused}");
-        // At the bound exactly, in each input.
-        for v in [
-            LANES_MAGNITUDE - 1,
-            LANES_MAGNITUDE,
-            -LANES_MAGNITUDE,
-            -LANES_MAGNITUDE - 1,
-        ] {
-            for input in 0..4 {
-                let mut inputs = [[3i64, -5, 7, 0]; 4];
-                inputs[input][input] = v;
-                let [d, step, down, margin] = inputs;
-                let taken = RowLanes::new(
-                    Lanes::new(d),
-                    Lanes::new(step),
-                    Lanes::new(down),
-                    Lanes::new(margin),
-                    8,
-                    ROW_LANES_HEIGHT,
-                );
-                let fits = fits_lanes(&d, &step, &down, &margin, 8, ROW_LANES_HEIGHT);
-                assert_eq!(taken.is_some(), fits, "{v} in input {input}");
-                assert_eq!(fits, (-LANES_MAGNITUDE..LANES_MAGNITUDE).contains(&v));
+        assert!(
+            accepted > 10_000 && refused > 1_000 && two > 3_000,
+            "{accepted} {refused} {two}"
+        );
+        // At the bound exactly, in each input, for either number of registers.
+        for width in [8, 16] {
+            for v in [
+                LANES_MAGNITUDE - 1,
+                LANES_MAGNITUDE,
+                -LANES_MAGNITUDE,
+                -LANES_MAGNITUDE - 1,
+            ] {
+                for input in 0..4 {
+                    let mut inputs = [[3i64, -5, 7, 0]; 4];
+                    inputs[input][input] = v;
+                    let [d, step, down, margin] = inputs;
+                    let taken = BoxRows::new(
+                        Lanes::new(d),
+                        Lanes::new(step),
+                        Lanes::new(down),
+                        Lanes::new(margin),
+                        width,
+                        ROW_LANES_HEIGHT,
+                    );
+                    let fits = fits(&d, &step, &down, &margin, width, ROW_LANES_HEIGHT);
+                    assert_eq!(taken.is_some(), fits, "{v} in input {input}, width {width}");
+                    assert_eq!(fits, (-LANES_MAGNITUDE..LANES_MAGNITUDE).contains(&v));
+                }
             }
         }
     }

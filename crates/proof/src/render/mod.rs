@@ -6,8 +6,8 @@
 //!
 //! Objects are binned to 32×32-pixel tiles by their bounding boxes; each tile builds its
 //! pixels' lists object by object (stepping the edge distances incrementally along each
-//! scanline, the four of a pixel side by side in vector lanes, or for a box at most eight
-//! pixels wide a row's eight pixels side by side, [`crate::opp::lanes`]; a
+//! scanline, the four of a pixel side by side in vector lanes, or for a box at most 16
+//! pixels wide a row's pixels eight to a register, [`crate::opp::lanes`]; a
 //! list holds what the rule reads, [`crate::opp::comparator::Candidate`]s), then runs the
 //! filter stage's visibility pass (which emits the whole entry of each entry it walks), the
 //! shading stage on the entries that are still visible, and the filter, writing its pixels
@@ -50,7 +50,7 @@ use crate::geometry::{geometry_processor_into, FrameSetup};
 use crate::opp::comparator::{apply_list_rule, depth_reach, Listed, Offer, PixelList, MAX_OBJECTS};
 use crate::opp::coverage::{classify, exact, refined_box};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
-use crate::opp::lanes::{Lanes, RowLanes};
+use crate::opp::lanes::{BoxRows, Lanes};
 use crate::opp::{
     distances_at, down_step, object_processor, right_step, Coverage, Entry, ObjectId, PixelRect,
     SubpixelMask,
@@ -594,7 +594,7 @@ impl Scan<'_> {
     /// the distances and the classifier's margins) says is covered offers its entry to
     /// that pixel's list. Pixels outside what `scanned` keeps must be `None`. With
     /// `MARGINS`, `classify` must be the distances against the margins
-    /// ([`Lanes::against`]): a narrow box's rows are then classified whole ([`RowLanes`]).
+    /// ([`Lanes::against`]): a narrow box's rows are then classified whole ([`BoxRows`]).
     #[inline(always)]
     fn objects<const MARGINS: bool>(
         &self,
@@ -642,9 +642,9 @@ impl Scan<'_> {
                 reach: setup.intersection_aa.then(|| depth_reach(object)),
             };
             // Most objects of a fine mesh are a few pixels wide: their rows are classified
-            // whole, eight pixels a register, where the distances allow.
+            // whole, eight pixels a register, where the distances allow (up to 16 wide).
             let mut box_rows = if MARGINS {
-                RowLanes::new(
+                BoxRows::new(
                     row_start,
                     step,
                     down,
