@@ -286,6 +286,9 @@ fn box_fits<const R: usize>(width: i32, height: i32) -> bool {
 }
 
 /// A narrow box's rows, in one register per edge when eight pixels wide at most, else two.
+// One lives in registers and on the stack for one object's scan; boxing the larger variant
+// would allocate per object.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy)]
 pub enum BoxRows {
     One(RowLanes<1>),
