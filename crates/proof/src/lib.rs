@@ -11,7 +11,8 @@
 //! * [`frame`] — the frame buffer and PNG output.
 //!
 //! [`render`] schedules them over tiles and threads; the cycle-level simulator schedules the
-//! same functions in time slots.
+//! same functions in time slots. [`vector_unit`] says which vector registers the CPU has,
+//! for the kernels compiled in several versions.
 
 pub mod filter;
 pub mod frame;
@@ -25,3 +26,4 @@ pub mod stats;
 mod test_rng;
 #[cfg(test)]
 mod test_scene;
+pub mod vector_unit;

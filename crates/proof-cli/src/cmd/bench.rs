@@ -187,7 +187,7 @@ fn measure(
         shading_ms: median(&|t| t.shading),
         filter_ms: median(&|t| t.filter),
         mean_list_length: stats.mean_list_length,
-        vector_unit: format!("{:?}", proof::shade::VectorUnit::best()),
+        vector_unit: format!("{:?}", proof::vector_unit::VectorUnit::best()),
         peak_memory_mib: common::peak_memory_mib(),
     }
 }

@@ -17,6 +17,8 @@ use super::coverage::Coverage;
 use super::primitive::{ObjectSetup, MAX_EDGES};
 use super::{distances_at, emit_entry_at_depth, entry_depth};
 use crate::geometry::FrameSetup;
+#[cfg(target_arch = "x86_64")]
+use crate::vector_unit::VectorUnit;
 
 /// Numbers the objects (primitives) of one frame; also the index of its LUT entries.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
@@ -431,9 +433,9 @@ const NETWORK_SORT_MAX: usize = 16;
 fn sort_candidates(list: &mut [Candidate]) {
     let n = list.len();
     #[cfg(target_arch = "x86_64")]
-    if n <= NETWORK_SORT_MAX && std::arch::is_x86_feature_detected!("avx512f") {
+    if n <= NETWORK_SORT_MAX && VectorUnit::Avx512.is_available() {
         // SAFETY: `network_sort_avx512` requires AVX-512F alone, which the CPU has (just
-        // detected), and a list of at most `NETWORK_SORT_MAX` (checked).
+        // asked), and a list of at most `NETWORK_SORT_MAX` (checked).
         return unsafe { network_sort_avx512(list) };
     }
     if n > RANK_SORT_MAX {
@@ -600,9 +602,9 @@ mod tests {
                 }
                 if n <= NETWORK_SORT_MAX {
                     #[cfg(target_arch = "x86_64")]
-                    if std::arch::is_x86_feature_detected!("avx512f") {
+                    if VectorUnit::Avx512.is_available() {
                         let mut wide = list.clone();
-                        // SAFETY: the CPU has AVX-512F (just detected); `n` is at most
+                        // SAFETY: the CPU has AVX-512F (just asked); `n` is at most
                         // `NETWORK_SORT_MAX`.
                         unsafe { network_sort_avx512(&mut wide) };
                         assert_eq!(wide, expected);

@@ -1,0 +1,62 @@
+//! The CPU's vector units, asked in one place: which a kernel with several compiled
+//! versions may run on (the shading stage's batches, [`crate::shade`]; the list rule's
+//! sort of short lists, [`crate::opp::comparator`]).
+//!
+//! In: nothing (the CPU's features, detected at run time and cached by the standard
+//! library). Out: whether a unit is there, and the widest that is.
+
+/// The vector registers a kernel is compiled for. Each runs the same operations in the
+/// same order, none fusing a multiply and an add on its own (Rust never contracts; `powf`'s
+/// fused steps are explicit `mul_add`s), so all give the same bits; a wider one only does
+/// more lanes at once (AVX-512 against AVX2: shading 20 % faster on both peer scenes, one
+/// thread).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VectorUnit {
+    /// What the build targets, whatever the CPU.
+    Portable,
+    /// 256-bit AVX2.
+    Avx2,
+    /// 512-bit AVX-512 (the foundation instructions).
+    Avx512,
+}
+
+impl VectorUnit {
+    /// Every unit, narrowest first.
+    const ALL: [VectorUnit; 3] = [VectorUnit::Portable, VectorUnit::Avx2, VectorUnit::Avx512];
+
+    /// Whether this CPU has the unit (the one place that asks the CPU).
+    #[inline]
+    pub fn is_available(self) -> bool {
+        match self {
+            VectorUnit::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            VectorUnit::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            VectorUnit::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// Every unit this CPU has, narrowest first.
+    pub fn available() -> impl Iterator<Item = VectorUnit> {
+        VectorUnit::ALL.into_iter().filter(|u| u.is_available())
+    }
+
+    /// The widest unit this CPU has.
+    pub fn best() -> VectorUnit {
+        VectorUnit::available()
+            .last()
+            .expect("the portable unit is always there")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_best_unit_is_the_widest_available() {
+        assert_eq!(Some(VectorUnit::best()), VectorUnit::available().last());
+    }
+}
