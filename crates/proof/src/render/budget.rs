@@ -9,7 +9,7 @@
 //! The tent filter reaches one pixel into the neighbouring tiles. Without an apron each tile
 //! keeps its tent grid until the frame's tiles are done, and the pixels along the tiles'
 //! borders are gathered from the grids around them; with one, each tile also resolves the
-//! pixels around it (13 % more pixels at 32×32) and keeps nothing. The plan keeps the grids
+//! pixels around it (10 % more pixels at 40×40) and keeps nothing. The plan keeps the grids
 //! only when they fit beside the rest in one pass without lowering the list cap the apron's
 //! plan would give, so the choice never changes a frame.
 //!

@@ -4,7 +4,7 @@
 //! [`FrameBuffer`] and [`FrameStats`]. This module only schedules; every piece of math is a
 //! stage function ([`crate::opp`], [`crate::shade`], [`crate::filter`]).
 //!
-//! Objects are binned to 32×32-pixel tiles by their bounding boxes; each tile builds its
+//! Objects are binned to 40×40-pixel tiles by their bounding boxes; each tile builds its
 //! pixels' lists object by object (stepping the edge distances incrementally along each
 //! scanline, the four of a pixel side by side in vector lanes, or for a box at most 16
 //! pixels wide a row's pixels eight to a register, [`crate::opp::lanes`]; a
@@ -62,14 +62,16 @@ use crate::stats::{BudgetStats, FrameStats};
 use bins::Bins;
 use budget::Plan;
 
-/// Tile side in pixels. With the apron, 32 beat 64 by 5–9 % on two threads (finer work for
-/// stealing; the apron cost 13 % more pixels instead of 6 %). Without it (the tent grids
-/// kept, see [`budget`]), 48 and 64 execute 1.0 % and 1.5 % fewer instructions than 32 on
-/// the fine teapot (302.3, 299.2, 297.7 M; bunny 1059, 1054, 1052 M: per-tile set-up of the
-/// objects a tile shares), but on two shared, loaded cores 32 still had the best median in
-/// most alternating `proof bench` rounds (fine teapot 33–51 ms against 35–47 and 38–47;
-/// bunny 50–109 ms against 102–129 and 107–145): stealing granularity wins there.
-pub const TILE: i32 = 32;
+/// Tile side in pixels. On two threads, `scripts/ab.sh` against 32 (6 alternating rounds,
+/// quiet machine, after / before, median and least frame): 40 gave fine teapot 0.970 and
+/// 0.975, bunny 1.000 and 0.989; 48 gave 0.968, 0.970 and 0.999, 1.020; 62 (the widest a
+/// row's bits allow, with the apron) 0.987, 1.003 and 1.039, 1.062. Larger tiles have fewer
+/// pixels on their borders to gather across tiles (about 4/side of them) and set up the
+/// objects they share fewer times; smaller ones balance the two threads better, and keep a
+/// tile's lists and grids in the core's cache. On one thread the bunny did not change from 32 to 40.
+/// Earlier, with the apron, 32 beat 64 by 5–9 % (finer work for stealing; the apron cost
+/// 13 % more pixels instead of 6 %).
+pub const TILE: i32 = 40;
 
 /// A renderer with its own thread pool.
 pub struct Renderer {
