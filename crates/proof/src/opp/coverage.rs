@@ -68,7 +68,7 @@ pub fn exact(setup: &ObjectSetup, d: &[i64; MAX_EDGES]) -> Coverage {
 /// the same amount.
 #[inline]
 pub fn grown(setup: &ObjectSetup, d: &[i64; MAX_EDGES]) -> Coverage {
-    against_margins(d, &setup.grow)
+    against_margins(d, &setup.grow())
 }
 
 /// `None` when the centre distances `d` fall short of `−margin` on some edge, `Full` when

@@ -152,9 +152,6 @@ pub struct ObjectSetup {
     pub kind: PrimitiveKind,
     /// Bounding lines; `E ≥ 0` on all of them is inside.
     pub edges: [Edge; MAX_EDGES],
-    /// Per edge, how far the paper's grown-triangle classifier pushes the line out (half the
-    /// pixel diagonal, in the edge's scaled units, rounded up).
-    pub grow: [i64; MAX_EDGES],
     /// Per edge, how far its value moves from the pixel centre to the farthest subpixel
     /// centre ([`Edge::subpixel_reach`]), kept because every classification needs it.
     pub reach: [i64; MAX_EDGES],
@@ -178,7 +175,6 @@ impl ObjectSetup {
         ObjectSetup {
             kind: PrimitiveKind::Triangle,
             edges: [Edge::default(); MAX_EDGES],
-            grow: [0; MAX_EDGES],
             reach: [0; MAX_EDGES],
             bounds: (FixedPoint { x: 0, y: 0 }, FixedPoint { x: 0, y: 0 }),
             pixels: PixelRect::default(),
@@ -202,6 +198,20 @@ impl ObjectSetup {
                 unsafe { _mm_prefetch::<_MM_HINT_T0>(base.add(line)) };
             }
         }
+    }
+
+    /// Per edge, how far the paper's grown-triangle classifier pushes the line out: half the
+    /// pixel diagonal, in the edge's scaled units, rounded up ([`half_diagonal`]).
+    ///
+    /// Computed when asked, not kept in the registers: its square roots, in the set-up of
+    /// every triangle, were 2.9 % of a bunny frame's cycles (perf, one thread) under the
+    /// default classifier, which never reads it, and the 32 bytes it took were written and
+    /// read with every object. Without them the geometry processor takes 4.3 ms instead of
+    /// 5.1 ms of a one-thread bunny frame (fine teapot 0.93 instead of 1.1). The grown
+    /// classifier's scan asks once per object and tile.
+    #[inline]
+    pub fn grow(&self) -> [i64; MAX_EDGES] {
+        grow_all(&self.edges)
     }
 
     /// [`ObjectSetup::prefetch`] for the pixel box alone.
@@ -377,7 +387,6 @@ impl TrianglePrimitive {
         let bounds = bounds_of(&p);
         out.kind = PrimitiveKind::Triangle;
         out.edges = edges;
-        out.grow = grow_all(&edges);
         out.reach = edges.map(|e| e.subpixel_reach());
         out.bounds = bounds;
         out.pixels = pixel_rect(bounds.0, bounds.1);
@@ -445,7 +454,6 @@ impl PrimitiveProcessor for VectorPrimitive {
         Some(ObjectSetup {
             kind: PrimitiveKind::Vector,
             edges,
-            grow: grow_all(&edges),
             reach: edges.map(|e| e.subpixel_reach()),
             bounds,
             pixels: pixel_rect(bounds.0, bounds.1),

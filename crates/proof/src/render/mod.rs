@@ -522,24 +522,44 @@ fn tile_lists(
         ext,
     };
     // The grown and refined classes are the edge distances against per-edge margins
-    // (`against_margins`, here in vector lanes); refined also needs the pixel's subpixel
-    // centres inside the bounding box, which holds exactly on `refined_box`.
+    // (`against_margins`, here in vector lanes): the grown triangle's growth, or the
+    // subpixel-centre reach. Refined also needs the pixel's subpixel centres inside the
+    // bounding box, which holds exactly on `refined_box`. The exact class needs none, but
+    // the span of a row ([`row_span`]) is the reach's.
+    let reach = |o: &ObjectSetup| Lanes::new(o.reach);
     match setup.classifier {
-        ClassifierKind::Grown => {
-            scan.objects::<true>(bin, lists, offered, stats, |_, r| r, |_, d, m| d.against(m))
-        }
-        ClassifierKind::Refined => {
-            scan.objects::<true>(bin, lists, offered, stats, refined_box, |_, d, m| {
-                d.against(m)
-            })
-        }
+        ClassifierKind::Grown => scan.objects::<true>(
+            bin,
+            lists,
+            offered,
+            stats,
+            ScanClassifier {
+                margin: |o: &ObjectSetup| Lanes::new(o.grow()),
+                scanned: |_: &ObjectSetup, r| r,
+                classify: |_: &ObjectSetup, d: Lanes, m| d.against(m),
+            },
+        ),
+        ClassifierKind::Refined => scan.objects::<true>(
+            bin,
+            lists,
+            offered,
+            stats,
+            ScanClassifier {
+                margin: reach,
+                scanned: refined_box,
+                classify: |_: &ObjectSetup, d: Lanes, m| d.against(m),
+            },
+        ),
         ClassifierKind::Exact => scan.objects::<false>(
             bin,
             lists,
             offered,
             stats,
-            |_, r| r,
-            |o, d, _| exact(o, &d.to_array()),
+            ScanClassifier {
+                margin: reach,
+                scanned: |_: &ObjectSetup, r| r,
+                classify: |o: &ObjectSetup, d: Lanes, _| exact(o, &d.to_array()),
+            },
         ),
     }
     // Summed in locals: the histogram's stores would otherwise make the compiler keep
@@ -590,10 +610,23 @@ struct Scan<'a> {
     ext: PixelRect,
 }
 
+/// What the scan asks of a classifier, as functions the compiler sees, so that each
+/// classifier's copy of the scan holds only its own (the refined one no growth's square
+/// roots; a margin handed back as an array, not as lanes, cost the scan a store-forwarding
+/// stall).
+struct ScanClassifier<M, S, C> {
+    /// Per edge, how far outside the line a pixel centre may be and still not be `None`.
+    margin: M,
+    /// What of a rectangle of an object's pixels may hold covered ones.
+    scanned: S,
+    /// A pixel's class, from the object, its distances and the margins.
+    classify: C,
+}
+
 impl Scan<'_> {
     /// Each object of `bin` over its pixels in `ext` that `scanned` keeps of a rectangle, row
     /// by row, stepping the edge distances incrementally; every pixel that `classify` (of
-    /// the distances and the classifier's margins) says is covered offers its entry to
+    /// the distances and the object's margins) says is covered offers its entry to
     /// that pixel's list. Pixels outside what `scanned` keeps must be `None`. With
     /// `MARGINS`, `classify` must be the distances against the margins
     /// ([`Lanes::against`]): a narrow box's rows are then classified whole ([`BoxRows`]).
@@ -604,9 +637,17 @@ impl Scan<'_> {
         lists: &mut [PixelList],
         offered: &mut [u64],
         stats: &mut FrameStats,
-        scanned: impl Fn(&ObjectSetup, PixelRect) -> PixelRect,
-        classify: impl Fn(&ObjectSetup, Lanes, Lanes) -> Coverage,
+        classifier: ScanClassifier<
+            impl Fn(&ObjectSetup) -> Lanes,
+            impl Fn(&ObjectSetup, PixelRect) -> PixelRect,
+            impl Fn(&ObjectSetup, Lanes, Lanes) -> Coverage,
+        >,
     ) {
+        let ScanClassifier {
+            margin: margin_of,
+            scanned,
+            classify,
+        } = classifier;
         let (setup, tile, ext) = (self.setup, self.tile, self.ext);
         let ew = (ext.x1 - ext.x0) as usize;
         // Pixels of the tile in the objects' bounding boxes, and those covered: the rest
@@ -627,8 +668,7 @@ impl Scan<'_> {
             if r.is_empty() {
                 continue;
             }
-            let margin = classifier_margin(setup.classifier, object);
-            let margin_lanes = Lanes::new(margin);
+            let margin_lanes = margin_of(object);
             let step = Lanes::new(right_step(object));
             let down = Lanes::new(down_step(object));
             // The distances at each row's first pixel, stepped down from the box's corner.
@@ -671,7 +711,7 @@ impl Scan<'_> {
                     let (lo, hi) = if r.x1 - r.x0 <= NARROW_ROW {
                         (r.x0, r.x1)
                     } else {
-                        row_span(object, &margin, j, r.x0, r.x1)
+                        row_span(object, &margin_lanes.to_array(), j, r.x0, r.x1)
                     };
                     if lo >= hi {
                         continue;
@@ -1089,15 +1129,6 @@ fn uniform_pixel(
         mask: SubpixelMask::FULL,
         colour: Vec3::ZERO + colour * 1.0,
     })
-}
-
-/// Per edge, how far outside the line a pixel centre may be and still not be `None` under
-/// the classifier: the grown triangle's growth, or the subpixel-centre reach.
-fn classifier_margin(classifier: ClassifierKind, object: &ObjectSetup) -> [i64; MAX_EDGES] {
-    match classifier {
-        ClassifierKind::Grown => object.grow,
-        ClassifierKind::Refined | ClassifierKind::Exact => object.reach,
-    }
 }
 
 /// The pixels `lo..hi` of row `j` (within `x0..x1`) whose centre distances satisfy
