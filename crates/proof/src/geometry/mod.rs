@@ -136,7 +136,7 @@ pub fn geometry_processor(scene: &Scene) -> FrameSetup {
 
 /// [`geometry_processor`], with `objects` (the previous frame's, or empty) as the storage
 /// for the frame's objects: a renderer hands back the previous frame's, so a big scene's
-/// setup (300 MB for a million triangles, beyond what the allocator keeps between frames)
+/// setup (270 MB for a million triangles, beyond what the allocator keeps between frames)
 /// is not mapped afresh and paid in page faults every frame. Each parallel chunk of
 /// triangles writes its objects straight into its own slots of it, so in the common case
 /// (every triangle one object) no object is moved after it is set up.

@@ -56,7 +56,7 @@ pub struct Candidate {
 }
 
 /// How many objects a frame may have for its ids to fit a [`Candidate`] (`2^31`): at the
-/// 300 bytes an object's setup takes, 640 GB of objects.
+/// 272 bytes an object's setup takes, 580 GB of objects.
 pub const MAX_OBJECTS: usize = 1 << 31;
 
 impl Candidate {

@@ -655,7 +655,7 @@ impl Scan<'_> {
         let (mut boxed, mut full, mut covered) = (0u64, 0u64, 0u64);
         for (k, &id) in bin.iter().enumerate() {
             if let Some(&ahead) = bin.get(k + PREFETCH_AHEAD) {
-                // A tile's objects are in id order but, at 300 bytes each (21 MB for the
+                // A tile's objects are in id order but, at 272 bytes each (19 MB for the
                 // bunny's), rarely still cached. Without it, the first loads of each
                 // object's registers were 45 % of the scan's cycles on the bunny (perf);
                 // with it the object processor pipeline takes 28 % less time there on one
