@@ -515,11 +515,15 @@ fn tile_lists(
     s.offered.resize((ext.y1 - ext.y0) as usize, 0);
     let offered = &mut s.offered[..];
     // One copy of the scan loop per classifier, so the pixel loop does not dispatch.
-    let scan = Scan {
+    let mut scan = Scan {
         setup,
         cap,
         tile,
         ext,
+        bin,
+        lists: &mut *lists,
+        offered: &mut *offered,
+        stats: &mut *stats,
     };
     // The grown and refined classes are the edge distances against per-edge margins
     // (`against_margins`, here in vector lanes): the grown triangle's growth, or the
@@ -528,39 +532,21 @@ fn tile_lists(
     // the span of a row ([`row_span`]) is the reach's.
     let reach = |o: &ObjectSetup| Lanes::new(o.reach);
     match setup.classifier {
-        ClassifierKind::Grown => scan.objects::<true>(
-            bin,
-            lists,
-            offered,
-            stats,
-            ScanClassifier {
-                margin: |o: &ObjectSetup| Lanes::new(o.grow()),
-                scanned: |_: &ObjectSetup, r| r,
-                classify: |_: &ObjectSetup, d: Lanes, m| d.against(m),
-            },
-        ),
-        ClassifierKind::Refined => scan.objects::<true>(
-            bin,
-            lists,
-            offered,
-            stats,
-            ScanClassifier {
-                margin: reach,
-                scanned: refined_box,
-                classify: |_: &ObjectSetup, d: Lanes, m| d.against(m),
-            },
-        ),
-        ClassifierKind::Exact => scan.objects::<false>(
-            bin,
-            lists,
-            offered,
-            stats,
-            ScanClassifier {
-                margin: reach,
-                scanned: |_: &ObjectSetup, r| r,
-                classify: |o: &ObjectSetup, d: Lanes, _| exact(o, &d.to_array()),
-            },
-        ),
+        ClassifierKind::Grown => scan.objects::<true>(ScanClassifier {
+            margin: |o: &ObjectSetup| Lanes::new(o.grow()),
+            scanned: |_: &ObjectSetup, r| r,
+            classify: |_: &ObjectSetup, d: Lanes, m| d.against(m),
+        }),
+        ClassifierKind::Refined => scan.objects::<true>(ScanClassifier {
+            margin: reach,
+            scanned: refined_box,
+            classify: |_: &ObjectSetup, d: Lanes, m| d.against(m),
+        }),
+        ClassifierKind::Exact => scan.objects::<false>(ScanClassifier {
+            margin: reach,
+            scanned: |_: &ObjectSetup, r| r,
+            classify: |o: &ObjectSetup, d: Lanes, _| exact(o, &d.to_array()),
+        }),
     }
     // Summed in locals: the histogram's stores would otherwise make the compiler keep
     // these in memory, a store-to-load chain through every pixel.
@@ -608,6 +594,13 @@ struct Scan<'a> {
     cap: usize,
     tile: PixelRect,
     ext: PixelRect,
+    /// The tile's objects.
+    bin: &'a [u32],
+    /// The lists of `ext`'s pixels, row-major.
+    lists: &'a mut [PixelList],
+    /// Per row of `ext`, a bit per pixel offered an entry.
+    offered: &'a mut [u64],
+    stats: &'a mut FrameStats,
 }
 
 /// What the scan asks of a classifier, as functions the compiler sees, so that each
@@ -632,11 +625,7 @@ impl Scan<'_> {
     /// ([`Lanes::against`]): a narrow box's rows are then classified whole ([`BoxRows`]).
     #[inline(always)]
     fn objects<const MARGINS: bool>(
-        &self,
-        bin: &[u32],
-        lists: &mut [PixelList],
-        offered: &mut [u64],
-        stats: &mut FrameStats,
+        &mut self,
         classifier: ScanClassifier<
             impl Fn(&ObjectSetup) -> Lanes,
             impl Fn(&ObjectSetup, PixelRect) -> PixelRect,
@@ -648,7 +637,8 @@ impl Scan<'_> {
             scanned,
             classify,
         } = classifier;
-        let (setup, tile, ext) = (self.setup, self.tile, self.ext);
+        let (setup, tile, ext, bin) = (self.setup, self.tile, self.ext, self.bin);
+        let (lists, offered) = (&mut *self.lists, &mut *self.offered);
         let ew = (ext.x1 - ext.x0) as usize;
         // Pixels of the tile in the objects' bounding boxes, and those covered: the rest
         // are the objects' `None` pixels.
@@ -754,9 +744,9 @@ impl Scan<'_> {
                 }
             }
         }
-        stats.coverage.full += full;
-        stats.coverage.partial += covered - full;
-        stats.coverage.none += boxed - covered;
+        self.stats.coverage.full += full;
+        self.stats.coverage.partial += covered - full;
+        self.stats.coverage.none += boxed - covered;
     }
 }
 
