@@ -68,9 +68,10 @@ use budget::Plan;
 /// row's bits allow, with the apron) 0.987, 1.003 and 1.039, 1.062. Larger tiles have fewer
 /// pixels on their borders to gather across tiles (about 4/side of them) and set up the
 /// objects they share fewer times; smaller ones balance the two threads better, and keep a
-/// tile's lists and grids in the core's cache. On one thread the bunny did not change from 32 to 40.
-/// Earlier, with the apron, 32 beat 64 by 5–9 % (finer work for stealing; the apron cost
-/// 13 % more pixels instead of 6 %).
+/// tile's lists and grids in the core's cache. On one thread the bunny did not change from
+/// 32 to 40. Earlier, with the apron, 32 beat 64 by 5–9 % (finer work for stealing; the
+/// apron cost 13 % more pixels instead of 6 %); with 40, the apron is no faster than the
+/// kept grids (README, the eighth round).
 pub const TILE: i32 = 40;
 
 /// A renderer with its own thread pool.
@@ -604,9 +605,9 @@ struct Scan<'a> {
 }
 
 /// What the scan asks of a classifier, as functions the compiler sees, so that each
-/// classifier's copy of the scan holds only its own (the refined one no growth's square
-/// roots; a margin handed back as an array, not as lanes, cost the scan a store-forwarding
-/// stall).
+/// classifier's copy of the scan holds only its own code (the refined one none of the
+/// growth's square roots). The margins come back as lanes: handed back as an array, they
+/// cost the scan a store-forwarding stall.
 struct ScanClassifier<M, S, C> {
     /// Per edge, how far outside the line a pixel centre may be and still not be `None`.
     margin: M,
