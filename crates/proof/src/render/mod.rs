@@ -644,7 +644,17 @@ impl Scan<'_> {
         // Pixels of the tile in the objects' bounding boxes, and those covered: the rest
         // are the objects' `None` pixels.
         let (mut boxed, mut full, mut covered) = (0u64, 0u64, 0u64);
+        // Each object's margins are formed while the one before it is scanned: the grown
+        // triangle's are square roots, which the scan would otherwise wait for (bunny, one
+        // thread, `--classifier grown`: the object processor pipeline 11.2–11.4 ms a frame
+        // formed in turn, 10.2–10.6 one ahead, 9.9–10.1 when they were kept in the objects;
+        // the refined scan's time and instructions unchanged).
+        let margin_of_object =
+            |k: usize| bin.get(k).map(|&id| margin_of(&setup.objects[id as usize]));
+        let mut next_margin = margin_of_object(0);
         for (k, &id) in bin.iter().enumerate() {
+            let margin = next_margin;
+            next_margin = margin_of_object(k + 1);
             if let Some(&ahead) = bin.get(k + PREFETCH_AHEAD) {
                 // A tile's objects are in id order but, at 272 bytes each (19 MB for the
                 // bunny's), rarely still cached. Without it, the first loads of each
@@ -659,7 +669,7 @@ impl Scan<'_> {
             if r.is_empty() {
                 continue;
             }
-            let margin_lanes = margin_of(object);
+            let margin_lanes = margin.expect("every object of the bin has its margins");
             let step = Lanes::new(right_step(object));
             let down = Lanes::new(down_step(object));
             // The distances at each row's first pixel, stepped down from the box's corner.
