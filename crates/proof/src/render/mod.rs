@@ -585,8 +585,10 @@ fn tile_lists(
 /// teapot for 4, 8, 12, 16 and 24: 51.2, 48.2, 47.2, 47.1 and 47.1 M.
 const NARROW_ROW: i32 = 16;
 
-/// How many objects ahead of the one it scans a tile asks for an object's registers (2, 4
-/// and 8 were alike within the noise on the bunny).
+/// How many objects ahead of the one it scans a tile asks for an object's registers. With
+/// 272-byte objects, bunny, one thread, 3 alternating rounds: the object processor
+/// pipeline 11.9–12.8 ms a frame with 2, 9.9–10.3 with 4, 9.7–10.6 with 8 (earlier, with
+/// 304-byte objects, 2, 4 and 8 had been alike within the noise).
 const PREFETCH_AHEAD: usize = 4;
 
 /// What [`tile_lists`] scans objects over.
