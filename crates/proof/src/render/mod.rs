@@ -533,20 +533,20 @@ fn tile_lists(
     // the span of a row ([`row_span`]) is the reach's.
     let reach = |o: &ObjectSetup| Lanes::new(o.reach);
     match setup.classifier {
-        ClassifierKind::Grown => scan.objects::<true>(ScanClassifier {
+        ClassifierKind::Grown => scan.objects(ScanClassifier {
             margin: |o: &ObjectSetup| Lanes::new(o.grow()),
             scanned: |_: &ObjectSetup, r| r,
-            classify: |_: &ObjectSetup, d: Lanes, m| d.against(m),
+            class: PixelClass::AgainstMargins,
         }),
-        ClassifierKind::Refined => scan.objects::<true>(ScanClassifier {
+        ClassifierKind::Refined => scan.objects(ScanClassifier {
             margin: reach,
             scanned: refined_box,
-            classify: |_: &ObjectSetup, d: Lanes, m| d.against(m),
+            class: PixelClass::AgainstMargins,
         }),
-        ClassifierKind::Exact => scan.objects::<false>(ScanClassifier {
+        ClassifierKind::Exact => scan.objects(ScanClassifier {
             margin: reach,
             scanned: |_: &ObjectSetup, r| r,
-            classify: |o: &ObjectSetup, d: Lanes, _| exact(o, &d.to_array()),
+            class: PixelClass::OfMask,
         }),
     }
     // Summed in locals: the histogram's stores would otherwise make the compiler keep
@@ -610,36 +610,49 @@ struct Scan<'a> {
 /// classifier's copy of the scan holds only its own code (the refined one none of the
 /// growth's square roots). The margins come back as lanes: handed back as an array, they
 /// cost the scan a store-forwarding stall.
-struct ScanClassifier<M, S, C> {
+struct ScanClassifier<M, S> {
     /// Per edge, how far outside the line a pixel centre may be and still not be `None`.
     margin: M,
     /// What of a rectangle of an object's pixels may hold covered ones.
     scanned: S,
-    /// A pixel's class, from the object, its distances and the margins.
-    classify: C,
+    /// How a pixel of what `scanned` keeps is classed.
+    class: PixelClass,
+}
+
+/// How the scan classes a pixel from its edge distances.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum PixelClass {
+    /// Against the margins ([`Lanes::against`], the grown and refined classifiers): a narrow
+    /// box's rows are then classified whole ([`BoxRows`]).
+    AgainstMargins,
+    /// By the subpixel mask ([`exact`]).
+    OfMask,
 }
 
 impl Scan<'_> {
     /// Each object of `bin` over its pixels in `ext` that `scanned` keeps of a rectangle, row
-    /// by row, stepping the edge distances incrementally; every pixel that `classify` (of
-    /// the distances and the object's margins) says is covered offers its entry to
-    /// that pixel's list. Pixels outside what `scanned` keeps must be `None`. With
-    /// `MARGINS`, `classify` must be the distances against the margins
-    /// ([`Lanes::against`]): a narrow box's rows are then classified whole ([`BoxRows`]).
+    /// by row, stepping the edge distances incrementally; every pixel that `class` (of the
+    /// distances and the object's margins) says is covered offers its entry to that pixel's
+    /// list. Pixels outside what `scanned` keeps must be `None`. Inlined into each
+    /// classifier's arm, whose `class` is a constant there: each copy holds one way of
+    /// classing, and the pixel loop does not dispatch.
     #[inline(always)]
-    fn objects<const MARGINS: bool>(
+    fn objects(
         &mut self,
         classifier: ScanClassifier<
             impl Fn(&ObjectSetup) -> Lanes,
             impl Fn(&ObjectSetup, PixelRect) -> PixelRect,
-            impl Fn(&ObjectSetup, Lanes, Lanes) -> Coverage,
         >,
     ) {
         let ScanClassifier {
             margin: margin_of,
             scanned,
-            classify,
+            class,
         } = classifier;
+        let classify = |object: &ObjectSetup, d: Lanes, margin: Lanes| match class {
+            PixelClass::AgainstMargins => d.against(margin),
+            PixelClass::OfMask => exact(object, &d.to_array()),
+        };
         let (setup, tile, ext, bin) = (self.setup, self.tile, self.ext, self.bin);
         let (lists, offered) = (&mut *self.lists, &mut *self.offered);
         let ew = (ext.x1 - ext.x0) as usize;
@@ -688,7 +701,7 @@ impl Scan<'_> {
             };
             // Most objects of a fine mesh are a few pixels wide: their rows are classified
             // whole, eight pixels a register, where the distances allow (up to 16 wide).
-            let mut box_rows = if MARGINS {
+            let mut box_rows = if class == PixelClass::AgainstMargins {
                 BoxRows::new(
                     row_start,
                     step,
