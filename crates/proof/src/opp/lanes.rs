@@ -21,7 +21,7 @@ use super::MAX_EDGES;
 // these blocks add no requirement (the `proof` binary checks the CPU before it starts).
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod imp {
-    use super::{box_fits, Coverage, LANES_MAGNITUDE, MAX_EDGES};
+    use super::{box_fits, Coverage, NarrowBox, LANES_MAGNITUDE, MAX_EDGES};
     use std::arch::x86_64::*;
 
     /// The rows of a narrow box, one at a time: per edge the offsets of the row's pixels
@@ -40,14 +40,15 @@ mod imp {
     impl<const R: usize> RowLanes<R> {
         /// `None` unless [`fits_lanes`] accepts the box for `R` registers.
         #[inline(always)]
-        pub fn new(
-            d: Lanes,
-            step: Lanes,
-            down: Lanes,
-            margin: Lanes,
-            width: i32,
-            height: i32,
-        ) -> Option<RowLanes<R>> {
+        pub fn new(b: &NarrowBox) -> Option<RowLanes<R>> {
+            let NarrowBox {
+                first: d,
+                step,
+                down,
+                margin,
+                width,
+                height,
+            } = *b;
             if !box_fits::<R>(width, height) {
                 return None;
             }
@@ -191,50 +192,31 @@ mod imp {
 
 #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
 mod imp {
-    use super::{fits_lanes, Coverage, MAX_EDGES};
+    use super::{fits_lanes, Coverage, NarrowBox, MAX_EDGES};
 
     /// The rows of a narrow box, one at a time (each pixel's lanes by themselves here,
-    /// whatever `R`).
+    /// whatever `R`): the box, its `first` the current row's.
     #[derive(Clone, Copy)]
-    pub struct RowLanes<const R: usize> {
-        first: [i64; MAX_EDGES],
-        step: [i64; MAX_EDGES],
-        down: [i64; MAX_EDGES],
-        margin: [i64; MAX_EDGES],
-        width: i32,
-    }
+    pub struct RowLanes<const R: usize>(NarrowBox);
 
     impl<const R: usize> RowLanes<R> {
         #[inline(always)]
-        pub fn new(
-            d: Lanes,
-            step: Lanes,
-            down: Lanes,
-            margin: Lanes,
-            width: i32,
-            height: i32,
-        ) -> Option<RowLanes<R>> {
-            let [d, step, down, margin] = [d, step, down, margin].map(Lanes::to_array);
-            fits_lanes::<R>(&d, &step, &down, &margin, width, height).then_some(RowLanes {
-                first: d,
-                step,
-                down,
-                margin,
-                width,
-            })
+        pub fn new(b: &NarrowBox) -> Option<RowLanes<R>> {
+            fits_lanes::<R>(b).then_some(RowLanes(*b))
         }
 
         #[inline(always)]
         pub fn next_row(&mut self) -> (u64, u64) {
+            let b = &mut self.0;
             let (mut covered, mut full) = (0, 0);
-            let mut d = Lanes::new(self.first);
-            for k in 0..self.width {
-                let coverage = d.against(Lanes::new(self.margin));
+            let mut d = b.first;
+            for k in 0..b.width {
+                let coverage = d.against(b.margin);
                 covered |= u64::from(coverage != Coverage::None) << k;
                 full |= u64::from(coverage == Coverage::Full) << k;
-                d = d.plus(Lanes::new(self.step));
+                d = d.plus(b.step);
             }
-            self.first = (Lanes::new(self.first).plus(Lanes::new(self.down))).to_array();
+            b.first = b.first.plus(b.down);
             (covered, full)
         }
     }
@@ -266,6 +248,18 @@ mod imp {
 }
 
 pub use imp::{Lanes, RowLanes};
+
+/// A box of an object's pixels for [`BoxRows`]: the distances at its first pixel, their
+/// steps one pixel right and one down, the classifier's margins, and its size in pixels.
+#[derive(Clone, Copy)]
+pub struct NarrowBox {
+    pub first: Lanes,
+    pub step: Lanes,
+    pub down: Lanes,
+    pub margin: Lanes,
+    pub width: i32,
+    pub height: i32,
+}
 
 /// The widest box whose rows [`RowLanes`] classifies whole (in two registers per edge).
 pub const ROW_LANES: i32 = 16;
@@ -299,18 +293,11 @@ impl BoxRows {
     /// [`RowLanes::new`] with as few registers as the box's width needs; `None` where
     /// that refuses the box.
     #[inline(always)]
-    pub fn new(
-        d: Lanes,
-        step: Lanes,
-        down: Lanes,
-        margin: Lanes,
-        width: i32,
-        height: i32,
-    ) -> Option<BoxRows> {
-        if width <= 8 {
-            RowLanes::new(d, step, down, margin, width, height).map(BoxRows::One)
+    pub fn new(b: &NarrowBox) -> Option<BoxRows> {
+        if b.width <= 8 {
+            RowLanes::new(b).map(BoxRows::One)
         } else {
-            RowLanes::new(d, step, down, margin, width, height).map(BoxRows::Two)
+            RowLanes::new(b).map(BoxRows::Two)
         }
     }
 
@@ -324,26 +311,18 @@ impl BoxRows {
     }
 }
 
-/// Whether [`RowLanes`] takes a box `width` by `height` pixels whose first pixel is at
-/// distances `d`, each next one `step` to the right and `down` below, with margins
-/// `margin` in `R` registers per edge: at most `8·R` (and [`ROW_LANES`]) by
-/// [`ROW_LANES_HEIGHT`] pixels, and every input in
-/// `−LANES_MAGNITUDE..LANES_MAGNITUDE`, so that every distance of the box with its margin
-/// added or taken off, `d + x·step + y·down ± margin`, fits 32 bits: then the 32-bit sums of
-/// [`RowLanes`] are the 64-bit ones of [`Lanes`], and so are their signs. (The AVX2 path
-/// tests the same in vector lanes.)
+/// Whether [`RowLanes`] takes box `b` in `R` registers per edge: at most `8·R` (and
+/// [`ROW_LANES`]) by [`ROW_LANES_HEIGHT`] pixels, and every input (first distances, steps,
+/// margins) in `−LANES_MAGNITUDE..LANES_MAGNITUDE`, so that every distance of the box with
+/// its margin added or taken off, `d + x·step + y·down ± margin`, fits 32 bits: then the
+/// 32-bit sums of [`RowLanes`] are the 64-bit ones of [`Lanes`], and so are their signs.
+/// (The AVX2 path tests the same in vector lanes.)
 #[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
-fn fits_lanes<const R: usize>(
-    d: &[i64; MAX_EDGES],
-    step: &[i64; MAX_EDGES],
-    down: &[i64; MAX_EDGES],
-    margin: &[i64; MAX_EDGES],
-    width: i32,
-    height: i32,
-) -> bool {
-    box_fits::<R>(width, height)
-        && [d, step, down, margin].iter().all(|v| {
-            v.iter()
+fn fits_lanes<const R: usize>(b: &NarrowBox) -> bool {
+    box_fits::<R>(b.width, b.height)
+        && [b.first, b.step, b.down, b.margin].iter().all(|v| {
+            v.to_array()
+                .iter()
                 .all(|x| (-LANES_MAGNITUDE..LANES_MAGNITUDE).contains(x))
         })
 }
@@ -371,12 +350,20 @@ mod tests {
         let mut next = || rng.next_u64();
         let (mut accepted, mut refused, mut two) = (0, 0, 0);
         // What `BoxRows` picks: one register per edge up to eight pixels, else two.
-        let fits = |d: &_, step: &_, down: &_, margin: &_, width: i32, height: i32| {
-            if width <= 8 {
-                fits_lanes::<1>(d, step, down, margin, width, height)
+        let fits = |b: &NarrowBox| {
+            if b.width <= 8 {
+                fits_lanes::<1>(b)
             } else {
-                fits_lanes::<2>(d, step, down, margin, width, height)
+                fits_lanes::<2>(b)
             }
+        };
+        let narrow_box = |d, step, down, margin, width, height| NarrowBox {
+            first: Lanes::new(d),
+            step: Lanes::new(step),
+            down: Lanes::new(down),
+            margin: Lanes::new(margin),
+            width,
+            height,
         };
         for round in 0..50_000 {
             // Distances near the classes' edges, and now and then near the 32-bit limit.
@@ -391,17 +378,11 @@ mod tests {
             let down: [i64; MAX_EDGES] = std::array::from_fn(|_| pick(next(), scale));
             let margin: [i64; MAX_EDGES] = std::array::from_fn(|_| pick(next(), scale).abs());
             let (width, height) = (1 + (next() % 18) as i32, 1 + (next() % 25) as i32);
-            let taken = BoxRows::new(
-                Lanes::new(d),
-                Lanes::new(step),
-                Lanes::new(down),
-                Lanes::new(margin),
-                width,
-                height,
-            );
+            let b = narrow_box(d, step, down, margin, width, height);
+            let taken = BoxRows::new(&b);
             assert_eq!(
                 taken.is_some(),
-                fits(&d, &step, &down, &margin, width, height),
+                fits(&b),
                 "{d:?} {step:?} {down:?} {margin:?} {width}×{height}"
             );
             let Some(mut rows) = taken else {
@@ -440,15 +421,9 @@ mod tests {
                     let mut inputs = [[3i64, -5, 7, 0]; 4];
                     inputs[input][input] = v;
                     let [d, step, down, margin] = inputs;
-                    let taken = BoxRows::new(
-                        Lanes::new(d),
-                        Lanes::new(step),
-                        Lanes::new(down),
-                        Lanes::new(margin),
-                        width,
-                        ROW_LANES_HEIGHT,
-                    );
-                    let fits = fits(&d, &step, &down, &margin, width, ROW_LANES_HEIGHT);
+                    let b = narrow_box(d, step, down, margin, width, ROW_LANES_HEIGHT);
+                    let taken = BoxRows::new(&b);
+                    let fits = fits(&b);
                     assert_eq!(taken.is_some(), fits, "{v} in input {input}, width {width}");
                     assert_eq!(fits, (-LANES_MAGNITUDE..LANES_MAGNITUDE).contains(&v));
                 }

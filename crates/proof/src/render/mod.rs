@@ -50,7 +50,7 @@ use crate::geometry::{geometry_processor_into, FrameSetup};
 use crate::opp::comparator::{apply_list_rule, depth_reach, Listed, Offer, PixelList, MAX_OBJECTS};
 use crate::opp::coverage::{classify, exact, refined_box};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
-use crate::opp::lanes::{BoxRows, Lanes};
+use crate::opp::lanes::{BoxRows, Lanes, NarrowBox};
 use crate::opp::{
     distances_at, down_step, object_processor, right_step, Coverage, Entry, ObjectId, PixelRect,
     SubpixelMask,
@@ -702,14 +702,14 @@ impl Scan<'_> {
             // Most objects of a fine mesh are a few pixels wide: their rows are classified
             // whole, eight pixels a register, where the distances allow (up to 16 wide).
             let mut box_rows = if class == PixelClass::AgainstMargins {
-                BoxRows::new(
-                    row_start,
+                BoxRows::new(&NarrowBox {
+                    first: row_start,
                     step,
                     down,
-                    margin_lanes,
-                    r.x1 - r.x0,
-                    r.y1 - r.y0,
-                )
+                    margin: margin_lanes,
+                    width: r.x1 - r.x0,
+                    height: r.y1 - r.y0,
+                })
             } else {
                 None
             };
