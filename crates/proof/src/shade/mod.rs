@@ -156,17 +156,6 @@ impl ShadingContext {
     pub fn view_at(&self, p: Vec3) -> Vec3 {
         self.view_dir.unwrap_or_else(|| towards(self.eye, p))
     }
-
-    /// The normal the model uses with viewing direction `v`: turned towards the viewer if
-    /// the scene is two-sided.
-    #[inline]
-    fn facing(&self, n: Vec3, v: Vec3) -> Vec3 {
-        if self.settings.two_sided && n.dot(v) < 0.0 {
-            -n
-        } else {
-            n
-        }
-    }
 }
 
 /// One light-source processor: `I_{t+1} = k·I·(N·B)^m + I_t`, with `N·B` clamped at zero.
@@ -316,6 +305,17 @@ pub fn illuminate(
     batch.acc.get(0)
 }
 
+/// The normal a two-sided scene's model uses with viewing direction `v`: `-n` where `n`
+/// faces away from the viewer. Negation is a flip of the sign bits, and taken so, the
+/// lanes turned away are an `xor`, not a select of `n` written back where `n` came from,
+/// which LLVM would make a masked store (microcoded, and slow on AMD's Zen).
+#[inline(always)]
+fn turned_towards(n: Vec3, v: Vec3) -> Vec3 {
+    let sign = ((n.dot(v) < 0.0) as u32) << 31;
+    let flip = |c: f32| f32::from_bits(c.to_bits() ^ sign);
+    Vec3::new(flip(n.x), flip(n.y), flip(n.z))
+}
+
 /// `if c { a } else { b }` without a branch, so that a loop over lanes vectorises.
 #[inline(always)]
 fn select(c: bool, a: Vec3, b: Vec3) -> Vec3 {
@@ -428,7 +428,7 @@ impl<const N: usize> Batch<N> {
         }
         if ctx.settings.two_sided {
             for k in 0..N {
-                self.n.set(k, ctx.facing(self.n.get(k), self.v.get(k)));
+                self.n.set(k, turned_towards(self.n.get(k), self.v.get(k)));
             }
         }
         // Ambient processor: k_d · I_a + 0.
@@ -463,11 +463,16 @@ impl<const N: usize> Batch<N> {
         to_light: impl Fn(Vec3) -> Vec3,
         negligible: &mut impl FnMut(u32, Vec3, f32, f32) -> f32,
     ) {
+        // The diffuse sums go to their own lanes, and the specular step writes them back:
+        // a lane whose term adds nothing keeps its sum, and were that written over the
+        // very lanes it came from, LLVM would make it a masked store, microcoded and slow
+        // on AMD's Zen (17 % of a teapot frame in `flush` on a Zen 1, against 8 % on Intel).
+        let mut diffused = Lanes3::<N>::default();
         for k in 0..N {
             let (n, l) = (self.n.get(k), to_light(self.p.get(k)));
             let kd = self.kd.get(k) * intensity;
             let acc = light_source_processor(self.acc.get(k), kd, n.dot(l), 1.0, &Power::Exact);
-            self.acc.set(k, acc);
+            diffused.set(k, acc);
             self.x[k] = n.dot(highlight(l, self.v.get(k))).max(0.0);
         }
         // The specular processors' powers: one call per lane, independent of each other,
@@ -494,7 +499,7 @@ impl<const N: usize> Batch<N> {
             k = run;
         }
         for k in 0..N {
-            let acc = self.acc.get(k);
+            let acc = diffused.get(k);
             let sum = add_term(acc, self.ks[k] * intensity, self.x_pow_m[k]);
             self.acc
                 .set(k, select(adds_nothing(self.x[k], self.m[k]), acc, sum));
