@@ -9,10 +9,12 @@ fn proof() -> Command {
     Command::new(env!("CARGO_BIN_EXE_proof"))
 }
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("proof-bad-input-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A scratch directory, removed when dropped.
+fn temp_dir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("proof-bad-input-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 /// Writes `contents` to `dir/file`, runs `proof render` on it and returns (success,
@@ -128,7 +130,8 @@ fn check_case(case: &Path, out_dir: &Path, expected: &Expected) -> Result<(), St
 
 #[test]
 fn every_corpus_case_is_a_one_line_error_naming_file_and_place() {
-    let dir = temp_dir("corpus");
+    let scratch = temp_dir("corpus");
+    let dir = scratch.path();
     let mut cases: Vec<PathBuf> = std::fs::read_dir(corpus())
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -138,7 +141,7 @@ fn every_corpus_case_is_a_one_line_error_naming_file_and_place() {
     assert!(cases.len() >= 50, "only {} corpus cases", cases.len());
     let failures: Vec<String> = cases
         .iter()
-        .filter_map(|exp| check_case(&exp.with_extension(""), &dir, &expected(exp)).err())
+        .filter_map(|exp| check_case(&exp.with_extension(""), dir, &expected(exp)).err())
         .collect();
     assert!(
         failures.is_empty(),
@@ -165,7 +168,8 @@ fn every_corpus_file_has_its_expected_error() {
 
 #[test]
 fn a_missing_scene_or_an_unwritable_output_fails_before_any_work() {
-    let dir = temp_dir("paths");
+    let scratch = temp_dir("paths");
+    let dir = scratch.path();
     let result = proof()
         .arg("render")
         .arg(dir.join("nothing.toml"))
@@ -185,7 +189,7 @@ fn a_missing_scene_or_an_unwritable_output_fails_before_any_work() {
     // A directory where the scene should be.
     let result = proof()
         .arg("render")
-        .arg(&dir)
+        .arg(dir)
         .arg("-o")
         .arg(dir.join("y.png"))
         .output()
@@ -196,14 +200,15 @@ fn a_missing_scene_or_an_unwritable_output_fails_before_any_work() {
 
 #[test]
 fn bad_geometry_in_a_valid_file_is_skipped_with_a_count() {
-    let dir = temp_dir("geometry");
+    let scratch = temp_dir("geometry");
+    let dir = scratch.path();
     let scene = b"[image]\nwidth = 32\nheight = 32\n[camera]\nprojection = \"pixels\"\n[[objects]]\ntriangles = [\
         [[0.0, 0.0, 0.5], [nan, 1.0, 0.5], [2.0, 20.0, 0.5]], \
         [[0.0, 0.0, 0.5], [inf, 0.0, 0.5], [0.0, 9.0, 0.5]], \
         [[1.0, 1.0, 0.5], [2.0, 2.0, 0.5], [3.0, 3.0, 0.5]], \
         [[0.0, 0.0, 0.5], [1e30, 0.0, 0.5], [0.0, 1e30, 0.5]], \
         [[0.0, 0.0, 0.5], [30.0, 0.0, 0.5], [0.0, 30.0, 0.5]]]\n";
-    let (ok, stderr, png) = render(&dir, "geometry.toml", scene);
+    let (ok, stderr, png) = render(dir, "geometry.toml", scene);
     assert!(ok, "{stderr}");
     assert!(png);
     assert!(
@@ -222,7 +227,8 @@ fn bad_geometry_in_a_valid_file_is_skipped_with_a_count() {
 /// overflow `f32` (docs/hardening-geometry.md).
 #[test]
 fn unrepresentable_geometry_is_counted_in_the_stats() {
-    let dir = temp_dir("unrepresentable");
+    let scratch = temp_dir("unrepresentable");
+    let dir = scratch.path();
     std::fs::write(
         dir.join("tiny.obj"),
         "v 0 0 0\nv 0.001 0 0\nv 0 0.001 0\nvn 0 0 1\nvn 1 0 0\nvn 0 1 0\nf 1//1 2//2 3//3\n",
@@ -260,5 +266,4 @@ fn unrepresentable_geometry_is_counted_in_the_stats() {
     assert_eq!(geometry["primitives"], 1, "{geometry}");
     assert_eq!(geometry["unrepresentable"], 1, "{geometry}");
     assert_eq!(geometry["objects"], 0, "{geometry}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
