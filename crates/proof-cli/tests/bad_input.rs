@@ -3,19 +3,9 @@
 //! corpus in `tests/corpus/`, each with its expected error beside it.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-fn proof() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_proof"))
-}
-
-/// A scratch directory, removed when dropped.
-fn temp_dir(name: &str) -> tempfile::TempDir {
-    tempfile::Builder::new()
-        .prefix(&format!("proof-bad-input-{name}-"))
-        .tempdir()
-        .unwrap()
-}
+mod common;
+use common::{proof, Scratch};
 
 /// Writes `contents` to `dir/file`, runs `proof render` on it and returns (success,
 /// stderr, whether the PNG exists).
@@ -130,8 +120,8 @@ fn check_case(case: &Path, out_dir: &Path, expected: &Expected) -> Result<(), St
 
 #[test]
 fn every_corpus_case_is_a_one_line_error_naming_file_and_place() {
-    let scratch = temp_dir("corpus");
-    let dir = scratch.path();
+    let scratch = Scratch::new("bad-input-corpus");
+    let dir = scratch.dir();
     let mut cases: Vec<PathBuf> = std::fs::read_dir(corpus())
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -168,8 +158,8 @@ fn every_corpus_file_has_its_expected_error() {
 
 #[test]
 fn a_missing_scene_or_an_unwritable_output_fails_before_any_work() {
-    let scratch = temp_dir("paths");
-    let dir = scratch.path();
+    let scratch = Scratch::new("bad-input-paths");
+    let dir = scratch.dir();
     let result = proof()
         .arg("render")
         .arg(dir.join("nothing.toml"))
@@ -200,8 +190,8 @@ fn a_missing_scene_or_an_unwritable_output_fails_before_any_work() {
 
 #[test]
 fn bad_geometry_in_a_valid_file_is_skipped_with_a_count() {
-    let scratch = temp_dir("geometry");
-    let dir = scratch.path();
+    let scratch = Scratch::new("bad-input-geometry");
+    let dir = scratch.dir();
     let scene = b"[image]\nwidth = 32\nheight = 32\n[camera]\nprojection = \"pixels\"\n[[objects]]\ntriangles = [\
         [[0.0, 0.0, 0.5], [nan, 1.0, 0.5], [2.0, 20.0, 0.5]], \
         [[0.0, 0.0, 0.5], [inf, 0.0, 0.5], [0.0, 9.0, 0.5]], \
@@ -227,8 +217,8 @@ fn bad_geometry_in_a_valid_file_is_skipped_with_a_count() {
 /// overflow `f32` (docs/hardening-geometry.md).
 #[test]
 fn unrepresentable_geometry_is_counted_in_the_stats() {
-    let scratch = temp_dir("unrepresentable");
-    let dir = scratch.path();
+    let scratch = Scratch::new("bad-input-unrepresentable");
+    let dir = scratch.dir();
     std::fs::write(
         dir.join("tiny.obj"),
         "v 0 0 0\nv 0.001 0 0\nv 0 0.001 0\nvn 0 0 1\nvn 1 0 0\nvn 0 1 0\nf 1//1 2//2 3//3\n",

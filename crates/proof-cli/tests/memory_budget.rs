@@ -1,24 +1,13 @@
 //! `--memory-budget`: a scene of unbounded depth complexity renders within the budget,
 //! says what it dropped, and a scene too big for the budget is refused before any work.
 
-use std::process::Command;
-
-fn proof() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_proof"))
-}
-
-/// A scratch directory, removed when dropped.
-fn temp_dir(name: &str) -> tempfile::TempDir {
-    tempfile::Builder::new()
-        .prefix(&format!("proof-budget-{name}-"))
-        .tempdir()
-        .unwrap()
-}
+mod common;
+use common::{proof, Scratch};
 
 /// Runs `proof ARGS -o DIR/out.png`, expecting a refusal: exit 1 and no PNG. Returns stderr.
 fn refused(name: &str, args: &[&str]) -> String {
-    let scratch = temp_dir(name);
-    let png = scratch.path().join("out.png");
+    let scratch = Scratch::new(&format!("budget-{name}"));
+    let png = scratch.path("out.png");
     let out = proof().args(args).arg("-o").arg(&png).output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     assert_eq!(out.status.code(), Some(1), "{stderr}");
@@ -30,8 +19,8 @@ fn refused(name: &str, args: &[&str]) -> String {
 /// about 190 MiB per tile in flight; under a 24 MiB budget the process stays below it.
 #[test]
 fn deep_transparency_stays_within_the_budget() {
-    let scratch = temp_dir("layers");
-    let dir = scratch.path();
+    let scratch = Scratch::new("budget-layers");
+    let dir = scratch.dir();
     let (png, stats) = (dir.join("layers.png"), dir.join("layers.json"));
     let budget_mib = 24.0;
     let out = proof()
