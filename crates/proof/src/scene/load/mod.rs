@@ -140,7 +140,6 @@ fn checked(path: &Path, place: &str, part: MeshPart) -> Result<MeshPart, SceneEr
 #[cfg(test)]
 pub(super) mod testing {
     use std::path::{Path, PathBuf};
-    use std::sync::atomic::{AtomicUsize, Ordering};
 
     use super::load_mesh_file;
     use crate::scene::MeshPart;
@@ -153,28 +152,21 @@ pub(super) mod testing {
     }
 
     /// A fresh directory under the system's temporary one, removed when dropped.
-    pub struct TempDir(pub PathBuf);
+    pub struct TempDir(tempfile::TempDir);
 
     impl TempDir {
         pub fn new() -> TempDir {
-            static NEXT: AtomicUsize = AtomicUsize::new(0);
-            let n = NEXT.fetch_add(1, Ordering::Relaxed);
-            let dir = std::env::temp_dir().join(format!("proof-load-{}-{n}", std::process::id()));
-            let _ = std::fs::remove_dir_all(&dir);
-            std::fs::create_dir_all(&dir).expect("create a temporary directory");
-            TempDir(dir)
+            TempDir(tempfile::tempdir().expect("create a temporary directory"))
+        }
+
+        pub fn path(&self) -> &Path {
+            self.0.path()
         }
 
         pub fn write(&self, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
-            let path = self.0.join(name);
+            let path = self.path().join(name);
             std::fs::write(&path, bytes).expect("write a temporary file");
             path
-        }
-    }
-
-    impl Drop for TempDir {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
         }
     }
 
@@ -235,7 +227,7 @@ mod tests {
     #[test]
     fn directory_is_refused() {
         let dir = TempDir::new();
-        let sub = dir.0.join("meshes.obj");
+        let sub = dir.path().join("meshes.obj");
         std::fs::create_dir(&sub).unwrap();
         load_err(&sub, None, "is a directory");
     }
