@@ -7,17 +7,25 @@
 # the change); ROUNDS defaults to 6, THREADS to 2, the scenes to the llvmpipe peer's fine
 # teapot and bunny (every scene is drawn with the `tent` filter). The machine is shared and
 # its speed drifts within minutes, so the two binaries alternate, scene by scene, round by
-# round, each a `proof bench` of 30 frames after 3 warm-up frames. Printed per scene and
+# round, each a `proof bench` of 30 frames after 3 warm-up frames. It first warns if AFTER
+# holds masked stores or gathers (scripts/slow-on-zen.sh). Printed per scene and
 # binary: the median over the rounds of the frame medians, and the least frame time of all
 # (others' work only ever adds time, so the least is the steadiest figure); then AFTER's
 # times as a fraction of BEFORE's. Differences under about 5 % in the medians are noise.
 set -euo pipefail
-[ $# -ge 2 ] || { sed -n '2,13p' "$0"; exit 2; }
+[ $# -ge 2 ] || { sed -n '2,14p' "$0"; exit 2; }
 BEFORE=$1 AFTER=$2 ROUNDS=${3:-6} THREADS=${4:-2}
 shift $(($# < 4 ? $# : 4))
 PEER=${PEER:-$(dirname "$0")/../../shared/peers/llvmpipe}
 SCENES=("$@")
 [ ${#SCENES[@]} -gt 0 ] || SCENES=("$PEER/scenes/teapot.toml" "$PEER/scenes/bunny.toml")
+
+# Instructions that would show on a Zen 1 machine only (see slow-on-zen.sh): said first,
+# since the timings of this machine may not show them.
+if ! found=$("$(dirname "$0")/slow-on-zen.sh" "$AFTER"); then
+  echo "ab: warning: $AFTER holds instructions microcoded on AMD Zen 1 and 2:" >&2
+  echo "$found" >&2
+fi
 
 LOG=$(mktemp)
 trap 'rm -f "$LOG"' EXIT
