@@ -67,6 +67,7 @@ fn soup(triangles: &[[Vec3; 3]], kd: Vec3, opacity: f32) -> Model {
             opacity,
         },
         width_px: 1.0,
+        cull_back_faces: false,
     }
 }
 
@@ -117,7 +118,11 @@ fn check_scene(scene: &Scene) -> GeometryStats {
     let setup = geometry_processor(scene);
     let stats = setup.stats.clone();
     assert_eq!(stats.objects, setup.objects.len() as u64);
-    let skipped = stats.non_finite + stats.degenerate + stats.culled + stats.unrepresentable;
+    let skipped = stats.non_finite
+        + stats.degenerate
+        + stats.culled
+        + stats.back_facing
+        + stats.unrepresentable;
     assert!(skipped <= stats.primitives, "{stats:?}");
     // Every primitive not skipped gives at least one object (a clipped one several).
     assert!(stats.objects >= stats.primitives - skipped, "{stats:?}");

@@ -193,6 +193,38 @@ fn level_difference(a: &FrameBuffer, b: &FrameBuffer) -> LevelDifference {
     d
 }
 
+// --- back-face culling ----------------------------------------------------------------------
+
+/// Culling a closed sphere's back faces drops about half its triangles and leaves its
+/// interior bit for bit: there the front faces cover every subpixel and sort first, so the
+/// filter never reached the far side. Only the silhouette may change, where the paper's
+/// per-pixel order lets a back face show through a partly covered pixel.
+#[test]
+fn culling_a_closed_spheres_back_faces_changes_only_its_silhouette() {
+    let plain = sphere_scene("phong", 24, "");
+    let mut culled = plain.clone();
+    culled
+        .models
+        .iter_mut()
+        .for_each(|m| m.cull_back_faces = true);
+    let geometry = |s: &Scene| geometry_processor(s).stats;
+    let (all, front) = (geometry(&plain), geometry(&culled));
+    assert_eq!(all.back_facing, 0);
+    assert_eq!(front.objects + front.back_facing, all.objects);
+    let share = front.back_facing as f64 / all.objects as f64;
+    assert!(
+        (0.4..0.6).contains(&share),
+        "{share} of the triangles culled"
+    );
+    let d = level_difference(&render(&plain), &render(&culled));
+    eprintln!(
+        "culled sphere: {} pixels, mean {:.4}, max {}, interior max {}",
+        d.pixels, d.mean, d.max, d.interior_max
+    );
+    assert_eq!(d.interior_max, 0);
+    assert!(d.mean < 0.5, "mean difference {} levels", d.mean);
+}
+
 #[test]
 fn fast_phong_matches_phong_on_a_smooth_sphere() {
     // Tolerances in 8-bit levels, over the sphere's pixels (measured values in the comments;

@@ -128,6 +128,10 @@ pub struct Overrides {
     /// the subpixels they cover.
     #[arg(long, value_enum, value_name = "WHERE")]
     pub shade_at: Option<ShadeAtArg>,
+    /// Drop every model's triangles that face away from the viewer (clockwise on the
+    /// screen), as the scene's `cull_back_faces` does per object: for closed meshes.
+    #[arg(long)]
+    pub cull_back_faces: bool,
 }
 
 /// `--shade-at`.
@@ -192,6 +196,12 @@ impl Overrides {
         }
         if self.intersection_aa {
             scene.intersection_aa = true;
+        }
+        if self.cull_back_faces {
+            scene
+                .models
+                .iter_mut()
+                .for_each(|m| m.cull_back_faces = true);
         }
         if let Some(at) = self.shade_at {
             scene.shading.position = match at {

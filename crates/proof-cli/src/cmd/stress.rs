@@ -55,6 +55,7 @@ fn model(name: String, mesh: Mesh, material: Material) -> Model {
         transform: Mat4::IDENTITY,
         material,
         width_px: 1.0,
+        cull_back_faces: false,
     }
 }
 

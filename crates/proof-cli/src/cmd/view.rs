@@ -60,6 +60,7 @@ Controls of the viewer window:
   W                   wireframe vectors over the meshes on/off
   I                   intersection anti-aliasing (per-subpixel visibility) on/off
   P                   shade partial entries at the pixel centre or the centroid
+  B                   cull back faces of all models on/off (for closed meshes)
   H                   print these controls again
   Q, Esc              quit (as does closing the window)
 Title bar: frames per second, triangles, mean list length, current options.
@@ -343,6 +344,17 @@ impl View {
             if self.see_through[model] { other } else { own };
     }
 
+    /// B: every own model; if any keeps its back faces, all cull them, else none does.
+    pub fn toggle_back_faces(&mut self) -> String {
+        let on = self.scene.models[..self.own_models]
+            .iter()
+            .any(|m| !m.cull_back_faces);
+        for model in &mut self.scene.models[..self.own_models] {
+            model.cull_back_faces = on;
+        }
+        format!("back faces {}", if on { "culled" } else { "drawn" })
+    }
+
     /// W: vectors along every triangle edge, drawn after the scene's own models.
     pub fn toggle_wireframe(&mut self) -> String {
         self.wireframe = !self.wireframe;
@@ -381,6 +393,9 @@ impl View {
         }
         if self.see_through.iter().any(|&t| t) {
             out.push_str(", see-through");
+        }
+        if s.models.iter().any(|m| m.cull_back_faces) {
+            out.push_str(", back faces culled");
         }
         if self.wireframe {
             out.push_str(", wireframe");
@@ -427,6 +442,7 @@ pub fn wireframe_of((index, model): (usize, &Model)) -> Option<(usize, Model)> {
             ..Material::default()
         },
         width_px: 1.0,
+        cull_back_faces: false,
     };
     Some((index, wire))
 }
@@ -620,6 +636,7 @@ impl App {
             "w" => self.view.toggle_wireframe(),
             "i" => self.view.toggle_intersection_aa(),
             "p" => self.view.toggle_shading_position(),
+            "b" => self.view.toggle_back_faces(),
             _ => return,
         };
         eprintln!("proof view: {message}");
@@ -875,6 +892,11 @@ mod tests {
         let n0 = view.scene.shading.normalize;
         view.toggle_normalize();
         assert_ne!(view.scene.shading.normalize, n0);
+        view.toggle_back_faces();
+        assert!(view.scene.models.iter().all(|m| m.cull_back_faces));
+        assert!(view.describe().ends_with(", back faces culled"));
+        view.toggle_back_faces();
+        assert!(view.scene.models.iter().all(|m| !m.cull_back_faces));
     }
 
     #[test]

@@ -70,6 +70,9 @@ pub struct GeometryStats {
     pub degenerate: u64,
     /// Skipped: wholly outside the near/far planes, the guard band or the screen.
     pub culled: u64,
+    /// Skipped: a triangle of a model that culls back faces, facing away from the viewer
+    /// (every piece of it, if it was clipped).
+    pub back_facing: u64,
     /// Primitives that crossed a clipping plane and were cut.
     pub clipped: u64,
     /// Skipped: the fixed-point grid or the `f32` planes cannot represent it (a vertex that
@@ -88,6 +91,7 @@ impl GeometryStats {
         self.non_finite += o.non_finite;
         self.degenerate += o.degenerate;
         self.culled += o.culled;
+        self.back_facing += o.back_facing;
         self.clipped += o.clipped;
         self.unrepresentable += o.unrepresentable;
         self.objects += o.objects;
@@ -103,6 +107,8 @@ struct ModelTransform {
     guard: f64,
     planes: clip::ClipPlanes,
     screen: PixelRect,
+    /// The model's [`Model::cull_back_faces`].
+    cull_back_faces: bool,
 }
 
 /// The widest vector the grid holds: its side lines' offsets `width/2 · |D|` (with
@@ -181,6 +187,7 @@ pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> 
             guard,
             planes,
             screen,
+            cull_back_faces: model.cull_back_faces,
         };
         let ids = ModelIds {
             material: index as u32,
@@ -684,10 +691,15 @@ fn emit_screen_triangle(
 ) {
     let mut any = false;
     let mut unrepresentable = false;
+    let mut facing_away = false;
     for k in 1..screen.len() - 1 {
         let primitive = TrianglePrimitive {
             vertices: [screen[0], screen[k], screen[k + 1]],
         };
+        if t.cull_back_faces && faces_away(&primitive) {
+            facing_away = true;
+            continue;
+        }
         let setup = sink.slot();
         if primitive.setup_into(setup) {
             if !setup.planes_representable() {
@@ -702,6 +714,8 @@ fn emit_screen_triangle(
     if unrepresentable {
         // Counted even when other pieces of a clipped primitive were drawn: a part is lost.
         stats.unrepresentable += 1;
+    } else if !any && facing_away {
+        stats.back_facing += 1;
     } else if !any {
         // Distinguish "no area" from "not on screen" for the statistics.
         let area_free = (1..screen.len() - 1)
@@ -712,6 +726,14 @@ fn emit_screen_triangle(
             stats.culled += 1;
         }
     }
+}
+
+/// Whether a triangle faces away from the viewer: its corners run clockwise on the screen
+/// (y down, so a positive doubled area), where the outside of a mesh wound as OpenGL
+/// expects runs counter-clockwise. Snapped integer corners, so the test is exact; a
+/// triangle with no area is left to the set-up, which counts it degenerate.
+fn faces_away(t: &TrianglePrimitive) -> bool {
+    doubled_area(t.vertices.map(|v| v.pos)) > 0
 }
 
 /// Clips, projects and sets up one vector.
@@ -827,6 +849,28 @@ mod tests {
 
     /// A frame set up in the slots of another frame's objects (more or fewer, with or
     /// without Fast Phong boxes, clipped or not) is the frame set up afresh.
+    /// A triangle whose corners run clockwise on the screen is dropped, and counted, only
+    /// in a model that culls back faces; one running counter-clockwise is always kept.
+    #[test]
+    fn back_faces_are_culled_only_where_the_model_asks() {
+        let objects = |cull: bool| {
+            format!(
+                "[[objects]]\ncull_back_faces = {cull}\ntriangles = [\n\
+                 [[1.0, 1.0, 0.5], [1.0, 9.0, 0.5], [9.0, 1.0, 0.5]],\n\
+                 [[1.0, 1.0, 0.5], [9.0, 1.0, 0.5], [1.0, 9.0, 0.5]] ]\n"
+            )
+        };
+        let setup = |cull| crate::test_scene::pixel_setup(12, 12, [0.0; 3], "box", &objects(cull));
+        let (kept, culled) = (setup(false), setup(true));
+        assert_eq!((kept.objects.len(), kept.stats.back_facing), (2, 0));
+        assert_eq!((culled.objects.len(), culled.stats.back_facing), (1, 1));
+        let front = &culled.objects[0];
+        assert_eq!(
+            front.edges, kept.objects[0].edges,
+            "the counter-clockwise one stays"
+        );
+    }
+
     #[test]
     fn recycled_objects_give_the_same_frame() {
         let plain = crate::scene::file::default_scene();

@@ -271,6 +271,7 @@ fn models_from_parts(
                 transform: Mat4::IDENTITY,
                 material,
                 width_px: 1.0,
+                cull_back_faces: false,
             }
         })
         .collect()
@@ -410,6 +411,7 @@ struct RawObject {
     triangles: Option<Vec<[[f64; 3]; 3]>>,
     lines: Option<Vec<[[f64; 3]; 2]>>,
     width_px: Option<f64>,
+    cull_back_faces: Option<bool>,
     transform: Option<RawTransform>,
     material: Option<RawMaterial>,
 }
@@ -807,6 +809,7 @@ impl Checker<'_> {
         for model in &mut models {
             model.transform = transform;
             model.width_px = width_px;
+            model.cull_back_faces = raw.cull_back_faces.unwrap_or(false);
         }
         Ok(models)
     }
@@ -921,6 +924,21 @@ mod tests {
             let expected = format!("unknown key `zzzzzz` in {table} (valid keys: ");
             assert!(e.message.starts_with(&expected), "{table}: {e}");
         }
+    }
+
+    #[test]
+    fn cull_back_faces_is_an_objects_switch() {
+        let text = "[[objects]]\nmesh = \"builtin:cube\"\n[[objects]]\nmesh = \"builtin:cube\"\n\
+                    cull_back_faces = true\n";
+        let scene = parse_scene(text, Path::new("t.toml")).unwrap_or_else(|e| panic!("{e}"));
+        let culls: Vec<bool> = scene.models.iter().map(|m| m.cull_back_faces).collect();
+        assert_eq!(culls, [false, true]);
+        let text = "[[objects]]\nmesh = \"builtin:cube\"\ncull_back_faces = 1\n";
+        let e = parse_scene(text, Path::new("t.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("t.toml:line 3, column 19: "), "{e}");
+        assert!(e.contains("expected a boolean"), "{e}");
     }
 
     #[test]

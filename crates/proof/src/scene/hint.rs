@@ -79,6 +79,7 @@ pub const TABLES: &[(&str, &[&str])] = &[
             "triangles",
             "lines",
             "width_px",
+            "cull_back_faces",
             "transform",
             "material",
         ],
@@ -146,7 +147,7 @@ mod tests {
     fn serde_messages_are_rewritten() {
         let m = unknown_key_message(
             "unknown field `subdivison`, expected one of `mesh`, `subdivisions`, `triangles`, \
-             `lines`, `width_px`, `transform`, `material`",
+             `lines`, `width_px`, `cull_back_faces`, `transform`, `material`",
         );
         assert_eq!(
             m,
