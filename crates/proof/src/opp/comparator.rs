@@ -420,15 +420,17 @@ impl Offer<'_> {
 /// Lists up to this long are sorted by rank, without branches on the data...
 const RANK_SORT_MAX: usize = 8;
 
-/// ...and up to this long by a sorting network in two 512-bit registers, where the CPU has
-/// AVX-512 (a fifth of the bunny's covered pixels have lists of 9 to 16).
+/// ...and up to this long by a sorting network in registers: two 512-bit ones where the CPU
+/// has AVX-512 (a fifth of the bunny's covered pixels have lists of 9 to 16), four 256-bit
+/// ones from 9 on where the build targets AVX2.
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 const NETWORK_SORT_MAX: usize = 16;
 
 /// Sorts candidates into the comparator's order. A short list (most are) is sorted without
 /// branches on the data, where an insertion sort mispredicts about once per element: by a
 /// sorting network in registers where the CPU has AVX-512, else by rank (each candidate's
-/// place is the number of keys smaller than its own; keys are unique).
+/// place is the number of keys smaller than its own; keys are unique) up to eight and by
+/// a network in AVX2 registers up to 16.
 #[inline]
 fn sort_candidates(list: &mut [Candidate]) {
     let n = list.len();
@@ -438,11 +440,14 @@ fn sort_candidates(list: &mut [Candidate]) {
         // asked), and a list of at most `NETWORK_SORT_MAX` (checked).
         return unsafe { network_sort_avx512(list) };
     }
-    if n > RANK_SORT_MAX {
-        list.sort_unstable_by_key(|c| c.key);
-        return;
+    if n <= RANK_SORT_MAX {
+        return rank_sort(list);
     }
-    rank_sort(list)
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    if n <= NETWORK_SORT_MAX {
+        return network_sort_avx2(list);
+    }
+    list.sort_unstable_by_key(|c| c.key);
 }
 
 /// [`sort_candidates`]'s rank sort of a list of at most [`RANK_SORT_MAX`], portably (the
@@ -517,6 +522,138 @@ unsafe fn network_sort_avx512(list: &mut [Candidate]) {
         unsafe { _mm512_mask_storeu_epi64(keys.add(8), second, high) };
     }
     unsafe { _mm512_mask_storeu_epi64(keys, first, low) };
+}
+
+/// [`sort_candidates`]'s sort of a list of 9 to [`NETWORK_SORT_MAX`] = 16 candidates in
+/// four 256-bit registers of four keys, where the build targets AVX2 (the Zen 1 machine of
+/// the tenth round: there the standard library's insertion sort of these lists took about
+/// half of the list rule's time on the bunny, perf). The same bitonic network as
+/// [`network_sort_avx512`]'s, with lane `i` in lane `i % 4` of register `i / 4`: stages
+/// whose partners are four or eight lanes apart pair whole registers, the others exchange
+/// within each register (halves swapped, or neighbouring lanes) and blend by an immediate.
+/// AVX2 compares signed 64-bit integers only, so the keys are compared with their top bit
+/// flipped, which orders them as unsigned ones. The lanes past the list are `u64::MAX` and
+/// sort last (keys are unique, so besides the padding at most one key is `MAX`, and equal
+/// keys are the same value). No masked store: those are microcoded on AMD's Zen 1 and 2.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+fn network_sort_avx2(list: &mut [Candidate]) {
+    use std::arch::x86_64::*;
+    let n = list.len();
+    assert!(n > 8 && n <= NETWORK_SORT_MAX);
+    // SAFETY: the build targets AVX2 (the `cfg`), all these intrinsics need. The loads and
+    // stores of `lo` touch the list's first eight keys, in bounds since `n > 8` (a
+    // `Candidate` is its `u64`, `repr(transparent)`); the masked load of the rest reads only
+    // the lanes `8..n` of its mask (the others can neither be read nor fault), and what the
+    // network leaves in lanes `8..n` is copied back through a checked slice.
+    unsafe {
+        let keys = list.as_mut_ptr().cast::<i64>();
+        let top = _mm256_set1_epi64x(i64::MIN);
+        let padding = _mm256_set1_epi64x(-1);
+        let count = _mm256_set1_epi64x(n as i64);
+        // Lanes `first..first + 4` of the list's keys past the eighth, `MAX` past its end.
+        let rest = |first: i64| {
+            let lane = _mm256_setr_epi64x(8 + first, 9 + first, 10 + first, 11 + first);
+            let wanted = _mm256_cmpgt_epi64(count, lane);
+            // `wrapping_add`: with a list of at most 12 the second register's address lies
+            // past the list, and no lane of it is read.
+            let loaded = _mm256_maskload_epi64(keys.wrapping_add(8 + first as usize), wanted);
+            _mm256_blendv_epi8(padding, loaded, wanted)
+        };
+        let mut r = [
+            _mm256_loadu_si256(keys.cast()),
+            _mm256_loadu_si256(keys.add(4).cast()),
+            rest(0),
+            rest(4),
+        ]
+        .map(|v| _mm256_xor_si256(v, top));
+        sort_sixteen_avx2(&mut r);
+        let [a, b, c, d] = r.map(|v| _mm256_xor_si256(v, top));
+        _mm256_storeu_si256(keys.cast(), a);
+        _mm256_storeu_si256(keys.add(4).cast(), b);
+        let mut high = [0u64; 8];
+        _mm256_storeu_si256(high.as_mut_ptr().cast(), c);
+        _mm256_storeu_si256(high.as_mut_ptr().add(4).cast(), d);
+        for (slot, &key) in list[8..].iter_mut().zip(&high) {
+            *slot = Candidate { key };
+        }
+    }
+}
+
+/// The bitonic network of sixteen signed keys, lane `i` in lane `i % 4` of `r[i / 4]`,
+/// ascending: stage `(k, j)` pairs lane `i` with `i ^ j`, and lane `i` keeps the larger
+/// key when `i & j` and `i & k` differ in being zero.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+#[inline(always)]
+fn sort_sixteen_avx2(r: &mut [std::arch::x86_64::__m256i; 4]) {
+    use std::arch::x86_64::*;
+    // SAFETY (every block below): the build targets AVX2 (the `cfg`), all these register
+    // operations need; they touch no memory.
+    #[inline(always)]
+    fn min_max(a: __m256i, b: __m256i) -> (__m256i, __m256i) {
+        unsafe {
+            let a_greater = _mm256_cmpgt_epi64(a, b);
+            (
+                _mm256_blendv_epi8(a, b, a_greater),
+                _mm256_blendv_epi8(b, a, a_greater),
+            )
+        }
+    }
+    /// Partners two lanes apart (`j = 2`): the register's halves swapped; the larger key
+    /// goes to the 32-bit lanes of `MAX` (a `vpblendd` immediate).
+    #[inline(always)]
+    fn across_halves<const MAX: i32>(x: __m256i) -> __m256i {
+        unsafe {
+            let (lo, hi) = min_max(x, _mm256_permute4x64_epi64::<0x4e>(x));
+            _mm256_blend_epi32::<MAX>(lo, hi)
+        }
+    }
+    /// Partners one lane apart (`j = 1`): neighbouring lanes swapped.
+    #[inline(always)]
+    fn across_pairs<const MAX: i32>(x: __m256i) -> __m256i {
+        unsafe {
+            let (lo, hi) = min_max(x, _mm256_shuffle_epi32::<0x4e>(x));
+            _mm256_blend_epi32::<MAX>(lo, hi)
+        }
+    }
+    /// Partners in registers `a` and `b` (`j = 4, 8`): `a` keeps the smaller keys.
+    #[inline(always)]
+    fn across_registers(r: &mut [__m256i; 4], a: usize, b: usize) {
+        (r[a], r[b]) = min_max(r[a], r[b]);
+    }
+    // The larger key to lanes 1 and 2, 2 and 3, 0 and 1, 1 and 3, 0 and 2 of a register
+    // (as `vpblendd` immediates: two bits a 64-bit lane).
+    const L12: i32 = 0x3c;
+    const L23: i32 = 0xf0;
+    const L01: i32 = 0x0f;
+    const L13: i32 = 0xcc;
+    const L02: i32 = 0x33;
+    // k = 2: runs of two, ascending and descending in turn.
+    r.iter_mut().for_each(|x| *x = across_pairs::<L12>(*x));
+    // k = 4: each register one run, ascending in even registers, descending in odd ones.
+    for (q, x) in r.iter_mut().enumerate() {
+        *x = if q % 2 == 0 {
+            across_pairs::<L13>(across_halves::<L23>(*x))
+        } else {
+            across_pairs::<L02>(across_halves::<L01>(*x))
+        };
+    }
+    // k = 8: registers 0 and 1 ascending, 2 and 3 descending.
+    across_registers(r, 0, 1);
+    across_registers(r, 3, 2);
+    for (q, x) in r.iter_mut().enumerate() {
+        *x = if q < 2 {
+            across_pairs::<L13>(across_halves::<L23>(*x))
+        } else {
+            across_pairs::<L02>(across_halves::<L01>(*x))
+        };
+    }
+    // k = 16: one run, ascending.
+    across_registers(r, 0, 2);
+    across_registers(r, 1, 3);
+    across_registers(r, 0, 1);
+    across_registers(r, 2, 3);
+    r.iter_mut()
+        .for_each(|x| *x = across_pairs::<L13>(across_halves::<L23>(*x)));
 }
 
 /// Removes the entries that lie behind `far` (an opaque `Full` entry's farthest depth over
@@ -599,6 +736,12 @@ mod tests {
                     let mut portable = list.clone();
                     rank_sort(&mut portable);
                     assert_eq!(portable, expected);
+                }
+                #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+                if n > RANK_SORT_MAX && n <= NETWORK_SORT_MAX {
+                    let mut four = list.clone();
+                    network_sort_avx2(&mut four);
+                    assert_eq!(four, expected);
                 }
                 if n <= NETWORK_SORT_MAX {
                     #[cfg(target_arch = "x86_64")]
