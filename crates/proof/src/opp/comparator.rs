@@ -581,72 +581,16 @@ fn network_sort_avx2(list: &mut [Candidate]) {
 
 /// The bitonic network of sixteen signed keys, lane `i` in lane `i % 4` of `r[i / 4]`,
 /// ascending: stage `(k, j)` pairs lane `i` with `i ^ j`, and lane `i` keeps the larger
-/// key when `i & j` and `i & k` differ in being zero.
+/// key when `i & j` and `i & k` differ in being zero. Its stages up to `k = 8` sort each
+/// half of eight ([`sort_eight_avx2`]): the first ascending, the second descending.
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 #[inline(always)]
 fn sort_sixteen_avx2(r: &mut [std::arch::x86_64::__m256i; 4]) {
-    use std::arch::x86_64::*;
-    // SAFETY (every block below): the build targets AVX2 (the `cfg`), all these register
-    // operations need; they touch no memory.
-    #[inline(always)]
-    fn min_max(a: __m256i, b: __m256i) -> (__m256i, __m256i) {
-        unsafe {
-            let a_greater = _mm256_cmpgt_epi64(a, b);
-            (
-                _mm256_blendv_epi8(a, b, a_greater),
-                _mm256_blendv_epi8(b, a, a_greater),
-            )
-        }
-    }
-    /// Partners two lanes apart (`j = 2`): the register's halves swapped; the larger key
-    /// goes to the 32-bit lanes of `MAX` (a `vpblendd` immediate).
-    #[inline(always)]
-    fn across_halves<const MAX: i32>(x: __m256i) -> __m256i {
-        unsafe {
-            let (lo, hi) = min_max(x, _mm256_permute4x64_epi64::<0x4e>(x));
-            _mm256_blend_epi32::<MAX>(lo, hi)
-        }
-    }
-    /// Partners one lane apart (`j = 1`): neighbouring lanes swapped.
-    #[inline(always)]
-    fn across_pairs<const MAX: i32>(x: __m256i) -> __m256i {
-        unsafe {
-            let (lo, hi) = min_max(x, _mm256_shuffle_epi32::<0x4e>(x));
-            _mm256_blend_epi32::<MAX>(lo, hi)
-        }
-    }
-    /// Partners in registers `a` and `b` (`j = 4, 8`): `a` keeps the smaller keys.
-    #[inline(always)]
-    fn across_registers(r: &mut [__m256i; 4], a: usize, b: usize) {
-        (r[a], r[b]) = min_max(r[a], r[b]);
-    }
-    // The larger key to lanes 1 and 2, 2 and 3, 0 and 1, 1 and 3, 0 and 2 of a register
-    // (as `vpblendd` immediates: two bits a 64-bit lane).
-    const L12: i32 = 0x3c;
-    const L23: i32 = 0xf0;
-    const L01: i32 = 0x0f;
-    const L13: i32 = 0xcc;
-    const L02: i32 = 0x33;
-    // k = 2: runs of two, ascending and descending in turn.
-    r.iter_mut().for_each(|x| *x = across_pairs::<L12>(*x));
-    // k = 4: each register one run, ascending in even registers, descending in odd ones.
-    for (q, x) in r.iter_mut().enumerate() {
-        *x = if q % 2 == 0 {
-            across_pairs::<L13>(across_halves::<L23>(*x))
-        } else {
-            across_pairs::<L02>(across_halves::<L01>(*x))
-        };
-    }
-    // k = 8: registers 0 and 1 ascending, 2 and 3 descending.
-    across_registers(r, 0, 1);
-    across_registers(r, 3, 2);
-    for (q, x) in r.iter_mut().enumerate() {
-        *x = if q < 2 {
-            across_pairs::<L13>(across_halves::<L23>(*x))
-        } else {
-            across_pairs::<L02>(across_halves::<L01>(*x))
-        };
-    }
+    let [a, b, c, d] = r;
+    let (mut low, mut high) = ([*a, *b], [*c, *d]);
+    sort_eight_avx2(&mut low, false);
+    sort_eight_avx2(&mut high, true);
+    *r = [low[0], low[1], high[0], high[1]];
     // k = 16: one run, ascending.
     across_registers(r, 0, 2);
     across_registers(r, 1, 3);
@@ -654,6 +598,92 @@ fn sort_sixteen_avx2(r: &mut [std::arch::x86_64::__m256i; 4]) {
     across_registers(r, 2, 3);
     r.iter_mut()
         .for_each(|x| *x = across_pairs::<L13>(across_halves::<L23>(*x)));
+}
+
+/// The bitonic network's stages up to `k = 8` on eight keys in two registers: sorted
+/// ascending, or descending (lanes `8..16` of [`sort_sixteen_avx2`]'s, whose stages up to
+/// `k = 4` are those of lanes `0..8`).
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+#[inline(always)]
+fn sort_eight_avx2(r: &mut [std::arch::x86_64::__m256i; 2], descending: bool) {
+    // k = 2: runs of two, ascending and descending in turn.
+    r.iter_mut().for_each(|x| *x = across_pairs::<L12>(*x));
+    // k = 4: each register one run, the first ascending, the second descending.
+    r[0] = across_pairs::<L13>(across_halves::<L23>(r[0]));
+    r[1] = across_pairs::<L02>(across_halves::<L01>(r[1]));
+    // k = 8: one run.
+    let (lo, hi) = min_max(r[0], r[1]);
+    *r = if descending { [hi, lo] } else { [lo, hi] };
+    for x in r.iter_mut() {
+        *x = if descending {
+            across_pairs::<L02>(across_halves::<L01>(*x))
+        } else {
+            across_pairs::<L13>(across_halves::<L23>(*x))
+        };
+    }
+}
+
+// The lanes of a register that keep the larger key in a stage of the AVX2 network: 1 and
+// 2, 2 and 3, 0 and 1, 1 and 3, 0 and 2 (as `vpblendd` immediates, two bits a 64-bit lane).
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+const L12: i32 = 0x3c;
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+const L23: i32 = 0xf0;
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+const L01: i32 = 0x0f;
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+const L13: i32 = 0xcc;
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+const L02: i32 = 0x33;
+
+// SAFETY (each of the four below): the build targets AVX2 (the `cfg`), all these register
+// operations need; they touch no memory.
+
+/// Lane by lane, the smaller and the larger of two signed keys.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+#[inline(always)]
+fn min_max(
+    a: std::arch::x86_64::__m256i,
+    b: std::arch::x86_64::__m256i,
+) -> (std::arch::x86_64::__m256i, std::arch::x86_64::__m256i) {
+    use std::arch::x86_64::*;
+    unsafe {
+        let a_greater = _mm256_cmpgt_epi64(a, b);
+        (
+            _mm256_blendv_epi8(a, b, a_greater),
+            _mm256_blendv_epi8(b, a, a_greater),
+        )
+    }
+}
+
+/// Partners two lanes apart (`j = 2`): the register's halves swapped; the larger key goes
+/// to the 32-bit lanes of `MAX` (a `vpblendd` immediate).
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+#[inline(always)]
+fn across_halves<const MAX: i32>(x: std::arch::x86_64::__m256i) -> std::arch::x86_64::__m256i {
+    use std::arch::x86_64::*;
+    unsafe {
+        let (lo, hi) = min_max(x, _mm256_permute4x64_epi64::<0x4e>(x));
+        _mm256_blend_epi32::<MAX>(lo, hi)
+    }
+}
+
+/// Partners one lane apart (`j = 1`): neighbouring lanes swapped.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+#[inline(always)]
+fn across_pairs<const MAX: i32>(x: std::arch::x86_64::__m256i) -> std::arch::x86_64::__m256i {
+    use std::arch::x86_64::*;
+    unsafe {
+        let (lo, hi) = min_max(x, _mm256_shuffle_epi32::<0x4e>(x));
+        _mm256_blend_epi32::<MAX>(lo, hi)
+    }
+}
+
+/// Partners in registers `a` and `b` (`j = 4, 8`): `a` keeps the smaller keys.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+#[inline(always)]
+fn across_registers(r: &mut [std::arch::x86_64::__m256i; 4], a: usize, b: usize) {
+    (r[a], r[b]) = min_max(r[a], r[b]);
 }
 
 /// Removes the entries that lie behind `far` (an opaque `Full` entry's farthest depth over
