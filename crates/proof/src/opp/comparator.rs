@@ -540,11 +540,12 @@ fn network_sort_avx2(list: &mut [Candidate]) {
     use std::arch::x86_64::*;
     let n = list.len();
     assert!(n > 8 && n <= NETWORK_SORT_MAX);
-    // SAFETY: the build targets AVX2 (the `cfg`), all these intrinsics need. The loads and
-    // stores of `lo` touch the list's first eight keys, in bounds since `n > 8` (a
-    // `Candidate` is its `u64`, `repr(transparent)`); the masked load of the rest reads only
-    // the lanes `8..n` of its mask (the others can neither be read nor fault), and what the
-    // network leaves in lanes `8..n` is copied back through a checked slice.
+    // SAFETY: the build targets AVX2 (the `cfg`), all these intrinsics need. The plain
+    // loads and stores through `keys` touch the list's first eight keys, in bounds since
+    // `n > 8` (a `Candidate` is its `u64`, `repr(transparent)`); the masked loads of the
+    // rest read only the lanes `8..n` of their masks (the others can neither be read nor
+    // fault), and what the network leaves in lanes `8..n` is copied back through a checked
+    // slice once `keys` is no longer used.
     unsafe {
         let keys = list.as_mut_ptr().cast::<i64>();
         let top = _mm256_set1_epi64x(i64::MIN);
@@ -597,7 +598,7 @@ fn sort_sixteen_avx2(r: &mut [std::arch::x86_64::__m256i; 4]) {
     across_registers(r, 0, 1);
     across_registers(r, 2, 3);
     r.iter_mut()
-        .for_each(|x| *x = across_pairs::<L13>(across_halves::<L23>(*x)));
+        .for_each(|x| *x = across_lanes::<1, L13>(across_lanes::<2, L23>(*x)));
 }
 
 /// The bitonic network's stages up to `k = 8` on eight keys in two registers: sorted
@@ -607,18 +608,18 @@ fn sort_sixteen_avx2(r: &mut [std::arch::x86_64::__m256i; 4]) {
 #[inline(always)]
 fn sort_eight_avx2(r: &mut [std::arch::x86_64::__m256i; 2], descending: bool) {
     // k = 2: runs of two, ascending and descending in turn.
-    r.iter_mut().for_each(|x| *x = across_pairs::<L12>(*x));
+    r.iter_mut().for_each(|x| *x = across_lanes::<1, L12>(*x));
     // k = 4: each register one run, the first ascending, the second descending.
-    r[0] = across_pairs::<L13>(across_halves::<L23>(r[0]));
-    r[1] = across_pairs::<L02>(across_halves::<L01>(r[1]));
+    r[0] = across_lanes::<1, L13>(across_lanes::<2, L23>(r[0]));
+    r[1] = across_lanes::<1, L02>(across_lanes::<2, L01>(r[1]));
     // k = 8: one run.
     let (lo, hi) = min_max(r[0], r[1]);
     *r = if descending { [hi, lo] } else { [lo, hi] };
     for x in r.iter_mut() {
         *x = if descending {
-            across_pairs::<L02>(across_halves::<L01>(*x))
+            across_lanes::<1, L02>(across_lanes::<2, L01>(*x))
         } else {
-            across_pairs::<L13>(across_halves::<L23>(*x))
+            across_lanes::<1, L13>(across_lanes::<2, L23>(*x))
         };
     }
 }
@@ -636,9 +637,6 @@ const L13: i32 = 0xcc;
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 const L02: i32 = 0x33;
 
-// SAFETY (each of the four below): the build targets AVX2 (the `cfg`), all these register
-// operations need; they touch no memory.
-
 /// Lane by lane, the smaller and the larger of two signed keys.
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 #[inline(always)]
@@ -647,6 +645,7 @@ fn min_max(
     b: std::arch::x86_64::__m256i,
 ) -> (std::arch::x86_64::__m256i, std::arch::x86_64::__m256i) {
     use std::arch::x86_64::*;
+    // SAFETY: the build targets AVX2 (the `cfg`), all these register operations need.
     unsafe {
         let a_greater = _mm256_cmpgt_epi64(a, b);
         (
@@ -656,25 +655,22 @@ fn min_max(
     }
 }
 
-/// Partners two lanes apart (`j = 2`): the register's halves swapped; the larger key goes
-/// to the 32-bit lanes of `MAX` (a `vpblendd` immediate).
+/// Partners `J` = 1 or 2 lanes apart, within a register (its neighbouring lanes swapped,
+/// or its halves); the larger key goes to the 32-bit lanes of `MAX` (a `vpblendd`
+/// immediate).
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 #[inline(always)]
-fn across_halves<const MAX: i32>(x: std::arch::x86_64::__m256i) -> std::arch::x86_64::__m256i {
+fn across_lanes<const J: usize, const MAX: i32>(
+    x: std::arch::x86_64::__m256i,
+) -> std::arch::x86_64::__m256i {
     use std::arch::x86_64::*;
+    // SAFETY: the build targets AVX2 (the `cfg`), all these register operations need.
     unsafe {
-        let (lo, hi) = min_max(x, _mm256_permute4x64_epi64::<0x4e>(x));
-        _mm256_blend_epi32::<MAX>(lo, hi)
-    }
-}
-
-/// Partners one lane apart (`j = 1`): neighbouring lanes swapped.
-#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-#[inline(always)]
-fn across_pairs<const MAX: i32>(x: std::arch::x86_64::__m256i) -> std::arch::x86_64::__m256i {
-    use std::arch::x86_64::*;
-    unsafe {
-        let (lo, hi) = min_max(x, _mm256_shuffle_epi32::<0x4e>(x));
+        let partner = match J {
+            1 => _mm256_shuffle_epi32::<0x4e>(x),
+            _ => _mm256_permute4x64_epi64::<0x4e>(x),
+        };
+        let (lo, hi) = min_max(x, partner);
         _mm256_blend_epi32::<MAX>(lo, hi)
     }
 }
