@@ -22,9 +22,13 @@ SCENES=("$@")
 
 # Instructions that would show on a Zen 1 machine only (see slow-on-zen.sh): said first,
 # since the timings of this machine may not show them.
-if ! found=$("$(dirname "$0")/slow-on-zen.sh" "$AFTER"); then
+rc=0
+found=$("$(dirname "$0")/slow-on-zen.sh" "$AFTER") || rc=$?
+if [ "$rc" -eq 1 ]; then
   echo "ab: warning: $AFTER holds instructions microcoded on AMD Zen 1 and 2:" >&2
   echo "$found" >&2
+elif [ "$rc" -ne 0 ]; then
+  echo "ab: warning: could not check $AFTER for instructions microcoded on Zen" >&2
 fi
 
 LOG=$(mktemp)

@@ -196,6 +196,7 @@ fn scene(b: &mut Bytes) -> Scene {
             transform,
             material,
             width_px,
+            cull_back_faces: b.u8() % 2 == 1,
         });
     }
     Scene {

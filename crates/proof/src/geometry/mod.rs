@@ -71,7 +71,7 @@ pub struct GeometryStats {
     /// Skipped: wholly outside the near/far planes, the guard band or the screen.
     pub culled: u64,
     /// Skipped: a triangle of a model that culls back faces, facing away from the viewer
-    /// (every piece of it, if it was clipped).
+    /// (every piece of it, if it was clipped), whether or not it is also off the screen.
     pub back_facing: u64,
     /// Primitives that crossed a clipping plane and were cut.
     pub clipped: u64,
@@ -847,8 +847,6 @@ mod tests {
         assert_eq!(ids(&objects), [100, 1, 2, 3, 4, 5, 6, 7, 8]);
     }
 
-    /// A frame set up in the slots of another frame's objects (more or fewer, with or
-    /// without Fast Phong boxes, clipped or not) is the frame set up afresh.
     /// A triangle whose corners run clockwise on the screen is dropped, and counted, only
     /// in a model that culls back faces; one running counter-clockwise is always kept.
     #[test]
@@ -871,6 +869,8 @@ mod tests {
         );
     }
 
+    /// A frame set up in the slots of another frame's objects (more or fewer, with or
+    /// without Fast Phong boxes, clipped or not) is the frame set up afresh.
     #[test]
     fn recycled_objects_give_the_same_frame() {
         let plain = crate::scene::file::default_scene();

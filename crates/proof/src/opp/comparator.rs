@@ -668,7 +668,8 @@ fn across_lanes<const J: usize, const MAX: i32>(
     unsafe {
         let partner = match J {
             1 => _mm256_shuffle_epi32::<0x4e>(x),
-            _ => _mm256_permute4x64_epi64::<0x4e>(x),
+            2 => _mm256_permute4x64_epi64::<0x4e>(x),
+            _ => unreachable!("partners within a register are 1 or 2 lanes apart"),
         };
         let (lo, hi) = min_max(x, partner);
         _mm256_blend_epi32::<MAX>(lo, hi)

@@ -221,8 +221,9 @@ pub struct Model {
     pub width_px: f32,
     /// Whether the geometry processor drops the model's triangles that face away from the
     /// viewer: those whose corners run clockwise on the screen, as OpenGL's default culls
-    /// (a mesh's outside runs counter-clockwise). For closed meshes, whose far side the
-    /// near side hides; off by default, since the paper's lists hold every primitive.
+    /// (a mesh's outside runs counter-clockwise; a mirroring transform turns it over, so
+    /// that the front is culled, as in OpenGL). For closed meshes, whose far side the near
+    /// side hides; off by default, since the paper's lists hold every primitive.
     pub cull_back_faces: bool,
 }
 
