@@ -309,9 +309,18 @@ fn model_objects(
             let mut scratch = ClipScratch::default();
             for tri in chunk {
                 stats.primitives += 1;
-                if !flat {
-                    if let [Some(a), Some(b), Some(c)] = tri.map(|i| screen[i as usize]) {
+                if let [Some(a), Some(b), Some(c)] = tri.map(|i| screen[i as usize]) {
+                    if !flat {
                         emit_screen_triangle(t, &[a, b, c], &mut stats, &mut sink, &finish);
+                        continue;
+                    }
+                    // Flat shading lights the triangle first: not one that is culled.
+                    if t.cull_back_faces
+                        && faces_away(&TrianglePrimitive {
+                            vertices: [a, b, c],
+                        })
+                    {
+                        stats.back_facing += 1;
                         continue;
                     }
                 }
@@ -858,15 +867,27 @@ mod tests {
                  [[1.0, 1.0, 0.5], [9.0, 1.0, 0.5], [1.0, 9.0, 0.5]] ]\n"
             )
         };
-        let setup = |cull| crate::test_scene::pixel_setup(12, 12, [0.0; 3], "box", &objects(cull));
-        let (kept, culled) = (setup(false), setup(true));
-        assert_eq!((kept.objects.len(), kept.stats.back_facing), (2, 0));
-        assert_eq!((culled.objects.len(), culled.stats.back_facing), (1, 1));
-        let front = &culled.objects[0];
-        assert_eq!(
-            front.edges, kept.objects[0].edges,
-            "the counter-clockwise one stays"
-        );
+        // Unlit, and flat, which lights each triangle on a path of its own.
+        for shading in ["unlit", "flat"] {
+            let setup = |cull| {
+                let text = format!(
+                    "[image]\nwidth = 12\nheight = 12\n[camera]\nprojection = \"pixels\"\n\
+                     [shading]\nmodel = \"{shading}\"\n{}",
+                    objects(cull)
+                );
+                let scene = crate::scene::parse_scene(&text, "t.toml".as_ref());
+                geometry_processor(&scene.unwrap_or_else(|e| panic!("{e}")))
+            };
+            let (kept, culled) = (setup(false), setup(true));
+            assert_eq!((kept.objects.len(), kept.stats.back_facing), (2, 0));
+            assert_eq!((culled.objects.len(), culled.stats.back_facing), (1, 1));
+            let front = &culled.objects[0];
+            let first = &kept.objects[0];
+            assert_eq!(
+                front.edges, first.edges,
+                "{shading}: the counter-clockwise one stays"
+            );
+        }
     }
 
     /// A frame set up in the slots of another frame's objects (more or fewer, with or
