@@ -12,10 +12,22 @@ pub fn pixel_setup(
     filter: &str,
     objects: &str,
 ) -> FrameSetup {
+    pixel_setup_shaded(width, height, background, filter, "unlit", objects)
+}
+
+/// [`pixel_setup`] with the shading model `shading`.
+pub fn pixel_setup_shaded(
+    width: u32,
+    height: u32,
+    background: [f32; 3],
+    filter: &str,
+    shading: &str,
+    objects: &str,
+) -> FrameSetup {
     let [r, g, b] = background;
     let text = format!(
         "[image]\nwidth = {width}\nheight = {height}\nbackground = [{r:?}, {g:?}, {b:?}]\n\
-         [camera]\nprojection = \"pixels\"\n[shading]\nmodel = \"unlit\"\n\
+         [camera]\nprojection = \"pixels\"\n[shading]\nmodel = \"{shading}\"\n\
          [filter]\nkind = \"{filter}\"\n{objects}"
     );
     let scene =

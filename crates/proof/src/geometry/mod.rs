@@ -870,13 +870,8 @@ mod tests {
         // Unlit, and flat, which lights each triangle on a path of its own.
         for shading in ["unlit", "flat"] {
             let setup = |cull| {
-                let text = format!(
-                    "[image]\nwidth = 12\nheight = 12\n[camera]\nprojection = \"pixels\"\n\
-                     [shading]\nmodel = \"{shading}\"\n{}",
-                    objects(cull)
-                );
-                let scene = crate::scene::parse_scene(&text, "t.toml".as_ref());
-                geometry_processor(&scene.unwrap_or_else(|e| panic!("{e}")))
+                let objects = objects(cull);
+                crate::test_scene::pixel_setup_shaded(12, 12, [0.0; 3], "box", shading, &objects)
             };
             let (kept, culled) = (setup(false), setup(true));
             assert_eq!((kept.objects.len(), kept.stats.back_facing), (2, 0));
