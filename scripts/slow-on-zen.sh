@@ -3,8 +3,9 @@
 # generations run microcoded: masked stores (`vmaskmov`/`vpmaskmov` with a memory
 # destination, `maskmovdqu`) and gathers (`vgather`/`vpgather`). LLVM makes a masked store
 # of a select written back where its value came from; in the shading batch that cost 13 %
-# of the shading stage on a Zen 1 machine, and only a profile there showed it (README,
-# ninth round). Functions compiled for AVX-512 alone are left out: no Zen 1 or 2 runs them.
+# of the shading stage on a Zen 1 machine, and only a profile there showed it
+# (docs/performance.md, the ninth round). Functions compiled for AVX-512 alone are left
+# out: no Zen 1 or 2 runs them.
 # "The renderer's" is every function whose name mentions `proof::`: its own, its trait
 # impls, and the rayon and core generics its closures are inlined into.
 #

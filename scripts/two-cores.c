@@ -2,7 +2,7 @@
  * same loop, the same work for each thread, on two threads at once, the least time of
  * five rounds each; equal times mean the two CPUs do not share that hardware (two threads
  * of one core would share its divider, and its vector units, and take up to twice as
- * long). The README's "Performance" section quotes it.
+ * long). docs/performance.md (earlier side-by-side runs) quotes it.
  *
  *   gcc -O2 -mavx2 -mfma -fno-tree-vectorize -pthread scripts/two-cores.c -o /tmp/two-cores
  *   /tmp/two-cores

@@ -71,7 +71,7 @@ use budget::Plan;
 /// tile's lists and grids in the core's cache. On one thread the bunny did not change from
 /// 32 to 40. Earlier, with the apron, 32 beat 64 by 5–9 % (finer work for stealing; the
 /// apron cost 13 % more pixels instead of 6 %); with 40, the apron is no faster than the
-/// kept grids (README, the eighth round).
+/// kept grids (docs/performance.md, the eighth round).
 pub const TILE: i32 = 40;
 
 /// A renderer with its own thread pool.
