@@ -403,16 +403,55 @@ impl<const N: usize> Batch<N> {
     /// A lane is a bit of a `u64` where the specular processors pick the lanes to raise.
     const FITS: () = assert!(N <= 64);
 
+    /// A lane of `material`, which is `index` in the LUTs' materials.
     fn push_lane(&mut self, p: Vec3, n: Vec3, material: &Material, index: u32) {
+        let k = self.len;
+        self.push_lane_of(p, n, index);
+        self.set_material(k, material);
+    }
+
+    /// A lane whose material is `index` in the LUTs' materials: its `k_d`, `k_s` and `m`
+    /// are filled in for the whole batch by [`Batch::fill_materials`] before it runs.
+    #[inline(always)]
+    fn push_lane_of(&mut self, p: Vec3, n: Vec3, index: u32) {
         let () = Self::FITS;
         let k = self.len;
         self.p.set(k, p);
         self.n.set(k, n);
+        self.material[k] = index;
+        self.len += 1;
+    }
+
+    /// Every lane's `k_d`, `k_s` and `m` from `materials` by its material's index. Lanes
+    /// past `len` take the first lane's, so that a batch of one material (most are) is one
+    /// material broadcast, not a lookup per lane.
+    #[inline(always)]
+    fn fill_materials(&mut self, materials: &[Material]) {
+        if self.len == 0 {
+            return;
+        }
+        let first = self.material[0];
+        let len = self.len.min(N);
+        if self.material[..len].iter().all(|&i| i == first) {
+            let material = &materials[first as usize];
+            for k in 0..N {
+                self.material[k] = first;
+                self.set_material(k, material);
+            }
+            return;
+        }
+        for k in 0..N {
+            let index = if k < len { self.material[k] } else { first };
+            self.material[k] = index;
+            self.set_material(k, &materials[index as usize]);
+        }
+    }
+
+    #[inline(always)]
+    fn set_material(&mut self, k: usize, material: &Material) {
         self.kd.set(k, material.kd);
         self.ks[k] = material.ks;
         self.m[k] = material.m;
-        self.material[k] = index;
-        self.len += 1;
     }
 
     /// Runs the chain of light-source processors on every lane: world positions and
@@ -661,11 +700,10 @@ impl<'a, const N: usize> Stage<'a, N> {
         match lut.attr {
             AttrKind::Colour => colours[slot] = attr.clamp(Vec3::ZERO, Vec3::ONE),
             AttrKind::Normal => {
-                let material = &self.luts.materials[lut.material as usize];
                 let k = self.batch.len;
                 self.batch.slot[k] = slot;
                 self.batch
-                    .push_lane(Vec3::new(x, y, entry.depth), attr, material, lut.material);
+                    .push_lane_of(Vec3::new(x, y, entry.depth), attr, lut.material);
                 if self.batch.len == N {
                     self.flush(colours);
                 }
@@ -708,6 +746,7 @@ impl<'a, const N: usize> Stage<'a, N> {
     #[inline(always)]
     fn flush_lanes(&mut self, colours: &mut [Vec3]) {
         let (ctx, b) = (self.ctx, &mut self.batch);
+        b.fill_materials(&self.luts.materials);
         for k in 0..N {
             let s = b.p.get(k);
             b.p.set(k, ctx.world_position(s.x, s.y, s.z));
@@ -736,19 +775,31 @@ mod tests {
     use crate::scene::{default_scene, PowerMode, Scene};
 
     /// The batched stage (vector steps, negligible specular terms left out) gives the bits
-    /// of the batch of one (every term raised to the power), entry by entry: object 0 with
-    /// normals all around (many near the highlight, many near grazing), `per_pixel` entries
-    /// in every pixel.
+    /// of the batch of one (every term raised to the power), entry by entry: the first
+    /// object of each model (drawn at random, so that batches mix materials when the scene
+    /// has several) with normals all around (many near the highlight, many near grazing),
+    /// `per_pixel` entries in every pixel.
     fn check(scene: &Scene, per_pixel: usize) {
         let setup = geometry_processor(scene);
+        let firsts: Vec<ObjectId> = (0..scene.models.len() as u32)
+            .filter_map(|m| {
+                let k = setup.luts.objects.iter().position(|o| o.model == m)?;
+                Some(ObjectId(k as u32))
+            })
+            .collect();
         let mut rng = crate::test_rng::XorShift(0x2545_f491_4f6c_dd1d);
         let mut next = move || (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32;
         let screen = setup.screen();
         let (mut visible, mut start) = (Vec::new(), vec![0]);
         for _ in 0..screen.area() {
             for _ in 0..per_pixel {
+                let object = if firsts.len() > 1 {
+                    firsts[(next() * firsts.len() as f32) as usize % firsts.len()]
+                } else {
+                    firsts[0]
+                };
                 let entry = Entry {
-                    object: ObjectId(0),
+                    object,
                     coverage: Coverage::Full,
                     depth: next(),
                     attr: [next() * 2.0 - 1.0, next() * 2.0 - 1.0, next() * 2.0 - 1.0],
@@ -792,7 +843,7 @@ mod tests {
 
     #[test]
     fn batches_equal_single_entries_bit_for_bit() {
-        let variants: [fn(&mut Scene); 7] = [
+        let variants: [fn(&mut Scene); 8] = [
             |_| {},
             |s| s.shading.normalize = false,
             |s| s.shading.viewer_at_infinity = true,
@@ -801,6 +852,14 @@ mod tests {
             |s| s.shading.ambient = Vec3::new(0.0, 0.3, 1e-3),
             |s| s.shading.power = PowerMode::Table(64),
             |s| s.models[0].material.m = 3.0,
+            // Two materials, so that most batches mix them.
+            |s| {
+                let mut other = s.models[0].clone();
+                other.material.kd = Vec3::new(0.1, 0.6, 0.3);
+                other.material.ks = 0.9;
+                other.material.m = 7.0;
+                s.models.push(other);
+            },
         ];
         for variant in variants {
             let mut scene = default_scene();
