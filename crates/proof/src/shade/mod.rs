@@ -430,19 +430,15 @@ impl<const N: usize> Batch<N> {
         if self.len == 0 {
             return;
         }
-        let first = self.material[0];
         let len = self.len.min(N);
+        let first = self.material[0];
         if self.material[..len].iter().all(|&i| i == first) {
             let material = &materials[first as usize];
-            for k in 0..N {
-                self.material[k] = first;
-                self.set_material(k, material);
-            }
+            (0..N).for_each(|k| self.set_material(k, material));
             return;
         }
         for k in 0..N {
-            let index = if k < len { self.material[k] } else { first };
-            self.material[k] = index;
+            let index = self.material[if k < len { k } else { 0 }];
             self.set_material(k, &materials[index as usize]);
         }
     }
