@@ -597,8 +597,7 @@ fn sort_sixteen_avx2(r: &mut [std::arch::x86_64::__m256i; 4]) {
     across_registers(r, 1, 3);
     across_registers(r, 0, 1);
     across_registers(r, 2, 3);
-    r.iter_mut()
-        .for_each(|x| *x = across_lanes::<1, L13>(across_lanes::<2, L23>(*x)));
+    r.iter_mut().for_each(|x| *x = within_register(*x, false));
 }
 
 /// The bitonic network's stages up to `k = 8` on eight keys in two registers: sorted
@@ -610,17 +609,24 @@ fn sort_eight_avx2(r: &mut [std::arch::x86_64::__m256i; 2], descending: bool) {
     // k = 2: runs of two, ascending and descending in turn.
     r.iter_mut().for_each(|x| *x = across_lanes::<1, L12>(*x));
     // k = 4: each register one run, the first ascending, the second descending.
-    r[0] = across_lanes::<1, L13>(across_lanes::<2, L23>(r[0]));
-    r[1] = across_lanes::<1, L02>(across_lanes::<2, L01>(r[1]));
+    r[0] = within_register(r[0], false);
+    r[1] = within_register(r[1], true);
     // k = 8: one run.
     let (lo, hi) = min_max(r[0], r[1]);
     *r = if descending { [hi, lo] } else { [lo, hi] };
-    for x in r.iter_mut() {
-        *x = if descending {
-            across_lanes::<1, L02>(across_lanes::<2, L01>(*x))
-        } else {
-            across_lanes::<1, L13>(across_lanes::<2, L23>(*x))
-        };
+    r.iter_mut()
+        .for_each(|x| *x = within_register(*x, descending));
+}
+
+/// A merge's last two stages (partners 2, then 1 lane apart) on one register whose four
+/// keys form a bitonic run: they come out sorted, ascending or descending.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+#[inline(always)]
+fn within_register(x: std::arch::x86_64::__m256i, descending: bool) -> std::arch::x86_64::__m256i {
+    if descending {
+        across_lanes::<1, L02>(across_lanes::<2, L01>(x))
+    } else {
+        across_lanes::<1, L13>(across_lanes::<2, L23>(x))
     }
 }
 
