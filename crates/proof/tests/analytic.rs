@@ -57,11 +57,22 @@ fn center_filter_samples_the_pixel_centre_only() {
 
 #[test]
 fn full_screen_plane_under_a_directional_light_follows_the_formula() {
+    plane_under_a_directional_light_follows_the_formula(false);
+}
+
+/// With the viewer at infinity `V` points from the target to the eye everywhere, and the
+/// shading stage forms `H` once per light, without world positions (§5.2.2).
+#[test]
+fn with_the_viewer_at_infinity_the_plane_follows_the_formula_with_one_view_direction() {
+    plane_under_a_directional_light_follows_the_formula(true);
+}
+
+fn plane_under_a_directional_light_follows_the_formula(viewer_at_infinity: bool) {
     let (kd, ks, m, ia, il) = (DVec3::new(0.5, 0.4, 0.3), 0.6, 10.0, 0.1, 0.8);
     let to_light = DVec3::new(0.3, 0.4, 1.0);
     let eye = DVec3::new(0.0, 0.0, 5.0);
     let text = format!(
-        "[image]\nwidth = 32\nheight = 24\n[camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y_deg = 40.0\nnear = 1.0\nfar = 10.0\n[shading]\nambient = [{ia}, {ia}, {ia}]\ntwo_sided = false\n[filter]\nkind = \"box\"\n[[lights]]\nkind = \"directional\"\nto_light = [0.3, 0.4, 1.0]\nintensity = [{il}, {il}, {il}]\n[[objects]]\nmesh = \"builtin:plane\"\ntransform = {{ scale = 100.0 }}\nmaterial = {{ kd = [0.5, 0.4, 0.3], ks = {ks}, m = {m} }}\n"
+        "[image]\nwidth = 32\nheight = 24\n[camera]\neye = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y_deg = 40.0\nnear = 1.0\nfar = 10.0\n[shading]\nambient = [{ia}, {ia}, {ia}]\ntwo_sided = false\nviewer_at_infinity = {viewer_at_infinity}\n[filter]\nkind = \"box\"\n[[lights]]\nkind = \"directional\"\nto_light = [0.3, 0.4, 1.0]\nintensity = [{il}, {il}, {il}]\n[[objects]]\nmesh = \"builtin:plane\"\ntransform = {{ scale = 100.0 }}\nmaterial = {{ kd = [0.5, 0.4, 0.3], ks = {ks}, m = {m} }}\n"
     );
     let frame = render(&text);
     let (w, h) = (32.0, 24.0);
@@ -76,7 +87,11 @@ fn full_screen_plane_under_a_directional_light_follows_the_formula() {
             let p = eye + dir * (eye.z / -dir.z);
             let n = DVec3::Z;
             let l = to_light.normalize();
-            let v = (eye - p).normalize();
+            let v = if viewer_at_infinity {
+                eye.normalize()
+            } else {
+                (eye - p).normalize()
+            };
             let hv = (l + v).normalize();
             let expected = kd * ia
                 + kd * il * n.dot(l).max(0.0)

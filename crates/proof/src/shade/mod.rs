@@ -151,6 +151,18 @@ impl ShadingContext {
         (p.truncate() / p.w).as_vec3()
     }
 
+    /// Whether the light-source processors need each point's world position: for `V`
+    /// unless the viewer is at infinity, and for `L` of a point light. Else the shading
+    /// batch skips the transform back to world space.
+    #[inline]
+    pub fn needs_positions(&self) -> bool {
+        self.view_dir.is_none()
+            || self
+                .lights
+                .iter()
+                .any(|l| matches!(l, PreparedLight::Point { .. }))
+    }
+
     /// The unit vector from world point `p` towards the viewer, `V`.
     #[inline]
     pub fn view_at(&self, p: Vec3) -> Vec3 {
@@ -359,7 +371,8 @@ impl<const N: usize> Lanes3<N> {
 /// Up to `N` entries in the light-source processors, lane by lane.
 struct Batch<const N: usize> {
     len: usize,
-    /// Screen `(x, y, depth)` when pushed, then the world position.
+    /// Screen `(x, y, depth)` when pushed, then the world position (left as it was pushed
+    /// where no processor needs it: [`ShadingContext::needs_positions`]).
     p: Lanes3<N>,
     /// The normal: as interpolated when pushed, then as the model uses it.
     n: Lanes3<N>,
@@ -477,25 +490,39 @@ impl<const N: usize> Batch<N> {
                 })
             };
             match *light {
-                PreparedLight::Directional { l, intensity } => {
-                    self.light(powers, intensity, |_| l, &mut negligible)
-                }
+                PreparedLight::Directional { l, intensity } => match ctx.view_dir {
+                    // The viewer at infinity (§5.2.2): `H` is the same at every point, so
+                    // it is formed once, from the same `L` and `V` every lane holds.
+                    Some(v) => {
+                        let h = highlight(l, v);
+                        self.light(powers, intensity, |_| l, |_, _| h, &mut negligible)
+                    }
+                    None => self.light(powers, intensity, |_| l, highlight, &mut negligible),
+                },
                 PreparedLight::Point {
                     position,
                     intensity,
-                } => self.light(powers, intensity, |p| towards(position, p), &mut negligible),
+                } => self.light(
+                    powers,
+                    intensity,
+                    |p| towards(position, p),
+                    highlight,
+                    &mut negligible,
+                ),
             }
         }
     }
 
     /// One light's diffuse and specular processors on every lane; `to_light` is
-    /// [`PreparedLight::to_light`], matched once for the batch.
+    /// [`PreparedLight::to_light`], matched once for the batch, and `highlight_of(L, V)` is
+    /// [`highlight`], or its value where that is the same for every lane.
     #[inline(always)]
     fn light(
         &mut self,
         powers: &[Power],
         intensity: Vec3,
         to_light: impl Fn(Vec3) -> Vec3,
+        highlight_of: impl Fn(Vec3, Vec3) -> Vec3,
         negligible: &mut impl FnMut(u32, Vec3, f32, f32) -> f32,
     ) {
         // The diffuse sums go to their own lanes, and the specular step writes them back:
@@ -508,7 +535,7 @@ impl<const N: usize> Batch<N> {
             let kd = self.kd.get(k) * intensity;
             let acc = light_source_processor(self.acc.get(k), kd, n.dot(l), 1.0, &Power::Exact);
             diffused.set(k, acc);
-            self.x[k] = n.dot(highlight(l, self.v.get(k))).max(0.0);
+            self.x[k] = n.dot(highlight_of(l, self.v.get(k))).max(0.0);
         }
         // The specular processors' powers: one call per lane, independent of each other,
         // over runs of lanes with one material (usually the whole batch), so that which
@@ -743,9 +770,11 @@ impl<'a, const N: usize> Stage<'a, N> {
     fn flush_lanes(&mut self, colours: &mut [Vec3]) {
         let (ctx, b) = (self.ctx, &mut self.batch);
         b.fill_materials(&self.luts.materials);
-        for k in 0..N {
-            let s = b.p.get(k);
-            b.p.set(k, ctx.world_position(s.x, s.y, s.z));
+        if ctx.needs_positions() {
+            for k in 0..N {
+                let s = b.p.get(k);
+                b.p.set(k, ctx.world_position(s.x, s.y, s.z));
+            }
         }
         if ctx.settings.normalize {
             for k in 0..N {
