@@ -14,6 +14,7 @@
 //! subpixels that exist.
 
 pub mod mask;
+mod per_subpixel;
 
 use glam::{Vec3, Vec3A};
 
@@ -103,6 +104,10 @@ struct Open {
 pub struct Resolver {
     open: Vec<Open>,
     done: Vec<Fragment>,
+    /// Per subpixel ([`per_subpixel`]): the pixel's one depth order, if it has one...
+    order: Vec<usize>,
+    /// ...else a subpixel's entries: depth there, object id, index.
+    layers: Vec<(f32, u32, usize)>,
 }
 
 impl Resolver {
@@ -213,49 +218,6 @@ impl Resolver {
             self.add(*mask, *colour, setup.luts.opacity(entry.object));
         }
         self.finish(setup.background)
-    }
-
-    /// Visibility per subpixel from the entries' depth planes (intersection
-    /// anti-aliasing): at each subpixel centre the entries covering it are ordered by their
-    /// depth there (ties by object id) and composited front to back until opaque.
-    pub fn resolve_per_subpixel(
-        &mut self,
-        setup: &FrameSetup,
-        i: i32,
-        j: i32,
-        visible: &[(Entry, SubpixelMask)],
-        colours: &[Vec3],
-    ) -> &[Fragment] {
-        self.open.clear();
-        self.done.clear();
-        let mut layers: Vec<(f32, u32, usize)> = Vec::with_capacity(visible.len());
-        for bit in 0..64u32 {
-            let x = i as f32 + ((bit % 8) as f32 + 0.5) / 8.0;
-            let y = j as f32 + ((bit / 8) as f32 + 0.5) / 8.0;
-            layers.clear();
-            for (k, (entry, mask)) in visible.iter().enumerate() {
-                if mask.0 >> bit & 1 == 1 {
-                    let depth = setup.objects[entry.object.0 as usize].depth.eval(x, y);
-                    layers.push((depth, entry.object.0, k));
-                }
-            }
-            layers.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            let (mut colour, mut transmittance) = (Vec3::ZERO, 1.0f32);
-            for &(_, _, k) in &layers {
-                let opacity = setup.luts.opacity(visible[k].0.object).min(1.0);
-                colour += colours[k] * (opacity * transmittance);
-                transmittance *= 1.0 - opacity;
-                if transmittance <= 0.0 {
-                    break;
-                }
-            }
-            colour += setup.background * transmittance;
-            self.done.push(Fragment {
-                mask: SubpixelMask(1 << bit),
-                colour,
-            });
-        }
-        &self.done
     }
 
     /// Closes the pixel: what is still open shows the background.
