@@ -455,23 +455,136 @@ mod avx2 {
         (_mm256_insertf128_ps::<1>(above_below, level), above_below)
     }
 
+    /// A fragment's nine weights laid out as [`contributions`] adds them: slots 0 and 1,
+    /// 2 and 3, 4 and 5, 6 and 7 in the halves of four 256-bit registers, slot 8 in a
+    /// 128-bit one.
+    #[derive(Clone, Copy)]
+    struct Slots {
+        pairs: [__m256; 4],
+        eighth: __m128,
+    }
+
+    /// Which lanes of `weights`' registers each of [`Slots`]' registers takes.
+    const SLOT_PAIRS: [[i32; 8]; 5] = [
+        [0, 0, 0, 0, 1, 1, 1, 1],
+        [2, 2, 2, 2, 4, 4, 4, 4],
+        [5, 5, 5, 5, 6, 6, 6, 6],
+        [4, 4, 4, 4, 5, 5, 5, 5],
+        [6, 6, 6, 6, 6, 6, 6, 6],
+    ];
+
+    /// The [`Slots`] of the weights `(upper, lower)` that [`weights`] gives.
     #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn slots(upper: __m256, lower: __m256) -> Slots {
+        let [p0, p1, p2, p3, p4] =
+            SLOT_PAIRS.map(|[a, b, c, d, e, f, g, h]| _mm256_setr_epi32(a, b, c, d, e, f, g, h));
+        Slots {
+            pairs: [
+                _mm256_permutevar8x32_ps(upper, p0),
+                _mm256_permutevar8x32_ps(upper, p1),
+                _mm256_permutevar8x32_ps(upper, p2),
+                _mm256_permutevar8x32_ps(lower, p3),
+            ],
+            eighth: _mm256_castps256_ps128(_mm256_permutevar8x32_ps(lower, p4)),
+        }
+    }
+
+    /// Per subpixel, the [`Slots`] of a fragment of that subpixel alone: what
+    /// intersection anti-aliasing's 64 one-subpixel fragments weigh, formed once.
+    fn subpixel_slots() -> &'static [Slots; 64] {
+        static TABLE: std::sync::OnceLock<[Slots; 64]> = std::sync::OnceLock::new();
+        TABLE.get_or_init(|| {
+            std::array::from_fn(|bit| {
+                // SAFETY: this module is compiled only for targets with AVX2 (its `cfg`),
+                // all that `weights` and `slots` require.
+                unsafe {
+                    let (upper, lower) = weights(1 << bit);
+                    slots(upper, lower)
+                }
+            })
+        })
+    }
+
+    /// The running sums of [`contributions`]: `sum + (w ≠ 0 ? c·w : +0)` for every slot.
+    struct Sums {
+        pairs: [__m256; 4],
+        eighth: __m128,
+    }
+
+    impl Sums {
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        unsafe fn add(&mut self, colour: glam::Vec3, w: &Slots) {
+            let zero = _mm256_setzero_ps();
+            let c = __m128::from(Vec3A::from(colour));
+            let c2 = _mm256_set_m128(c, c);
+            for (sum, &w) in self.pairs.iter_mut().zip(&w.pairs) {
+                let keep = _mm256_cmp_ps::<_CMP_NEQ_UQ>(w, zero);
+                *sum = _mm256_add_ps(*sum, _mm256_and_ps(keep, _mm256_mul_ps(c2, w)));
+            }
+            let keep = _mm_cmpneq_ps(w.eighth, _mm_setzero_ps());
+            self.eighth = _mm_add_ps(self.eighth, _mm_and_ps(keep, _mm_mul_ps(c, w.eighth)));
+        }
+
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        unsafe fn slots(&self) -> [Vec3A; 9] {
+            let [p0, p1, p2, p3] = self.pairs.map(|p| {
+                [
+                    Vec3A::from(_mm256_castps256_ps128(p)),
+                    Vec3A::from(_mm256_extractf128_ps::<1>(p)),
+                ]
+            });
+            [
+                p0[0],
+                p0[1],
+                p1[0],
+                p1[1],
+                p2[0],
+                p2[1],
+                p3[0],
+                p3[1],
+                Vec3A::from(self.eighth),
+            ]
+        }
+    }
+
+    impl Sums {
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        unsafe fn zero() -> Sums {
+            Sums {
+                pairs: [_mm256_setzero_ps(); 4],
+                eighth: _mm_setzero_ps(),
+            }
+        }
+    }
+
+    /// [`contributions`] of one fragment per subpixel, in order: each one's weights
+    /// from the table. Out of line, so that the common path stays as it was.
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    unsafe fn subpixel_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
+        let mut sums = Sums::zero();
+        for (f, w) in fragments.iter().zip(subpixel_slots()) {
+            sums.add(f.colour, w);
+        }
+        sums.slots()
+    }
+
+    #[target_feature(enable = "avx2")]
+    #[inline]
     unsafe fn contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
-        let slot_pairs = [
-            _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
-            _mm256_setr_epi32(2, 2, 2, 2, 4, 4, 4, 4),
-            _mm256_setr_epi32(5, 5, 5, 5, 6, 6, 6, 6),
-            _mm256_setr_epi32(4, 4, 4, 4, 5, 5, 5, 5),
-            _mm256_set1_epi32(6),
-        ];
+        if fragments.len() == 64 && (0..64).zip(fragments).all(|(bit, f)| f.mask.0 == 1 << bit) {
+            return subpixel_contributions(fragments);
+        }
+        let mut sums = Sums::zero();
         // When the fragments partition the pixel, the last one's weights are the whole
         // pixel's less the others' (exact integers).
         let partition = is_partition(fragments);
         let (mut rest_upper, mut rest_lower) = weights(u64::MAX);
         let last = fragments.len().wrapping_sub(1);
-        let zero = _mm256_setzero_ps();
-        let mut pairs = [zero; 4];
-        let mut eighth = _mm_setzero_ps();
         for (n, f) in fragments.iter().enumerate() {
             let (upper, lower) = if partition && n == last {
                 (rest_upper, rest_lower)
@@ -480,39 +593,9 @@ mod avx2 {
             };
             rest_upper = _mm256_sub_ps(rest_upper, upper);
             rest_lower = _mm256_sub_ps(rest_lower, lower);
-            let c = __m128::from(Vec3A::from(f.colour));
-            let c2 = _mm256_set_m128(c, c);
-            let slots = [
-                _mm256_permutevar8x32_ps(upper, slot_pairs[0]),
-                _mm256_permutevar8x32_ps(upper, slot_pairs[1]),
-                _mm256_permutevar8x32_ps(upper, slot_pairs[2]),
-                _mm256_permutevar8x32_ps(lower, slot_pairs[3]),
-            ];
-            for (sum, w) in pairs.iter_mut().zip(slots) {
-                let keep = _mm256_cmp_ps::<_CMP_NEQ_UQ>(w, zero);
-                *sum = _mm256_add_ps(*sum, _mm256_and_ps(keep, _mm256_mul_ps(c2, w)));
-            }
-            let w = _mm256_castps256_ps128(_mm256_permutevar8x32_ps(lower, slot_pairs[4]));
-            let keep = _mm_cmpneq_ps(w, _mm_setzero_ps());
-            eighth = _mm_add_ps(eighth, _mm_and_ps(keep, _mm_mul_ps(c, w)));
+            sums.add(f.colour, &slots(upper, lower));
         }
-        let [p0, p1, p2, p3] = pairs.map(|p| {
-            [
-                Vec3A::from(_mm256_castps256_ps128(p)),
-                Vec3A::from(_mm256_extractf128_ps::<1>(p)),
-            ]
-        });
-        [
-            p0[0],
-            p0[1],
-            p1[0],
-            p1[1],
-            p2[0],
-            p2[1],
-            p3[0],
-            p3[1],
-            Vec3A::from(eighth),
-        ]
+        sums.slots()
     }
 }
 
@@ -882,9 +965,11 @@ mod tests {
             masks
         });
         let any = prop::collection::vec(any::<u64>(), 1..5);
+        // One fragment per subpixel, in order (what intersection anti-aliasing makes).
+        let subpixels = Just((0..64).map(|bit| 1u64 << bit).collect::<Vec<_>>());
         (
-            prop_oneof![partition, any],
-            prop::collection::vec((colour(), colour(), colour()), 6),
+            prop_oneof![partition, any, subpixels],
+            prop::collection::vec((colour(), colour(), colour()), 64),
         )
             .prop_map(|(masks, colours)| {
                 masks
