@@ -94,9 +94,30 @@ impl Quadratic {
     /// A fixed-point value as a real number.
     #[inline]
     pub fn to_real(q: i128) -> f32 {
-        (q as f64 / (1u64 << COEFF_BITS) as f64) as f32
+        (to_f64(q) / (1u64 << COEFF_BITS) as f64) as f32
     }
 }
+
+/// `q as f64`. From 64 bits the conversion is one instruction, from 128 a library call
+/// (7 % of a fast-Phong frame's cycles, fine teapot), and the values nearly always fit;
+/// both round the same integer to the nearest `f64`, so they agree.
+#[inline]
+fn to_f64(q: i128) -> f64 {
+    match i64::try_from(q) {
+        Ok(q) => q as f64,
+        Err(_) => wide_to_f64(q),
+    }
+}
+
+/// `q as f64`, out of line: inlined, LLVM merges the two conversions of [`to_f64`] back
+/// into the library call.
+#[cold]
+#[inline(never)]
+fn wide_to_f64(q: i128) -> f64 {
+    q as f64
+}
+
+impl Quadratic {}
 
 /// Forward differences of a [`Quadratic`] along `s` in steps of `step` units: what the
 /// object processor's adders do from pixel to pixel (`value += first; first += second`).
@@ -164,39 +185,75 @@ impl Taylor2 {
 }
 
 /// `B·N/|N|` (or `B·N` when not normalising) for `N(u, v) = n0 + nu·u + nv·v`, to second
-/// order about `(0, 0)`. With `Q = N·N` and `g = Q^(−1/2)`, `f = (B·N)·g` and
-/// `g_u = −½Q^(−3/2)Q_u`, `g_uv = ¾Q^(−5/2)Q_uQ_v − ½Q^(−3/2)Q_uv`; a zero normal at the
-/// expansion point gives the zero series (Phong's `normalize_or_zero` gives 0 there too).
+/// order about `(0, 0)`: [`NormalSeries::dot`].
 pub fn taylor_dot(b: DVec3, n0: DVec3, nu: DVec3, nv: DVec3, normalize: bool) -> Taylor2 {
-    let (p, pu, pv) = (b.dot(n0), b.dot(nu), b.dot(nv));
-    if !normalize {
-        return Taylor2 {
-            f: p,
-            fu: pu,
-            fv: pv,
-            ..Taylor2::default()
+    NormalSeries::new(n0, nu, nv, normalize).dot(b)
+}
+
+/// What [`taylor_dot`] needs of the normal field alone, formed once per triangle for all
+/// its lights' `B`s: with `Q = N·N` and `g = Q^(−1/2)`, `g` and its derivatives
+/// `g_u = −½Q^(−3/2)Q_u`, `g_uv = ¾Q^(−5/2)Q_uQ_v − ½Q^(−3/2)Q_uv`, … at `(0, 0)`.
+#[derive(Clone, Copy, Debug)]
+pub struct NormalSeries {
+    n0: DVec3,
+    nu: DVec3,
+    nv: DVec3,
+    /// `None` when not normalising, or when the normal at the expansion point is zero (or
+    /// NaN): the series is then `B·N` or zero.
+    g: Option<Taylor2>,
+    normalize: bool,
+}
+
+impl NormalSeries {
+    pub fn new(n0: DVec3, nu: DVec3, nv: DVec3, normalize: bool) -> NormalSeries {
+        let q = n0.dot(n0);
+        // Also catches a NaN normal.
+        let g = (normalize && !(q.is_nan() || q <= 1e-24)).then(|| {
+            let (qu, qv) = (2.0 * n0.dot(nu), 2.0 * n0.dot(nv));
+            let (quu, quv, qvv) = (2.0 * nu.dot(nu), 2.0 * nu.dot(nv), 2.0 * nv.dot(nv));
+            let g = q.powf(-0.5);
+            let (g3, g5) = (g * g * g, g * g * g * g * g);
+            Taylor2 {
+                f: g,
+                fu: -0.5 * g3 * qu,
+                fv: -0.5 * g3 * qv,
+                fuu: 0.75 * g5 * qu * qu - 0.5 * g3 * quu,
+                fuv: 0.75 * g5 * qu * qv - 0.5 * g3 * quv,
+                fvv: 0.75 * g5 * qv * qv - 0.5 * g3 * qvv,
+            }
+        });
+        NormalSeries {
+            n0,
+            nu,
+            nv,
+            g,
+            normalize,
+        }
+    }
+
+    /// `B·N/|N|` (or `B·N`) to second order: `f = (B·N)·g`; a zero normal at the expansion
+    /// point gives the zero series (Phong's `normalize_or_zero` gives 0 there too).
+    pub fn dot(&self, b: DVec3) -> Taylor2 {
+        let (p, pu, pv) = (b.dot(self.n0), b.dot(self.nu), b.dot(self.nv));
+        if !self.normalize {
+            return Taylor2 {
+                f: p,
+                fu: pu,
+                fv: pv,
+                ..Taylor2::default()
+            };
+        }
+        let Some(g) = self.g else {
+            return Taylor2::default();
         };
-    }
-    let q = n0.dot(n0);
-    // Also catches a NaN normal.
-    if q.is_nan() || q <= 1e-24 {
-        return Taylor2::default();
-    }
-    let (qu, qv) = (2.0 * n0.dot(nu), 2.0 * n0.dot(nv));
-    let (quu, quv, qvv) = (2.0 * nu.dot(nu), 2.0 * nu.dot(nv), 2.0 * nv.dot(nv));
-    let g = q.powf(-0.5);
-    let (g3, g5) = (g * g * g, g * g * g * g * g);
-    let (gu, gv) = (-0.5 * g3 * qu, -0.5 * g3 * qv);
-    let guu = 0.75 * g5 * qu * qu - 0.5 * g3 * quu;
-    let guv = 0.75 * g5 * qu * qv - 0.5 * g3 * quv;
-    let gvv = 0.75 * g5 * qv * qv - 0.5 * g3 * qvv;
-    Taylor2 {
-        f: p * g,
-        fu: pu * g + p * gu,
-        fv: pv * g + p * gv,
-        fuu: 2.0 * pu * gu + p * guu,
-        fuv: pu * gv + pv * gu + p * guv,
-        fvv: 2.0 * pv * gv + p * gvv,
+        Taylor2 {
+            f: p * g.f,
+            fu: pu * g.f + p * g.fu,
+            fv: pv * g.f + p * g.fv,
+            fuu: 2.0 * pu * g.fu + p * g.fuu,
+            fuv: pu * g.fv + pv * g.fu + p * g.fuv,
+            fvv: 2.0 * pv * g.fv + p * g.fvv,
+        }
     }
 }
 
@@ -336,7 +393,8 @@ pub fn setup(
     let p = ctx.world_position(x as f32, y as f32, depth);
     let v = ctx.view_at(p);
     let normalize = ctx.settings.normalize;
-    let series = |b: Vec3| taylor_dot(b.as_dvec3(), n0, nu, nv, normalize).quantise();
+    let normals = NormalSeries::new(n0, nu, nv, normalize);
+    let series = |b: Vec3| normals.dot(b.as_dvec3()).quantise();
     let facing = ctx
         .settings
         .two_sided
@@ -430,8 +488,8 @@ fn centroid(object: &ObjectSetup) -> (f64, f64) {
         }
         let x = p.b as i128 * q.c as i128 - q.b as i128 * p.c as i128;
         let y = q.a as i128 * p.c as i128 - p.a as i128 * q.c as i128;
-        sum.0 += x as f64 / det as f64;
-        sum.1 += y as f64 / det as f64;
+        sum.0 += to_f64(x) / to_f64(det);
+        sum.1 += to_f64(y) / to_f64(det);
     }
     let scale = 3.0 * PIXEL as f64;
     (sum.0 / scale, sum.1 / scale)
@@ -451,6 +509,22 @@ mod tests {
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// The 64-bit conversion of `to_f64` gives what the 128-bit one gives, on values of
+    /// every size and at the edges of 64 bits, and so does `to_real`.
+    #[test]
+    fn reals_from_64_bits_are_reals_from_128() {
+        let by_128 = |q: i128| (q as f64 / (1u64 << COEFF_BITS) as f64) as f32;
+        let mut rng = crate::test_rng::XorShift(0x9e37_79b9_7f4a_7c15);
+        let edges = [i64::MIN as i128, i64::MAX as i128, 0, 1, -1];
+        let values = edges.into_iter().flat_map(|e| (-3..=3).map(move |d| e + d));
+        let random = (0..100_000)
+            .map(|k| ((rng.next_u64() as i128) << 64 | rng.next_u64() as i128) >> (k % 100));
+        for q in values.chain(random) {
+            assert_eq!(to_f64(q).to_bits(), (q as f64).to_bits(), "{q}");
+            assert_eq!(Quadratic::to_real(q).to_bits(), by_128(q).to_bits(), "{q}");
         }
     }
 
