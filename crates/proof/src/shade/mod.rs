@@ -632,14 +632,27 @@ pub fn shade_pixels_on(
 
 /// The mean position of a mask's subpixel centres within the pixel, in pixels.
 pub fn mask_centroid(mask: SubpixelMask) -> (f32, f32) {
-    let (mut sx, mut sy) = (0u32, 0u32);
-    let mut bits = mask.0;
-    while bits != 0 {
-        let k = bits.trailing_zeros();
-        sx += 2 * (k % 8) + 1;
-        sy += 2 * (k / 8) + 1;
-        bits &= bits - 1;
-    }
+    // Subpixel `k` (column `k % 8`, row `k / 8`) has its centre at `(2·column + 1) / 16`
+    // pixel, and so on down. The sum of the columns is the sum, per bit of a column
+    // number, of its weight times the number of set subpixels whose column has that bit
+    // (in columns 1, 3, 5, 7; 2, 3, 6, 7; 4 to 7): exact integers, however summed.
+    const COLUMN_BITS: [u64; 3] = [
+        0xaaaa_aaaa_aaaa_aaaa,
+        0xcccc_cccc_cccc_cccc,
+        0xf0f0_f0f0_f0f0_f0f0,
+    ];
+    const ROW_BITS: [u64; 3] = [
+        0xff00_ff00_ff00_ff00,
+        0xffff_0000_ffff_0000,
+        0xffff_ffff_0000_0000,
+    ];
+    let weighted =
+        |bits: [u64; 3]| -> u32 { (0..3).map(|b| (mask.0 & bits[b]).count_ones() << b).sum() };
+    let count = mask.0.count_ones();
+    let (sx, sy) = (
+        2 * weighted(COLUMN_BITS) + count,
+        2 * weighted(ROW_BITS) + count,
+    );
     let n = mask.count() as f32 * 16.0;
     (sx as f32 / n, sy as f32 / n)
 }
@@ -863,6 +876,41 @@ mod tests {
                     "entry {k} at ({i}, {j}) on {unit:?}"
                 );
             }
+        }
+    }
+
+    /// The centroid by counting is the centroid subpixel by subpixel: `Σ (2·column + 1)`
+    /// and `Σ (2·row + 1)` over the set subpixels, over 16 times their number.
+    #[test]
+    fn mask_centroids_are_the_mean_subpixel_centres() {
+        let by_definition = |mask: u64| {
+            let (mut sx, mut sy) = (0u32, 0u32);
+            for k in (0..64).filter(|k| mask >> k & 1 == 1) {
+                sx += 2 * (k % 8) + 1;
+                sy += 2 * (k / 8) + 1;
+            }
+            let n = mask.count_ones() as f32 * 16.0;
+            (sx as f32 / n, sy as f32 / n)
+        };
+        let mut rng = crate::test_rng::XorShift(0x1234_5678_9abc_def1);
+        let singles = (0..64).map(|k| 1u64 << k);
+        let random = (0..20_000).map(|k| {
+            // Dense and sparse masks.
+            let (a, b) = (rng.next_u64(), rng.next_u64());
+            if k % 2 == 0 {
+                a & b
+            } else {
+                a | b
+            }
+        });
+        for mask in singles.chain(random).chain([u64::MAX]).filter(|&m| m != 0) {
+            let (x, y) = mask_centroid(SubpixelMask(mask));
+            let (ex, ey) = by_definition(mask);
+            assert_eq!(
+                (x.to_bits(), y.to_bits()),
+                (ex.to_bits(), ey.to_bits()),
+                "{mask:#x}"
+            );
         }
     }
 
