@@ -280,8 +280,10 @@ pub struct FastPhongSetup {
     /// Two-sided shading: `V·N` (linear); where it is negative the normal is turned.
     pub facing: Option<Quadratic>,
     pub m: f32,
-    /// The material's `x^m` (one table shared by all of a model's objects).
-    pub power: Arc<Power>,
+    /// The material's `x^m` by table (one shared by all of a model's objects), or `None`:
+    /// exactly. Exact powers share nothing, so setting an object up touches no count of
+    /// references that the other threads' objects touch too.
+    pub power: Option<Arc<Power>>,
     pub lights: Vec<FastPhongLight>,
 }
 
@@ -330,7 +332,8 @@ impl FastPhongSetup {
             let d = Quadratic::to_real(diffuse);
             let s = Quadratic::to_real(specular);
             acc = light_source_processor(acc, light.kd_intensity, d, 1.0, &Power::Exact);
-            acc = light_source_processor(acc, light.ks_intensity, s, self.m, &self.power);
+            let power = self.power.as_deref().unwrap_or(&Power::Exact);
+            acc = light_source_processor(acc, light.ks_intensity, s, self.m, power);
         }
         acc.to_array()
     }
@@ -417,7 +420,7 @@ pub fn setup(
         ambient: material.kd * ctx.settings.ambient,
         facing,
         m: material.m,
-        power: Arc::clone(power),
+        power: (**power != Power::Exact).then(|| Arc::clone(power)),
         lights,
     }
 }
