@@ -26,7 +26,7 @@ use crate::opp::primitive::{
 use crate::scene::{ClassifierKind, FilterKind, Model, PowerMode, Scene, ShadingModel};
 use crate::shade::fast_phong;
 use crate::shade::power::Power;
-use crate::shade::{illuminate, ShadingContext};
+use crate::shade::{illuminate, illuminate_all, ShadingContext};
 use clip::ClipVertex;
 use lut::{AttrKind, Luts, ObjectLut};
 
@@ -307,7 +307,16 @@ fn model_objects(
             let mut sink = ChunkSlots::new(slots);
             let mut stats = GeometryStats::default();
             let mut scratch = ClipScratch::default();
-            for tri in chunk {
+            // Flat colours, lit a batch at a time before the triangles are set up.
+            let mut flat_colours = Vec::new();
+            if flat {
+                let points: Vec<(Vec3, Vec3)> = chunk
+                    .iter()
+                    .map(|tri| flat_point(tri.map(|i| &vertices[i as usize])))
+                    .collect();
+                illuminate_all(ctx, &model.material, power, &points, &mut flat_colours);
+            }
+            for (n, tri) in chunk.iter().enumerate() {
                 stats.primitives += 1;
                 if let [Some(a), Some(b), Some(c)] = tri.map(|i| screen[i as usize]) {
                     if !flat {
@@ -325,7 +334,7 @@ fn model_objects(
                     }
                 }
                 let corners = tri.map(|i| &vertices[i as usize]);
-                let Some(attrs) = triangle_attrs(scene, model, ctx, power, corners) else {
+                let Some(attrs) = triangle_attrs(corners, flat_colours.get(n).copied()) else {
                     stats.non_finite += 1;
                     continue;
                 };
@@ -580,49 +589,36 @@ impl Vertex {
     }
 }
 
-/// The attribute each corner carries into the OPP, by shading algorithm; `None` if the
-/// triangle has a non-finite position or normal, or its attribute is not finite in `f32`.
-fn triangle_attrs(
-    scene: &Scene,
-    model: &Model,
-    ctx: &ShadingContext,
-    power: &Power,
-    v: [&Vertex; 3],
-) -> Option<[[f64; 3]; 3]> {
+/// The corners' attributes of a triangle, or for flat shading its colour `flat` at each
+/// corner; `None` if a corner or the colour is not finite.
+fn triangle_attrs(v: [&Vertex; 3], flat: Option<Vec3>) -> Option<[[f64; 3]; 3]> {
     // The tests of the vertices are theirs, made once per vertex, not once per triangle.
     if !v.iter().all(|v| v.finite) {
         return None;
     }
     // A colour lit at a position beyond `f32` (a world coordinate near `f32::MAX` after the
     // model transform) is NaN or infinite: the triangle has no colour to interpolate.
-    match scene.shading.model {
-        ShadingModel::Flat => {
-            let c = flat_colour(model, ctx, power, v);
+    match flat {
+        Some(c) => {
+            let c = c.as_dvec3().to_array();
             f32_finite(&c).then_some([c; 3])
         }
-        _ => v.iter().all(|v| v.attr_finite).then(|| v.map(|v| v.attr)),
+        None => v.iter().all(|v| v.attr_finite).then(|| v.map(|v| v.attr)),
     }
 }
 
-/// Flat shading's colour of a triangle: lit at its centroid, with its face normal.
-fn flat_colour(model: &Model, ctx: &ShadingContext, power: &Power, v: [&Vertex; 3]) -> [f64; 3] {
+/// Where flat shading lights a triangle: its centroid, with its face normal turned the way
+/// the vertex normals point.
+fn flat_point(v: [&Vertex; 3]) -> (Vec3, Vec3) {
     let (p, n) = (v.map(|v| v.world), v.map(|v| v.normal));
     let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
-    // Point the face normal the way the vertex normals point.
     let face = if face.dot(n[0] + n[1] + n[2]) < 0.0 {
         -face
     } else {
         face
     };
     let centroid = (p[0] + p[1] + p[2]) / 3.0;
-    let c = illuminate(
-        ctx,
-        &model.material,
-        power,
-        centroid.as_vec3(),
-        face.as_vec3(),
-    );
-    c.as_dvec3().to_array()
+    (centroid.as_vec3(), face.as_vec3())
 }
 
 /// Whether every component is finite in `f32`.

@@ -317,6 +317,31 @@ pub fn illuminate(
     batch.acc.get(0)
 }
 
+/// [`illuminate`] of each `(p, n)` of `points`, all of one material, into `out`, [`BATCH`]
+/// at a time: the same colours, side by side in vector lanes, with the negligible specular
+/// terms left out (as the shading stage's batches do).
+pub fn illuminate_all(
+    ctx: &ShadingContext,
+    material: &Material,
+    power: &Power,
+    points: &[(Vec3, Vec3)],
+    out: &mut Vec<Vec3>,
+) {
+    out.clear();
+    let powers = std::slice::from_ref(power);
+    let mut negligible = Negligible::new(1, ctx.lights.len());
+    let mut batch = Batch::<BATCH>::default();
+    for chunk in points.chunks(BATCH) {
+        batch.len = 0;
+        for &(p, n) in chunk {
+            batch.push_lane(p, n, material, 0);
+        }
+        // Lanes past `len` keep the last batch's values, which nobody reads.
+        batch.illuminate(ctx, powers, &mut negligible);
+        out.extend((0..chunk.len()).map(|k| batch.acc.get(k)));
+    }
+}
+
 /// The normal a two-sided scene's model uses with viewing direction `v`: `-n` where `n`
 /// faces away from the viewer. Negation is a flip of the sign bits, and taken so, the
 /// lanes turned away are an `xor`, not a select of `n` written back where `n` came from,
@@ -874,6 +899,44 @@ mod tests {
                     batched[k].to_array().map(f32::to_bits),
                     single.to_array().map(f32::to_bits),
                     "entry {k} at ({i}, {j}) on {unit:?}"
+                );
+            }
+        }
+    }
+
+    /// Points lit a batch at a time are lit as one by one: random points and normals of
+    /// every length (zero and non-finite too), more than a batch, with the default
+    /// scene's two-sided perspective view and a point light besides its own.
+    #[test]
+    fn points_lit_together_are_points_lit_alone_bit_for_bit() {
+        let mut scene = default_scene();
+        scene.lights.push(Light::Point {
+            position: Vec3::new(2.0, -3.0, 4.0),
+            intensity: Vec3::new(0.5, 0.4, 0.3),
+        });
+        let setup = geometry_processor(&scene);
+        let (ctx, material) = (&setup.shading, &scene.models[0].material);
+        let mut rng = crate::test_rng::XorShift(0x5851_f42d_4c95_7f2d);
+        let mut next = move || (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32 * 8.0 - 4.0;
+        let mut points: Vec<(Vec3, Vec3)> = (0..3 * BATCH + 5)
+            .map(|_| {
+                let p = Vec3::new(next(), next(), next());
+                (p, Vec3::new(next(), next(), next()))
+            })
+            .collect();
+        points[7].1 = Vec3::ZERO;
+        points[11].1 = Vec3::new(f32::NAN, 0.0, 1.0);
+        points[13].0 = Vec3::splat(f32::INFINITY);
+        for power in [Power::Exact, Power::table(material.m, 64)] {
+            let mut together = Vec::new();
+            illuminate_all(ctx, material, &power, &points, &mut together);
+            assert_eq!(together.len(), points.len());
+            for (k, (&(p, n), c)) in points.iter().zip(&together).enumerate() {
+                let alone = illuminate(ctx, material, &power, p, n);
+                assert_eq!(
+                    c.to_array().map(f32::to_bits),
+                    alone.to_array().map(f32::to_bits),
+                    "point {k}"
                 );
             }
         }
