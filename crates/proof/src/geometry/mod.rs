@@ -26,7 +26,7 @@ use crate::opp::primitive::{
 use crate::scene::{ClassifierKind, FilterKind, Model, PowerMode, Scene, ShadingModel};
 use crate::shade::fast_phong;
 use crate::shade::power::Power;
-use crate::shade::{illuminate, illuminate_all, ShadingContext};
+use crate::shade::{illuminate_all, ShadingContext};
 use clip::ClipVertex;
 use lut::{AttrKind, Luts, ObjectLut};
 
@@ -268,16 +268,19 @@ fn model_objects(
     // Vertices are shared by several triangles: transform, light and project each once.
     // Beside them, each one's screen vertex where a triangle of such corners needs nothing
     // else (see `ready`): the common case reads these 40 bytes, not the whole vertex.
-    let (vertices, screen): (Vec<Vertex>, Vec<Option<ScreenVertex>>) = mesh
+    let (mut vertices, mut screen): (Vec<Vertex>, Vec<Option<ScreenVertex>>) = mesh
         .positions
         .par_iter()
         .zip(model_normals.par_iter())
         .map(|(p, n)| {
-            let v = Vertex::new(scene, model, ctx, power, t, *p, *n);
+            let v = Vertex::new(scene, model, t, *p, *n);
             let ready = v.ready();
             (v, ready)
         })
         .unzip();
+    if scene.shading.model == ShadingModel::Gouraud {
+        light_vertices(ctx, &model.material, power, &mut vertices, &mut screen);
+    }
     // Flat colours are lit per triangle, from the corners' world positions and normals.
     let flat = scene.shading.model == ShadingModel::Flat;
     // Fast Phong: one `x^m` per model, shared by its objects' coefficient sets.
@@ -543,30 +546,16 @@ impl Vertex {
         self.screen.filter(|_| self.finite && self.attr_finite)
     }
 
+    /// The vertex of model position `p` and normal `n`. Its Gouraud colour is lit
+    /// afterwards, a batch of vertices at a time ([`light_vertices`]); until then, as flat
+    /// shading's vertices and non-finite ones, it carries black.
     // Inlined into the vertex pass, for the same reason as `emit_screen_triangle`.
     #[inline(always)]
-    fn new(
-        scene: &Scene,
-        model: &Model,
-        ctx: &ShadingContext,
-        power: &Power,
-        t: &ModelTransform,
-        p: Vec3,
-        n: Vec3,
-    ) -> Vertex {
+    fn new(scene: &Scene, model: &Model, t: &ModelTransform, p: Vec3, n: Vec3) -> Vertex {
         let world = t.model.transform_point3(p.as_dvec3());
         let normal = (t.normal * n.as_dvec3()).normalize_or_zero();
         let attr = match scene.shading.model {
             ShadingModel::Phong | ShadingModel::FastPhong => normal.to_array(),
-            ShadingModel::Gouraud if world.is_finite() && normal.is_finite() => illuminate(
-                ctx,
-                &model.material,
-                power,
-                world.as_vec3(),
-                normal.as_vec3(),
-            )
-            .as_dvec3()
-            .to_array(),
             ShadingModel::Unlit => model.material.kd.as_dvec3().to_array(),
             // Flat colours are per triangle; a non-finite vertex is never used.
             _ => [0.0; 3],
@@ -587,6 +576,40 @@ impl Vertex {
             screen,
         }
     }
+}
+
+/// Gouraud shading's vertex colours: each finite vertex lit at its world position with its
+/// normal, [`illuminate_all`] over runs of vertices (in parallel); the vertex's attribute,
+/// its screen vertex's and whether it is ready follow.
+fn light_vertices(
+    ctx: &ShadingContext,
+    material: &crate::scene::Material,
+    power: &Power,
+    vertices: &mut [Vertex],
+    screen: &mut [Option<ScreenVertex>],
+) {
+    const RUN: usize = 1024;
+    vertices
+        .par_chunks_mut(RUN)
+        .zip(screen.par_chunks_mut(RUN))
+        .for_each(|(vertices, screen)| {
+            let points: Vec<(Vec3, Vec3)> = vertices
+                .iter()
+                .map(|v| (v.world.as_vec3(), v.normal.as_vec3()))
+                .collect();
+            let mut colours = Vec::new();
+            illuminate_all(ctx, material, power, &points, &mut colours);
+            for ((v, ready), c) in vertices.iter_mut().zip(screen).zip(colours) {
+                if v.finite {
+                    v.attr = c.as_dvec3().to_array();
+                    v.attr_finite = f32_finite(&v.attr);
+                    if let Some(s) = &mut v.screen {
+                        s.attr = v.attr.map(|a| a as f32);
+                    }
+                    *ready = v.ready();
+                }
+            }
+        });
 }
 
 /// The corners' attributes of a triangle, or for flat shading its colour `flat` at each
