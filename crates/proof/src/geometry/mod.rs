@@ -23,7 +23,7 @@ use crate::opp::fixed::{doubled_area, FixedPoint, MAX_COORD, PIXEL};
 use crate::opp::primitive::{
     ObjectSetup, PixelRect, PrimitiveProcessor, ScreenVertex, TrianglePrimitive, VectorPrimitive,
 };
-use crate::scene::{ClassifierKind, FilterKind, Model, PowerMode, Scene, ShadingModel};
+use crate::scene::{ClassifierKind, FilterKind, Material, Model, PowerMode, Scene, ShadingModel};
 use crate::shade::fast_phong;
 use crate::shade::power::Power;
 use crate::shade::{illuminate_all, ShadingContext};
@@ -583,7 +583,7 @@ impl Vertex {
 /// its screen vertex's and whether it is ready follow.
 fn light_vertices(
     ctx: &ShadingContext,
-    material: &crate::scene::Material,
+    material: &Material,
     power: &Power,
     vertices: &mut [Vertex],
     screen: &mut [Option<ScreenVertex>],
