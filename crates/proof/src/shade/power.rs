@@ -34,12 +34,7 @@ impl Power {
         }
         match self {
             Power::Exact => powf(x, m),
-            Power::Table(t) => {
-                let pos = x.clamp(0.0, 1.0) * (t.len() - 1) as f32;
-                let k = (pos as usize).min(t.len() - 2);
-                let f = pos - k as f32;
-                t[k] + (t[k + 1] - t[k]) * f
-            }
+            Power::Table(t) => table_lookup(t, x),
         }
     }
 
@@ -59,6 +54,13 @@ impl Power {
                 off_path |= u64::from(lane_wanted & !on_path) << k;
             }
             one_by_one = off_path;
+        } else if let (Power::Table(t), false) = (self, m == 1.0) {
+            // Every lane looks its value up, without a branch per wanted lane.
+            for (k, (&x, out)) in x.iter().zip(out.iter_mut()).enumerate() {
+                let value = table_lookup(t, x);
+                *out = if wanted >> k & 1 == 1 { value } else { 0.0 };
+            }
+            one_by_one = 0;
         } else {
             out.fill(0.0);
         }
@@ -68,6 +70,16 @@ impl Power {
             one_by_one &= one_by_one - 1;
         }
     }
+}
+
+/// `(k / (n − 1))^m` interpolated linearly at `x` (clamped to `[0, 1]`) in a table of
+/// `n ≥ 2` entries.
+#[inline(always)]
+fn table_lookup(t: &[f32], x: f32) -> f32 {
+    let pos = x.clamp(0.0, 1.0) * (t.len() - 1) as f32;
+    let k = (pos as usize).min(t.len() - 2);
+    let f = pos - k as f32;
+    t[k] + (t[k + 1] - t[k]) * f
 }
 
 /// `x^y`, bit for bit what glibc's `powf` returns: its main path ([`powf_main_path`]) where
@@ -204,6 +216,37 @@ const EXP2_POLY: [u64; 3] = [0x3fac6af84b912394, 0x3fcebfce50fac4f3, 0x3fe62e42f
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Lanes raised together are [`Power::pow`] lane by lane where wanted and zero
+    /// elsewhere, for exact and table powers, the diffuse `m = 1` and any `x` (negative,
+    /// above 1, NaN, infinite, subnormal).
+    #[test]
+    fn lanes_are_powers_one_by_one() {
+        let mut rng = crate::test_rng::XorShift(0x6a09_e667_f3bc_c909);
+        let specials = [0.0f32, -0.0, 1.0, -0.5, 1.5, f32::NAN, f32::INFINITY, 1e-40];
+        for round in 0..2000 {
+            let x: Vec<f32> = (0..64)
+                .map(|k| match rng.next_u64() % 8 {
+                    0 => specials[k % specials.len()],
+                    _ => (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32,
+                })
+                .collect();
+            let wanted = rng.next_u64();
+            let m = [1.0, 3.0, 30.0, 0.5][round % 4];
+            for power in [Power::Exact, Power::table(m, 17), Power::table(m, 2)] {
+                let mut out = vec![f32::NAN; 64];
+                power.pow_lanes(&x, m, wanted, &mut out);
+                for (k, (&x, &got)) in x.iter().zip(&out).enumerate() {
+                    let expected = if wanted >> k & 1 == 1 {
+                        power.pow(x, m)
+                    } else {
+                        0.0
+                    };
+                    assert_eq!(got.to_bits(), expected.to_bits(), "x {x}, m {m}, lane {k}");
+                }
+            }
+        }
+    }
 
     /// Bit for bit `f32::powf` (glibc's, on the x86-64 Linux this is built for) on every
     /// `step`-th `f32` in `[0, top]` and around the path's edges, for exponents `ms`.
