@@ -515,6 +515,15 @@ mod avx2 {
     impl Sums {
         #[target_feature(enable = "avx2")]
         #[inline]
+        unsafe fn zero() -> Sums {
+            Sums {
+                pairs: [_mm256_setzero_ps(); 4],
+                eighth: _mm_setzero_ps(),
+            }
+        }
+
+        #[target_feature(enable = "avx2")]
+        #[inline]
         unsafe fn add(&mut self, colour: glam::Vec3, w: &Slots) {
             let zero = _mm256_setzero_ps();
             let c = __m128::from(Vec3A::from(colour));
@@ -527,9 +536,10 @@ mod avx2 {
             self.eighth = _mm_add_ps(self.eighth, _mm_and_ps(keep, _mm_mul_ps(c, w.eighth)));
         }
 
+        /// The nine sums, indexed as [`contributions`] returns them.
         #[target_feature(enable = "avx2")]
         #[inline]
-        unsafe fn slots(&self) -> [Vec3A; 9] {
+        unsafe fn finish(&self) -> [Vec3A; 9] {
             let [p0, p1, p2, p3] = self.pairs.map(|p| {
                 [
                     Vec3A::from(_mm256_castps256_ps128(p)),
@@ -550,17 +560,6 @@ mod avx2 {
         }
     }
 
-    impl Sums {
-        #[target_feature(enable = "avx2")]
-        #[inline]
-        unsafe fn zero() -> Sums {
-            Sums {
-                pairs: [_mm256_setzero_ps(); 4],
-                eighth: _mm_setzero_ps(),
-            }
-        }
-    }
-
     /// [`contributions`] of one fragment per subpixel, in order: each one's weights
     /// from the table. Out of line, so that the common path stays as it was.
     #[target_feature(enable = "avx2")]
@@ -570,7 +569,7 @@ mod avx2 {
         for (f, w) in fragments.iter().zip(subpixel_slots()) {
             sums.add(f.colour, w);
         }
-        sums.slots()
+        sums.finish()
     }
 
     #[target_feature(enable = "avx2")]
@@ -595,7 +594,7 @@ mod avx2 {
             rest_lower = _mm256_sub_ps(rest_lower, lower);
             sums.add(f.colour, &slots(upper, lower));
         }
-        sums.slots()
+        sums.finish()
     }
 }
 

@@ -117,8 +117,6 @@ fn wide_to_f64(q: i128) -> f64 {
     q as f64
 }
 
-impl Quadratic {}
-
 /// Forward differences of a [`Quadratic`] along `s` in steps of `step` units: what the
 /// object processor's adders do from pixel to pixel (`value += first; first += second`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -198,61 +196,65 @@ pub struct NormalSeries {
     n0: DVec3,
     nu: DVec3,
     nv: DVec3,
-    /// `None` when not normalising, or when the normal at the expansion point is zero (or
-    /// NaN): the series is then `B·N` or zero.
-    g: Option<Taylor2>,
-    normalize: bool,
+    scale: Scale,
+}
+
+/// How [`NormalSeries::dot`] scales `B·N`.
+#[derive(Clone, Copy, Debug)]
+enum Scale {
+    /// Not normalising: the series is `B·N` itself.
+    None,
+    /// The normal at the expansion point is zero (or NaN): the series is zero.
+    Zero,
+    /// By `g = Q^(−1/2)`, to second order.
+    By(Taylor2),
 }
 
 impl NormalSeries {
     pub fn new(n0: DVec3, nu: DVec3, nv: DVec3, normalize: bool) -> NormalSeries {
         let q = n0.dot(n0);
-        // Also catches a NaN normal.
-        let g = (normalize && !(q.is_nan() || q <= 1e-24)).then(|| {
+        let scale = if !normalize {
+            Scale::None
+        } else if q.is_nan() || q <= 1e-24 {
+            // Also catches a NaN normal.
+            Scale::Zero
+        } else {
             let (qu, qv) = (2.0 * n0.dot(nu), 2.0 * n0.dot(nv));
             let (quu, quv, qvv) = (2.0 * nu.dot(nu), 2.0 * nu.dot(nv), 2.0 * nv.dot(nv));
             let g = q.powf(-0.5);
             let (g3, g5) = (g * g * g, g * g * g * g * g);
-            Taylor2 {
+            Scale::By(Taylor2 {
                 f: g,
                 fu: -0.5 * g3 * qu,
                 fv: -0.5 * g3 * qv,
                 fuu: 0.75 * g5 * qu * qu - 0.5 * g3 * quu,
                 fuv: 0.75 * g5 * qu * qv - 0.5 * g3 * quv,
                 fvv: 0.75 * g5 * qv * qv - 0.5 * g3 * qvv,
-            }
-        });
-        NormalSeries {
-            n0,
-            nu,
-            nv,
-            g,
-            normalize,
-        }
+            })
+        };
+        NormalSeries { n0, nu, nv, scale }
     }
 
     /// `B·N/|N|` (or `B·N`) to second order: `f = (B·N)·g`; a zero normal at the expansion
     /// point gives the zero series (Phong's `normalize_or_zero` gives 0 there too).
     pub fn dot(&self, b: DVec3) -> Taylor2 {
         let (p, pu, pv) = (b.dot(self.n0), b.dot(self.nu), b.dot(self.nv));
-        if !self.normalize {
-            return Taylor2 {
+        match self.scale {
+            Scale::None => Taylor2 {
                 f: p,
                 fu: pu,
                 fv: pv,
                 ..Taylor2::default()
-            };
-        }
-        let Some(g) = self.g else {
-            return Taylor2::default();
-        };
-        Taylor2 {
-            f: p * g.f,
-            fu: pu * g.f + p * g.fu,
-            fv: pv * g.f + p * g.fv,
-            fuu: 2.0 * pu * g.fu + p * g.fuu,
-            fuv: pu * g.fv + pv * g.fu + p * g.fuv,
-            fvv: 2.0 * pv * g.fv + p * g.fvv,
+            },
+            Scale::Zero => Taylor2::default(),
+            Scale::By(g) => Taylor2 {
+                f: p * g.f,
+                fu: pu * g.f + p * g.fu,
+                fv: pv * g.f + p * g.fv,
+                fuu: 2.0 * pu * g.fu + p * g.fuu,
+                fuv: pu * g.fv + pv * g.fu + p * g.fuv,
+                fvv: 2.0 * pv * g.fv + p * g.fvv,
+            },
         }
     }
 }
