@@ -41,7 +41,7 @@ pub fn visible_entries<L: Listed>(
         out.extend(
             list.iter()
                 .map(|e| {
-                    let e = e.emit(setup, i, j);
+                    let e = e.emit_for_shading(setup, i, j);
                     (e, entry_mask(setup, &e))
                 })
                 .filter(|(_, m)| !m.is_empty()),
@@ -50,7 +50,7 @@ pub fn visible_entries<L: Listed>(
     }
     let mut open = SubpixelMask::FULL;
     for (walked, item) in list.iter().enumerate() {
-        let entry = item.emit(setup, i, j);
+        let entry = item.emit_for_shading(setup, i, j);
         let mask = entry_mask(setup, &entry);
         if !(mask & open).is_empty() {
             out.push((entry, mask));

@@ -15,7 +15,7 @@ use std::cmp::Ordering;
 
 use super::coverage::Coverage;
 use super::primitive::{ObjectSetup, MAX_EDGES};
-use super::{distances_at, emit_entry_at_depth, entry_depth};
+use super::{distances_at, emit_entry_at_depth, emit_entry_for_shading, entry_depth};
 use crate::geometry::FrameSetup;
 #[cfg(target_arch = "x86_64")]
 use crate::vector_unit::VectorUnit;
@@ -84,6 +84,12 @@ pub trait Listed: Copy {
     }
     /// The whole entry of pixel `(i, j)`: what the object processor emits there.
     fn emit(&self, setup: &FrameSetup, i: i32, j: i32) -> Entry;
+    /// The entry as the shading stage needs it, which may leave out a fast-Phong object's
+    /// colour ([`super::emit_entry_for_shading`]).
+    #[inline]
+    fn emit_for_shading(&self, setup: &FrameSetup, i: i32, j: i32) -> Entry {
+        self.emit(setup, i, j)
+    }
 }
 
 impl Listed for Entry {
@@ -134,6 +140,13 @@ impl Listed for Candidate {
         let object = &setup.objects[id.0 as usize];
         let d = distances_at(object, i, j);
         emit_entry_at_depth(id, object, self.coverage(), self.depth(), i, j, &d)
+    }
+    #[inline]
+    fn emit_for_shading(&self, setup: &FrameSetup, i: i32, j: i32) -> Entry {
+        let id = self.object();
+        let object = &setup.objects[id.0 as usize];
+        let d = distances_at(object, i, j);
+        emit_entry_for_shading(id, object, self.coverage(), self.depth(), i, j, &d)
     }
 }
 

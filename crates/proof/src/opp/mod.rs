@@ -97,14 +97,36 @@ pub fn emit_entry_at_depth(
     j: i32,
     d: &[i64; MAX_EDGES],
 ) -> Entry {
+    let mut entry = emit_entry_for_shading(object, setup, coverage, depth, i, j, d);
+    if let Some(f) = &setup.fast_phong {
+        // Fast Phong (§5.1): the OP evaluates the illumination model itself.
+        entry.attr = f.colour_at_pixel(i, j);
+    }
+    entry
+}
+
+/// [`emit_entry_at_depth`] as the shading stage needs it, which lights a fast-Phong object
+/// from the object's quadratics ([`crate::shade::shade_visible`]), not from the entry: that
+/// entry's attribute (the OP's colour, the same bits) is left zero. The renderer's filter
+/// stage walks its lists with this, and so evaluates the quadratics only for the entries it
+/// can see, in the shading stage's batches.
+#[inline(always)]
+pub fn emit_entry_for_shading(
+    object: ObjectId,
+    setup: &ObjectSetup,
+    coverage: Coverage,
+    depth: f32,
+    i: i32,
+    j: i32,
+    d: &[i64; MAX_EDGES],
+) -> Entry {
     let (x, y) = (i as f32 + 0.5, j as f32 + 0.5);
     Entry {
         object,
         coverage,
         depth,
-        // Fast Phong (§5.1): the OP evaluates the illumination model itself.
         attr: match &setup.fast_phong {
-            Some(f) => f.colour_at_pixel(i, j),
+            Some(_) => [0.0; 3],
             None => setup.attr.map(|p| p.eval(x, y)),
         },
         distances: *d,

@@ -8,7 +8,10 @@
 //! uses — its depth plane and its bounding lines), the shading context and the material.
 //! Out: a [`FastPhongSetup`] held by the object processor, which turns a screen position into
 //! the entry's linear RGB colour (the entry's attribute is then a colour, like Gouraud's,
-//! and the shading stage passes it through).
+//! and the simulator's shading stage passes it through). The renderer computes the same
+//! colour later, for the entries its filter stage can see only: the shading stage asks the
+//! object for each light's inputs ([`FastPhongSetup::light_inputs_at`]) and runs the
+//! light-source processors on a batch of entries at once, as it does for Phong.
 //!
 //! **The approximation.** With `N(x, y)` the interpolated normal, each light contributes a
 //! diffuse term `L·N/|N|` and a specular base `H·N/|N|` (raised to `m` afterwards, by the
@@ -34,6 +37,8 @@
 //! directly at each pixel it is asked about, and the result equals the incremental scan from
 //! any starting pixel (tested below). Positions are bounded by the guard band (|s|, |t| <
 //! 2^21) and the coefficients are clamped to ±2^62, so the `i128` sums cannot overflow.
+//! Over the pixels of nearly every object the sums fit 64 bits, which each object checks
+//! once ([`FastPhongSetup::narrow`]); there they are formed in `i64`, the same integers.
 
 use std::sync::Arc;
 
@@ -91,10 +96,46 @@ impl Quadratic {
             + self.one as i128
     }
 
+    /// [`Quadratic::eval`] in `i64` arithmetic: the same value where
+    /// [`Quadratic::fits_i64`] holds for a box around `(0, 0)` that holds `(s, t)`.
+    #[inline]
+    pub fn eval_narrow(&self, s: i64, t: i64) -> i64 {
+        (self.ss * s + self.st * t + self.s1) * s + (self.tt * t + self.t1) * t + self.one
+    }
+
+    /// Whether [`Quadratic::eval_narrow`] is exact for `|s| ≤ s_max`, `|t| ≤ t_max`: the
+    /// terms' magnitudes summed, `|ss|S² + |st|ST + |tt|T² + |s1|S + |t1|T + |one|` with
+    /// `S, T ≥ 1`, bound every partial sum of its products and sums, and they are below
+    /// `2^63`. The sum is formed in `f64`: its terms are positive and each is at most 19
+    /// roundings (of relative error `2^-53` each) from exact, so the sum is within a factor
+    /// `1 + 2^-48` of the exact one, and below `2^62` the exact one is below `2^63`.
+    pub fn fits_i64(&self, s_max: u64, t_max: u64) -> bool {
+        // Refused far beyond any object's pixels: the conversions below are then exact.
+        if s_max > 1 << 40 || t_max > 1 << 40 {
+            return false;
+        }
+        let (s, t) = (s_max.max(1) as i64 as f64, t_max.max(1) as i64 as f64);
+        // From `i64`, one instruction; `|i64::MIN|` is 2^63, exactly.
+        let a = |c: i64| (c as f64).abs();
+        let bound = a(self.ss) * s * s
+            + a(self.st) * s * t
+            + a(self.tt) * t * t
+            + a(self.s1) * s
+            + a(self.t1) * t
+            + a(self.one);
+        bound < (1u64 << 62) as f64
+    }
+
     /// A fixed-point value as a real number.
     #[inline]
     pub fn to_real(q: i128) -> f32 {
         (to_f64(q) / (1u64 << COEFF_BITS) as f64) as f32
+    }
+
+    /// [`Quadratic::to_real`] of a value that fits 64 bits.
+    #[inline]
+    pub fn to_real_narrow(q: i64) -> f32 {
+        (q as f64 / (1u64 << COEFF_BITS) as f64) as f32
     }
 }
 
@@ -115,6 +156,35 @@ fn to_f64(q: i128) -> f64 {
 #[inline(never)]
 fn wide_to_f64(q: i128) -> f64 {
     q as f64
+}
+
+/// A light's diffuse and specular quadratics' fixed-point values as the inputs of its
+/// processors, negated where the surface is seen from the back.
+#[inline]
+fn light_inputs(back: bool, diffuse: i128, specular: i128) -> (f32, f32) {
+    let (diffuse, specular) = if back {
+        (-diffuse, -specular)
+    } else {
+        (diffuse, specular)
+    };
+    (Quadratic::to_real(diffuse), Quadratic::to_real(specular))
+}
+
+/// The centre of pixel `(i, j)`, in 1/16 pixel.
+#[inline]
+pub fn pixel_centre_units(i: i32, j: i32) -> (i64, i64) {
+    let half = UNITS_PER_PIXEL / 2;
+    (
+        i as i64 * UNITS_PER_PIXEL + half,
+        j as i64 * UNITS_PER_PIXEL + half,
+    )
+}
+
+/// Screen point `(x, y)` in pixels, rounded to the nearest 1/16 pixel.
+#[inline]
+pub fn point_units(x: f32, y: f32) -> (i64, i64) {
+    let k = UNITS_PER_PIXEL as f64;
+    ((x as f64 * k).round() as i64, (y as f64 * k).round() as i64)
 }
 
 /// Forward differences of a [`Quadratic`] along `s` in steps of `step` units: what the
@@ -287,55 +357,72 @@ pub struct FastPhongSetup {
     /// references that the other threads' objects touch too.
     pub power: Option<Arc<Power>>,
     pub lights: Vec<FastPhongLight>,
+    /// Positions `|s|, |t|` (from the expansion point, in 1/16 pixel) below which every
+    /// quadratic here evaluates exactly in `i64` ([`Quadratic::fits_i64`]): just past the
+    /// object's pixels, for most objects; `(0, 0)`, none, if not all of those.
+    pub narrow: (u64, u64),
 }
 
 impl FastPhongSetup {
     /// The colour at the centre of pixel `(i, j)`.
     #[inline]
     pub fn colour_at_pixel(&self, i: i32, j: i32) -> [f32; 3] {
-        let half = UNITS_PER_PIXEL / 2;
-        self.colour_at(
-            i as i64 * UNITS_PER_PIXEL + half,
-            j as i64 * UNITS_PER_PIXEL + half,
-        )
+        let (x, y) = pixel_centre_units(i, j);
+        self.colour_at(x, y)
     }
 
     /// The colour at screen point `(x, y)` in pixels, rounded to the 1/16-pixel grid (at most
     /// 1/32 pixel away): for shading at the centroid of an entry's subpixels.
     #[inline]
     pub fn colour_at_point(&self, x: f32, y: f32) -> [f32; 3] {
-        let k = UNITS_PER_PIXEL as f64;
-        self.colour_at((x as f64 * k).round() as i64, (y as f64 * k).round() as i64)
+        let (x, y) = point_units(x, y);
+        self.colour_at(x, y)
     }
 
     /// The colour at screen position `(x, y)` in 1/16 pixel (any pixel or subpixel centre).
     #[inline]
     pub fn colour_at(&self, x: i64, y: i64) -> [f32; 3] {
+        self.colour_from(self.light_inputs_at(x, y))
+    }
+
+    /// Each light's inputs to its diffuse and specular processors at screen position
+    /// `(x, y)` in 1/16 pixel: `L·N/|N|` and `H·N/|N|`, negated where the surface is seen
+    /// from the back. The shading stage's batches take these, and run the processors of
+    /// [`FastPhongSetup::colour_from`] on eight entries at once.
+    #[inline]
+    pub fn light_inputs_at(&self, x: i64, y: i64) -> impl Iterator<Item = (f32, f32)> + '_ {
         let (s, t) = (x - self.origin.0, y - self.origin.1);
-        let back = self.facing.is_some_and(|f| f.eval(s, t) < 0);
-        self.colour_from(back, |k| {
-            let l = &self.lights[k];
-            (l.diffuse.eval(s, t), l.specular.eval(s, t))
+        // Within `narrow` in 64 bits (one multiply a product, not four), else in 128: the
+        // same values.
+        let narrow = s.unsigned_abs() < self.narrow.0 && t.unsigned_abs() < self.narrow.1;
+        let back = self.facing.is_some_and(|f| {
+            if narrow {
+                f.eval_narrow(s, t) < 0
+            } else {
+                f.eval(s, t) < 0
+            }
+        });
+        self.lights.iter().map(move |l| {
+            if narrow {
+                let (d, s) = (l.diffuse.eval_narrow(s, t), l.specular.eval_narrow(s, t));
+                // `|d|, |s| < 2^63`: negating them cannot overflow.
+                let (d, s) = if back { (-d, -s) } else { (d, s) };
+                (Quadratic::to_real_narrow(d), Quadratic::to_real_narrow(s))
+            } else {
+                light_inputs(back, l.diffuse.eval(s, t), l.specular.eval(s, t))
+            }
         })
     }
 
-    /// The light-source processor chain of §5.2.1 over the per-light fixed-point values,
-    /// negated where the surface is seen from the back.
+    /// The light-source processor chain of §5.2.1 over each light's
+    /// [inputs](FastPhongSetup::light_inputs_at).
     #[inline]
-    fn colour_from(&self, back: bool, values: impl Fn(usize) -> (i128, i128)) -> [f32; 3] {
+    fn colour_from(&self, inputs: impl Iterator<Item = (f32, f32)>) -> [f32; 3] {
         let mut acc = self.ambient;
-        for (k, light) in self.lights.iter().enumerate() {
-            let (diffuse, specular) = values(k);
-            let (diffuse, specular) = if back {
-                (-diffuse, -specular)
-            } else {
-                (diffuse, specular)
-            };
-            let d = Quadratic::to_real(diffuse);
-            let s = Quadratic::to_real(specular);
-            acc = light_source_processor(acc, light.kd_intensity, d, 1.0, &Power::Exact);
-            let power = self.power.as_deref().unwrap_or(&Power::Exact);
-            acc = light_source_processor(acc, light.ks_intensity, s, self.m, power);
+        let power = self.power.as_deref().unwrap_or(&Power::Exact);
+        for (light, (diffuse, specular)) in self.lights.iter().zip(inputs) {
+            acc = light_source_processor(acc, light.kd_intensity, diffuse, 1.0, &Power::Exact);
+            acc = light_source_processor(acc, light.ks_intensity, specular, self.m, power);
         }
         acc.to_array()
     }
@@ -360,7 +447,13 @@ impl FastPhongSetup {
         let mut out = Vec::with_capacity((i1 - i0).max(0) as usize);
         for _ in i0..i1 {
             let back = facing.is_some_and(|f| f.value < 0);
-            out.push(self.colour_from(back, |k| (steppers[k].0.value, steppers[k].1.value)));
+            out.push(
+                self.colour_from(
+                    steppers
+                        .iter()
+                        .map(|(d, s)| light_inputs(back, d.value, s.value)),
+                ),
+            );
             for (d, s) in &mut steppers {
                 d.step();
                 s.step();
@@ -404,7 +497,7 @@ pub fn setup(
         .settings
         .two_sided
         .then(|| facing_series(ctx, object, (x, y), [n0, nu, nv]).quantise());
-    let lights = ctx
+    let lights: Vec<FastPhongLight> = ctx
         .lights
         .iter()
         .map(|light| {
@@ -417,6 +510,8 @@ pub fn setup(
             }
         })
         .collect();
+    let quadratics = lights.iter().flat_map(|l| [&l.diffuse, &l.specular]);
+    let narrow = narrow_box(object, origin, facing.iter().chain(quadratics));
     FastPhongSetup {
         origin,
         ambient: material.kd * ctx.settings.ambient,
@@ -424,6 +519,28 @@ pub fn setup(
         m: material.m,
         power: (**power != Power::Exact).then(|| Arc::clone(power)),
         lights,
+        narrow,
+    }
+}
+
+/// [`FastPhongSetup::narrow`]: just past the reach of the object's pixels from `origin`
+/// (1/16 pixel), if all of `quadratics` evaluate in `i64` over it, else `(0, 0)`.
+fn narrow_box<'a>(
+    object: &ObjectSetup,
+    origin: (i64, i64),
+    mut quadratics: impl Iterator<Item = &'a Quadratic>,
+) -> (u64, u64) {
+    let r = object.pixels;
+    // Every point asked for lies in a pixel of the box: its centre, or a centroid within it.
+    let reach = |lo: i32, hi: i32, o: i64| {
+        let (lo, hi) = (lo as i64 * UNITS_PER_PIXEL, hi as i64 * UNITS_PER_PIXEL);
+        (lo - o).unsigned_abs().max((hi - o).unsigned_abs())
+    };
+    let (s, t) = (reach(r.x0, r.x1, origin.0), reach(r.y0, r.y1, origin.1));
+    if quadratics.all(|q| q.fits_i64(s, t)) {
+        (s + 1, t + 1)
+    } else {
+        (0, 0)
     }
 }
 
@@ -531,6 +648,104 @@ mod tests {
             assert_eq!(to_f64(q).to_bits(), (q as f64).to_bits(), "{q}");
             assert_eq!(Quadratic::to_real(q).to_bits(), by_128(q).to_bits(), "{q}");
         }
+    }
+
+    /// Where [`Quadratic::fits_i64`] admits a box, 64-bit evaluation anywhere in it (its
+    /// corners too) is the 128-bit one; the check admits boxes near its limit and refuses
+    /// the boxes past it. Coefficients and boxes of every size, up to the largest kept.
+    #[test]
+    fn narrow_evaluation_is_exact_where_admitted() {
+        let mut rng = crate::test_rng::XorShift(0x51a7_e0f1_d2c3_b4a5);
+        let mut next = |bits: u32| (rng.next_u64() >> (64 - bits.clamp(1, 63))) as i64;
+        let (mut admitted, mut refused) = (0, 0);
+        for k in 0..20_000u32 {
+            let signed = |v: i64, k: u32| if k & 1 == 0 { v } else { -v };
+            let c = [0; 6].map(|_| signed(next(k % 63), k >> 1));
+            let q = Quadratic {
+                ss: c[0],
+                st: c[1],
+                tt: c[2],
+                s1: c[3],
+                t1: c[4],
+                one: c[5],
+            };
+            let (s_max, t_max) = (next(k % 24) as u64, next((k * 7) % 24) as u64);
+            if !q.fits_i64(s_max, t_max) {
+                refused += 1;
+                continue;
+            }
+            admitted += 1;
+            let (s_max, t_max) = (s_max as i64, t_max as i64);
+            let corners = [
+                (s_max, t_max),
+                (-s_max, t_max),
+                (s_max, -t_max),
+                (-s_max, -t_max),
+            ];
+            let inside = (0..4).map(|_| (next(63) % (s_max + 1), next(63) % (t_max + 1)));
+            for (s, t) in corners.into_iter().chain(inside) {
+                assert_eq!(
+                    q.eval_narrow(s, t) as i128,
+                    q.eval(s, t),
+                    "{q:?} at ({s}, {t})"
+                );
+            }
+        }
+        assert!(
+            admitted > 2000 && refused > 2000,
+            "{admitted} admitted, {refused} refused"
+        );
+        // Near the limit, at `S = T = 1`: three terms of 2^60 sum to 3·2^60 < 2^62, admitted;
+        // with 2^61 more, 5·2^60, refused (though below 2^63: the check keeps a factor 2).
+        let big = Quadratic {
+            ss: 1 << 60,
+            st: 1 << 60,
+            tt: 1 << 60,
+            ..Quadratic::default()
+        };
+        assert!(big.fits_i64(1, 1));
+        assert!(!Quadratic {
+            one: 1 << 61,
+            ..big
+        }
+        .fits_i64(1, 1));
+    }
+
+    /// The teapot's objects nearly all evaluate in 64 bits over their pixels, and there the
+    /// lights' inputs are those from the 128-bit values, back faces (two-sided) included.
+    #[test]
+    fn light_inputs_in_64_bits_are_those_in_128() {
+        let mut scene = crate::scene::default_scene();
+        (scene.image.width, scene.image.height) = (96, 80);
+        scene.shading.model = crate::scene::ShadingModel::FastPhong;
+        let setup = crate::geometry::geometry_processor(&scene);
+        let (mut narrow, mut back, mut checked) = (0, 0, 0);
+        for object in &setup.objects {
+            let f = object.fast_phong.as_ref().expect("fast-Phong triangles");
+            narrow += usize::from(f.narrow != (0, 0));
+            let r = object.pixels;
+            let corners = [(r.x0, r.y0), (r.x1, r.y1), (r.x0, r.y1), (r.x1, r.y0)];
+            for (i, j) in corners {
+                let (x, y) = (i as i64 * UNITS_PER_PIXEL, j as i64 * UNITS_PER_PIXEL);
+                let (s, t) = (x - f.origin.0, y - f.origin.1);
+                let turned = f.facing.is_some_and(|q| q.eval(s, t) < 0);
+                back += usize::from(turned);
+                let wide = f
+                    .lights
+                    .iter()
+                    .map(|l| light_inputs(turned, l.diffuse.eval(s, t), l.specular.eval(s, t)));
+                for (got, wide) in f.light_inputs_at(x, y).zip(wide) {
+                    assert_eq!(got, wide, "{f:?} at ({x}, {y})");
+                    checked += 1;
+                }
+            }
+        }
+        let n = setup.objects.len();
+        assert!(narrow * 100 >= n * 99, "{narrow} of {n} objects in 64 bits");
+        assert!(
+            back > 1000 && checked > 10_000,
+            "{back} turned, {checked} checked"
+        );
     }
 
     #[test]

@@ -23,7 +23,9 @@
 //! its main path call `f32::powf`), and a batch of [`BATCH`] leaves out the
 //! specular terms too small to change the colour's bits (see `negligible_specular`); the
 //! batch of one raises every term, so the renderer and `frame_from_lists` (the
-//! simulator's frame) compare the two.
+//! simulator's frame) compare the two. Fast-Phong lanes take each light's inputs from their
+//! object's quadratics ([`fast_phong::FastPhongSetup::light_inputs_at`]) instead of from a
+//! normal, and then run the same processors.
 
 pub mod fast_phong;
 pub mod power;
@@ -33,7 +35,10 @@ use glam::{DMat4, DVec4, Vec3};
 use crate::geometry::lut::{AttrKind, Luts};
 use crate::geometry::FrameSetup;
 use crate::opp::{Entry, PixelRect, SubpixelMask};
-use crate::scene::{Light, Material, Projection, Scene, ShadingPosition, ShadingSettings};
+use crate::scene::{
+    Light, Material, Projection, Scene, ShadingModel, ShadingPosition, ShadingSettings,
+};
+use fast_phong::FastPhongSetup;
 use power::Power;
 
 /// Entries per batch of [`shade_pixels`].
@@ -302,6 +307,21 @@ fn negligible_specular(
     }
 }
 
+/// `negligible` for light `light`: the [`negligible_specular`] `N·H` of a material,
+/// computed once per material and light.
+fn negligible_of<'a>(
+    negligible: &'a mut Negligible,
+    ctx: &'a ShadingContext,
+    powers: &'a [Power],
+    light: usize,
+) -> impl FnMut(u32, Vec3, f32, f32) -> f32 + 'a {
+    move |material, kd, ks, m| {
+        negligible.get(material, light, || {
+            negligible_specular(ctx, &powers[material as usize], kd, ks, m, light)
+        })
+    }
+}
+
 /// The illumination model at world point `p` with normal `n` (used as given: the caller
 /// decides about normalisation), by the chain of light-source processors.
 pub fn illuminate(
@@ -416,6 +436,17 @@ struct Batch<const N: usize> {
     x_pow_m: [f32; N],
     /// The slot each lane's colour goes to.
     slot: [usize; N],
+    /// Per light, the inputs of its processors where they come ready (fast Phong), not from
+    /// the normals: empty otherwise.
+    given: Vec<LightInputs<N>>,
+}
+
+/// One light's processors' inputs for the lanes of a [`Batch`]: `N·L` and (before it is
+/// clamped) `N·H`.
+#[derive(Clone, Copy)]
+struct LightInputs<const N: usize> {
+    diffuse: [f32; N],
+    specular: [f32; N],
 }
 
 impl<const N: usize> Default for Batch<N> {
@@ -433,6 +464,7 @@ impl<const N: usize> Default for Batch<N> {
             x: [0.0; N],
             x_pow_m: [0.0; N],
             slot: [0; N],
+            given: Vec::new(),
         }
     }
 }
@@ -509,20 +541,20 @@ impl<const N: usize> Batch<N> {
             self.acc.set(k, self.kd.get(k) * ctx.settings.ambient);
         }
         for (index, light) in ctx.lights.iter().enumerate() {
-            let mut negligible = |material: u32, kd: Vec3, ks: f32, m: f32| {
-                negligible.get(material, index, || {
-                    negligible_specular(ctx, &powers[material as usize], kd, ks, m, index)
-                })
-            };
+            let mut negligible = negligible_of(negligible, ctx, powers, index);
             match *light {
                 PreparedLight::Directional { l, intensity } => match ctx.view_dir {
                     // The viewer at infinity (§5.2.2): `H` is the same at every point, so
                     // it is formed once, from the same `L` and `V` every lane holds.
                     Some(v) => {
                         let h = highlight(l, v);
-                        self.light(powers, intensity, |_| l, |_, _| h, &mut negligible)
+                        let inputs = Self::phong_inputs(|_| l, |_, _| h);
+                        self.light(powers, intensity, inputs, &mut negligible)
                     }
-                    None => self.light(powers, intensity, |_| l, highlight, &mut negligible),
+                    None => {
+                        let inputs = Self::phong_inputs(|_| l, highlight);
+                        self.light(powers, intensity, inputs, &mut negligible)
+                    }
                 },
                 PreparedLight::Point {
                     position,
@@ -530,24 +562,57 @@ impl<const N: usize> Batch<N> {
                 } => self.light(
                     powers,
                     intensity,
-                    |p| towards(position, p),
-                    highlight,
+                    Self::phong_inputs(|p| towards(position, p), highlight),
                     &mut negligible,
                 ),
             }
         }
     }
 
-    /// One light's diffuse and specular processors on every lane; `to_light` is
+    /// [`Batch::illuminate`] for lanes whose processors' inputs are [given](Batch::given):
+    /// the ambient processor and each light's two, on every lane.
+    #[inline(always)]
+    fn illuminate_given(
+        &mut self,
+        ctx: &ShadingContext,
+        powers: &[Power],
+        negligible: &mut Negligible,
+    ) {
+        for k in 0..N {
+            self.acc.set(k, self.kd.get(k) * ctx.settings.ambient);
+        }
+        for (index, light) in ctx.lights.iter().enumerate() {
+            let mut negligible = negligible_of(negligible, ctx, powers, index);
+            let given = |b: &Self, k: usize| {
+                let inputs = &b.given[index];
+                (inputs.diffuse[k], inputs.specular[k])
+            };
+            self.light(powers, light.intensity(), given, &mut negligible);
+        }
+    }
+
+    /// A Phong lane's processors' inputs, `N·L` and `N·H`: `to_light` is
     /// [`PreparedLight::to_light`], matched once for the batch, and `highlight_of(L, V)` is
     /// [`highlight`], or its value where that is the same for every lane.
+    #[inline(always)]
+    fn phong_inputs(
+        to_light: impl Fn(Vec3) -> Vec3,
+        highlight_of: impl Fn(Vec3, Vec3) -> Vec3,
+    ) -> impl Fn(&Self, usize) -> (f32, f32) {
+        move |b, k| {
+            let (n, l) = (b.n.get(k), to_light(b.p.get(k)));
+            (n.dot(l), n.dot(highlight_of(l, b.v.get(k))))
+        }
+    }
+
+    /// One light's diffuse and specular processors on every lane, whose inputs (`N·L` and
+    /// `N·H`) for lane `k` are `inputs(self, k)`.
     #[inline(always)]
     fn light(
         &mut self,
         powers: &[Power],
         intensity: Vec3,
-        to_light: impl Fn(Vec3) -> Vec3,
-        highlight_of: impl Fn(Vec3, Vec3) -> Vec3,
+        inputs: impl Fn(&Self, usize) -> (f32, f32),
         negligible: &mut impl FnMut(u32, Vec3, f32, f32) -> f32,
     ) {
         // The diffuse sums go to their own lanes, and the specular step writes them back:
@@ -556,11 +621,11 @@ impl<const N: usize> Batch<N> {
         // on AMD's Zen (17 % of a teapot frame in `flush` on a Zen 1, against 8 % on Intel).
         let mut diffused = Lanes3::<N>::default();
         for k in 0..N {
-            let (n, l) = (self.n.get(k), to_light(self.p.get(k)));
+            let (n_dot_l, n_dot_h) = inputs(self, k);
             let kd = self.kd.get(k) * intensity;
-            let acc = light_source_processor(self.acc.get(k), kd, n.dot(l), 1.0, &Power::Exact);
+            let acc = light_source_processor(self.acc.get(k), kd, n_dot_l, 1.0, &Power::Exact);
             diffused.set(k, acc);
-            self.x[k] = n.dot(highlight_of(l, self.v.get(k))).max(0.0);
+            self.x[k] = n_dot_h.max(0.0);
         }
         // The specular processors' powers: one call per lane, independent of each other,
         // over runs of lanes with one material (usually the whole batch), so that which
@@ -604,7 +669,7 @@ pub fn shade_visible(
     j: i32,
 ) -> Vec3 {
     let mut colour = [Vec3::ZERO];
-    let mut stage = Stage::<1>::new(&setup.shading, &setup.luts);
+    let mut stage = Stage::<1>::of_frame(setup);
     stage.shade_visible(setup, entry, mask, i, j, 0, &mut colour);
     stage.flush(&mut colour);
     colour[0]
@@ -638,7 +703,7 @@ pub fn shade_pixels_on(
         return;
     }
     colours.resize(visible.len(), Vec3::ZERO);
-    let mut stage = Stage::<BATCH>::new(&setup.shading, &setup.luts);
+    let mut stage = Stage::<BATCH>::of_frame(setup);
     stage.unit = unit;
     let w = (rect.x1 - rect.x0).max(0) as usize;
     for (row, j) in (rect.y0..rect.y1).enumerate() {
@@ -700,6 +765,8 @@ struct Stage<'a, const N: usize> {
     negligible: Negligible,
     /// What a batch of more than one lane runs on.
     unit: VectorUnit,
+    /// Fast Phong: the lanes' processors' inputs come from their objects' quadratics.
+    fast_phong: bool,
 }
 
 impl<'a, const N: usize> Stage<'a, N> {
@@ -715,7 +782,22 @@ impl<'a, const N: usize> Stage<'a, N> {
                 Negligible::never()
             },
             unit: VectorUnit::Portable,
+            fast_phong: false,
         }
+    }
+
+    /// A stage for the entries of `setup`'s objects, which may be fast-Phong ones.
+    fn of_frame(setup: &'a FrameSetup) -> Self {
+        let mut stage = Stage::new(&setup.shading, &setup.luts);
+        if setup.shading.settings.model == ShadingModel::FastPhong {
+            stage.fast_phong = true;
+            let zero = LightInputs {
+                diffuse: [0.0; N],
+                specular: [0.0; N],
+            };
+            stage.batch.given = vec![zero; setup.shading.lights.len()];
+        }
+        stage
     }
 
     /// [`shade_visible`] into `colours[slot]`.
@@ -731,10 +813,23 @@ impl<'a, const N: usize> Stage<'a, N> {
         slot: usize,
         colours: &mut [Vec3],
     ) {
-        if setup.shading.settings.position == ShadingPosition::Centre
+        let at_centre = setup.shading.settings.position == ShadingPosition::Centre
             || mask.is_full()
-            || mask.is_empty()
-        {
+            || mask.is_empty();
+        if self.fast_phong {
+            let object = &setup.objects[entry.object.0 as usize];
+            if let Some(f) = &object.fast_phong {
+                let at = if at_centre {
+                    fast_phong::pixel_centre_units(i, j)
+                } else {
+                    let (cx, cy) = mask_centroid(mask);
+                    fast_phong::point_units(i as f32 + cx, j as f32 + cy)
+                };
+                let material = self.luts.objects[entry.object.0 as usize].material;
+                return self.shade_fast_phong(f, at, material, slot, colours);
+            }
+        }
+        if at_centre {
             return self.shade_at(entry, i as f32 + 0.5, j as f32 + 0.5, slot, colours);
         }
         let (cx, cy) = mask_centroid(mask);
@@ -742,14 +837,35 @@ impl<'a, const N: usize> Stage<'a, N> {
         let object = &setup.objects[entry.object.0 as usize];
         let at_centroid = Entry {
             depth: object.depth.eval(x, y),
-            // A fast-Phong object's attribute is its colour, from its own quadratics.
-            attr: match &object.fast_phong {
-                Some(f) => f.colour_at_point(x, y),
-                None => object.attr.map(|p| p.eval(x, y)),
-            },
+            attr: object.attr.map(|p| p.eval(x, y)),
             ..*entry
         };
         self.shade_at(&at_centroid, x, y, slot, colours);
+    }
+
+    /// The colour of a fast-Phong object `f` of material `material` at `(x, y)` in 1/16
+    /// pixel, into `colours[slot]` when the batch is flushed: its quadratics give each
+    /// light's inputs, the batch runs the processors ([`FastPhongSetup::colour_at`]'s).
+    #[inline]
+    fn shade_fast_phong(
+        &mut self,
+        f: &FastPhongSetup,
+        (x, y): (i64, i64),
+        material: u32,
+        slot: usize,
+        colours: &mut [Vec3],
+    ) {
+        let k = self.batch.len;
+        for (given, (diffuse, specular)) in self.batch.given.iter_mut().zip(f.light_inputs_at(x, y))
+        {
+            given.diffuse[k] = diffuse;
+            given.specular[k] = specular;
+        }
+        self.batch.slot[k] = slot;
+        self.batch.push_lane_of(Vec3::ZERO, Vec3::ZERO, material);
+        if self.batch.len == N {
+            self.flush(colours);
+        }
     }
 
     /// The colour of an entry whose depth and attribute are those at screen point
@@ -808,6 +924,10 @@ impl<'a, const N: usize> Stage<'a, N> {
     fn flush_lanes(&mut self, colours: &mut [Vec3]) {
         let (ctx, b) = (self.ctx, &mut self.batch);
         b.fill_materials(&self.luts.materials);
+        if self.fast_phong {
+            b.illuminate_given(ctx, &self.luts.powers, &mut self.negligible);
+            return self.finish_batch(colours);
+        }
         if ctx.needs_positions() {
             for k in 0..N {
                 let s = b.p.get(k);
@@ -820,6 +940,13 @@ impl<'a, const N: usize> Stage<'a, N> {
             }
         }
         b.illuminate(ctx, &self.luts.powers, &mut self.negligible);
+        self.finish_batch(colours);
+    }
+
+    /// The batch's colours, clamped, into their slots; the batch emptied.
+    #[inline(always)]
+    fn finish_batch(&mut self, colours: &mut [Vec3]) {
+        let b = &mut self.batch;
         for k in 0..N {
             b.acc.set(k, b.acc.get(k).clamp(Vec3::ZERO, Vec3::ONE));
         }
@@ -1002,6 +1129,76 @@ mod tests {
             (scene.image.width, scene.image.height) = (48, 40);
             variant(&mut scene);
             check(&scene, 3);
+        }
+    }
+
+    /// A fast-Phong entry's colour from the shading stage, in batches on every vector unit
+    /// and one at a time, is the object processor's, bit for bit: at the pixel centre the
+    /// colour it emits (clamped), at the centroid of a partly covered entry's subpixels
+    /// [`FastPhongSetup::colour_at_point`]'s. The teapot's visible entries, seen in
+    /// perspective with a point light beside the directional ones, and the switches that
+    /// change the light-source processors' inputs or powers.
+    #[test]
+    fn fast_phong_batches_give_the_object_processors_colours() {
+        let variants: [fn(&mut Scene); 6] = [
+            |_| {},
+            |s| s.shading.position = ShadingPosition::Centroid,
+            |s| s.shading.normalize = false,
+            |s| s.shading.two_sided = false,
+            |s| s.shading.power = PowerMode::Table(64),
+            |s| s.shading.viewer_at_infinity = true,
+        ];
+        for variant in variants {
+            let mut scene = default_scene();
+            (scene.image.width, scene.image.height) = (64, 48);
+            scene.shading.model = ShadingModel::FastPhong;
+            scene.lights.push(Light::Point {
+                position: Vec3::new(2.0, 3.0, 4.0),
+                intensity: Vec3::splat(0.4),
+            });
+            variant(&mut scene);
+            let setup = geometry_processor(&scene);
+            let screen = setup.screen();
+            let (mut visible, mut start) = (Vec::new(), vec![0]);
+            for j in screen.y0..screen.y1 {
+                for i in screen.x0..screen.x1 {
+                    let list = crate::render::pixel_list(&setup, i, j);
+                    crate::filter::visible_entries(&setup, &list, i, j, &mut visible);
+                    start.push(visible.len());
+                }
+            }
+            let at_centroid = scene.shading.position == ShadingPosition::Centroid;
+            let mut centroids = 0;
+            for unit in VectorUnit::available() {
+                let mut batched = Vec::new();
+                shade_pixels_on(unit, &setup, screen, &visible, &start, &mut batched);
+                for (p, range) in start.windows(2).enumerate() {
+                    let (i, j) = ((p % 64) as i32, (p / 64) as i32);
+                    for k in range[0]..range[1] {
+                        let (entry, mask) = &visible[k];
+                        let f = setup.objects[entry.object.0 as usize].fast_phong.as_ref();
+                        let f = f.expect("the teapot's objects are fast-Phong triangles");
+                        let expected = if at_centroid && !mask.is_full() {
+                            centroids += 1;
+                            let (cx, cy) = mask_centroid(*mask);
+                            f.colour_at_point(i as f32 + cx, j as f32 + cy)
+                        } else {
+                            entry.attr
+                        };
+                        let expected = Vec3::from(expected).clamp(Vec3::ZERO, Vec3::ONE);
+                        let single = shade_visible(&setup, entry, *mask, i, j);
+                        for (got, by) in [(batched[k], "batch"), (single, "alone")] {
+                            assert_eq!(
+                                got.to_array().map(f32::to_bits),
+                                expected.to_array().map(f32::to_bits),
+                                "entry {k} at ({i}, {j}), {by} on {unit:?}"
+                            );
+                        }
+                    }
+                }
+            }
+            assert!(visible.len() > 1000, "{} entries", visible.len());
+            assert!(!at_centroid || centroids > 100, "{centroids} centroids");
         }
     }
 
