@@ -103,27 +103,35 @@ impl Quadratic {
         (self.ss * s + self.st * t + self.s1) * s + (self.tt * t + self.t1) * t + self.one
     }
 
-    /// Whether [`Quadratic::eval_narrow`] is exact for `|s| ≤ s_max`, `|t| ≤ t_max`: the
-    /// terms' magnitudes summed, `|ss|S² + |st|ST + |tt|T² + |s1|S + |t1|T + |one|` with
-    /// `S, T ≥ 1`, bound every partial sum of its products and sums, and they are below
-    /// `2^63`. The sum is formed in `f64`: its terms are positive and each is at most 19
-    /// roundings (of relative error `2^-53` each) from exact, so the sum is within a factor
-    /// `1 + 2^-48` of the exact one, and below `2^62` the exact one is below `2^63`.
+    /// The largest magnitude of its coefficients.
+    pub fn largest(&self) -> u64 {
+        [self.ss, self.st, self.tt, self.s1, self.t1, self.one]
+            .map(i64::unsigned_abs)
+            .into_iter()
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Whether [`Quadratic::eval_narrow`] is exact for `|s| ≤ s_max`, `|t| ≤ t_max`.
     pub fn fits_i64(&self, s_max: u64, t_max: u64) -> bool {
+        Quadratic::fit_i64(self.largest(), s_max, t_max)
+    }
+
+    /// Whether [`Quadratic::eval_narrow`] is exact for `|s| ≤ s_max`, `|t| ≤ t_max` on every
+    /// quadratic whose coefficients are at most `largest` in magnitude. With `S, T ≥ 1`,
+    /// `largest · (S² + ST + T² + S + T + 1)` bounds the terms' magnitudes summed, which
+    /// bounds every partial sum of its products and sums, and it is below `2^63`. The bound
+    /// is formed in `f64`: each of its terms is at most 11 roundings (of relative error
+    /// `2^-53` each) from exact, all are positive, so it is within a factor `1 + 2^-49` of
+    /// the exact one, and below `2^62` the exact one is below `2^63`.
+    pub fn fit_i64(largest: u64, s_max: u64, t_max: u64) -> bool {
         // Refused far beyond any object's pixels: the conversions below are then exact.
         if s_max > 1 << 40 || t_max > 1 << 40 {
             return false;
         }
         let (s, t) = (s_max.max(1) as i64 as f64, t_max.max(1) as i64 as f64);
-        // From `i64`, one instruction; `|i64::MIN|` is 2^63, exactly.
-        let a = |c: i64| (c as f64).abs();
-        let bound = a(self.ss) * s * s
-            + a(self.st) * s * t
-            + a(self.tt) * t * t
-            + a(self.s1) * s
-            + a(self.t1) * t
-            + a(self.one);
-        bound < (1u64 << 62) as f64
+        let reach = s * s + s * t + t * t + s + t + 1.0;
+        (largest as f64) * reach < (1u64 << 62) as f64
     }
 
     /// A fixed-point value as a real number.
@@ -528,7 +536,7 @@ pub fn setup(
 fn narrow_box<'a>(
     object: &ObjectSetup,
     origin: (i64, i64),
-    mut quadratics: impl Iterator<Item = &'a Quadratic>,
+    quadratics: impl Iterator<Item = &'a Quadratic>,
 ) -> (u64, u64) {
     let r = object.pixels;
     // Every point asked for lies in a pixel of the box: its centre, or a centroid within it.
@@ -537,7 +545,8 @@ fn narrow_box<'a>(
         (lo - o).unsigned_abs().max((hi - o).unsigned_abs())
     };
     let (s, t) = (reach(r.x0, r.x1, origin.0), reach(r.y0, r.y1, origin.1));
-    if quadratics.all(|q| q.fits_i64(s, t)) {
+    let largest = quadratics.map(Quadratic::largest).max().unwrap_or(0);
+    if Quadratic::fit_i64(largest, s, t) {
         (s + 1, t + 1)
     } else {
         (0, 0)
@@ -695,20 +704,14 @@ mod tests {
             admitted > 2000 && refused > 2000,
             "{admitted} admitted, {refused} refused"
         );
-        // Near the limit, at `S = T = 1`: three terms of 2^60 sum to 3·2^60 < 2^62, admitted;
-        // with 2^61 more, 5·2^60, refused (though below 2^63: the check keeps a factor 2).
+        // Near the limit, at `S = T = 1`: six times 2^59 is 3·2^60 < 2^62, admitted; six
+        // times 2^60 refused (though below 2^63: the check keeps a factor 2).
         let big = Quadratic {
-            ss: 1 << 60,
-            st: 1 << 60,
-            tt: 1 << 60,
+            ss: 1 << 59,
             ..Quadratic::default()
         };
         assert!(big.fits_i64(1, 1));
-        assert!(!Quadratic {
-            one: 1 << 61,
-            ..big
-        }
-        .fits_i64(1, 1));
+        assert!(!Quadratic::fit_i64(1 << 60, 1, 1));
     }
 
     /// The teapot's objects nearly all evaluate in 64 bits over their pixels, and there the
