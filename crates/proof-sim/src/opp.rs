@@ -433,7 +433,7 @@ fn primitive_processors(
         }
         let mut d = distances_at(object, x0, j);
         for i in x0..x1 {
-            if let Some(e) = object_processor(ObjectId(o), object, setup.classifier, i, j, &d) {
+            if let Some(e) = object_processor(setup, ObjectId(o), i, j, &d) {
                 buckets[i as usize].push((op, e));
             }
             step_right(object, &mut d);

@@ -293,10 +293,9 @@ fn fast_phong_scan_equals_direct_evaluation_bit_for_bit() {
     let s = sphere_scene("fast-phong", 16, "");
     let setup = geometry_processor(&s);
     let mut checked = 0;
-    for object in setup.objects.iter().step_by(7) {
-        let f = object
-            .fast_phong
-            .as_ref()
+    for (id, object) in setup.objects.iter().enumerate().step_by(7) {
+        let f = setup
+            .fast_phong(proof::opp::ObjectId(id as u32))
             .expect("fast-phong objects carry their quadratics");
         let r = object.pixels;
         for j in r.y0..r.y1 {

@@ -119,7 +119,7 @@ fn covering_objects(setup: &FrameSetup, i: i32, j: i32) -> Vec<Entry> {
         .filter(|(_, o)| i >= o.pixels.x0 && i < o.pixels.x1 && j >= o.pixels.y0 && j < o.pixels.y1)
         .filter_map(|(id, o)| {
             let d = distances_at(o, i, j);
-            object_processor(ObjectId(id as u32), o, setup.classifier, i, j, &d)
+            object_processor(setup, ObjectId(id as u32), i, j, &d)
         })
         .collect();
     all.sort_unstable_by(order);

@@ -5,7 +5,9 @@
 //! view-projection transform, clipping against the near and far planes and a guard band,
 //! the divide by `w` and the viewport, snapping to the fixed-point grid, vertex shading
 //! for the Gouraud and flat algorithms, and the primitive processor's setup. Primitives
-//! with non-finite coordinates, or with no area on the grid, are skipped and counted.
+//! with non-finite coordinates, or with no area on the grid, are skipped and counted. Fast
+//! Phong's per-triangle series are set up when first asked for ([`FrameSetup::fast_phong`]),
+//! not here: a triangle whose entries are all hidden never needs them.
 //!
 //! Object ids follow the order of the scene's models and their primitives, and a clipped
 //! primitive's pieces get consecutive ids, so the frame is the same whatever the thread
@@ -21,10 +23,12 @@ use serde::Serialize;
 
 use crate::opp::fixed::{doubled_area, FixedPoint, MAX_COORD, PIXEL};
 use crate::opp::primitive::{
-    ObjectSetup, PixelRect, PrimitiveProcessor, ScreenVertex, TrianglePrimitive, VectorPrimitive,
+    ObjectSetup, PixelRect, PrimitiveKind, PrimitiveProcessor, ScreenVertex, TrianglePrimitive,
+    VectorPrimitive,
 };
+use crate::opp::ObjectId;
 use crate::scene::{ClassifierKind, FilterKind, Material, Model, PowerMode, Scene, ShadingModel};
-use crate::shade::fast_phong;
+use crate::shade::fast_phong::{FastPhongSetup, FastPhongSetups};
 use crate::shade::power::Power;
 use crate::shade::{illuminate_all, ShadingContext};
 use clip::ClipVertex;
@@ -45,6 +49,9 @@ pub struct FrameSetup {
     pub luts: Luts,
     pub shading: ShadingContext,
     pub stats: GeometryStats,
+    /// Fast Phong's per-triangle coefficients, made when first asked for
+    /// ([`FrameSetup::fast_phong`]); empty when the frame is shaded otherwise.
+    pub fast_phong: FastPhongSetups,
 }
 
 impl FrameSetup {
@@ -56,6 +63,32 @@ impl FrameSetup {
             x1: self.width as i32,
             y1: self.height as i32,
         }
+    }
+
+    /// The coefficients a fast-Phong object's processor evaluates (§5.1): `None` unless the
+    /// frame is shaded by fast Phong and `object` is a triangle. Made the first time any
+    /// thread asks, as the geometry processor would make them.
+    #[inline]
+    pub fn fast_phong(&self, object: ObjectId) -> Option<&FastPhongSetup> {
+        if !self.is_fast_phong(object) {
+            return None;
+        }
+        let index = object.0 as usize;
+        let material = self.luts.objects[index].material;
+        let with = (material, &self.luts.materials[material as usize]);
+        let setup = &self.objects[index];
+        Some(
+            self.fast_phong
+                .get_or_set_up(index, &self.shading, with, setup),
+        )
+    }
+
+    /// Whether `object` is shaded by fast Phong: the frame is, and the object is a triangle
+    /// (vectors are drawn in their colour). Asks nothing of the object in other frames.
+    #[inline]
+    pub fn is_fast_phong(&self, object: ObjectId) -> bool {
+        !self.fast_phong.is_empty()
+            && self.objects[object.0 as usize].kind == PrimitiveKind::Triangle
     }
 }
 
@@ -218,6 +251,11 @@ pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> 
     }
     objects.truncate(count);
     stats.objects = count as u64;
+    let fast_phong = if scene.shading.model == ShadingModel::FastPhong {
+        FastPhongSetups::new(count, &luts.powers)
+    } else {
+        FastPhongSetups::default()
+    };
     FrameSetup {
         width: w,
         height: h,
@@ -229,6 +267,7 @@ pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> 
         luts,
         shading,
         stats,
+        fast_phong,
     }
 }
 
@@ -283,22 +322,12 @@ fn model_objects(
     }
     // Flat colours are lit per triangle, from the corners' world positions and normals.
     let flat = scene.shading.model == ShadingModel::Flat;
-    // Fast Phong: one `x^m` per model, shared by its objects' coefficient sets.
-    let fast_phong_power = (scene.shading.model == ShadingModel::FastPhong)
-        .then(|| std::sync::Arc::new(power.clone()));
     let kind = if scene.shading.model == ShadingModel::Phong {
         AttrKind::Normal
     } else {
         AttrKind::Colour
     };
 
-    // Fast Phong's coefficients, computed from the object's other registers.
-    let finish = |setup: &mut ObjectSetup| {
-        if let Some(power) = &fast_phong_power {
-            let f = fast_phong::setup(ctx, &model.material, power, setup);
-            setup.fast_phong = Some(Box::new(f));
-        }
-    };
     // A slot per triangle, so that in the common case (one object per triangle) every
     // object is written once, into its place, and nothing is moved afterwards.
     let triangles = &mesh.triangles;
@@ -323,7 +352,7 @@ fn model_objects(
                 stats.primitives += 1;
                 if let [Some(a), Some(b), Some(c)] = tri.map(|i| screen[i as usize]) {
                     if !flat {
-                        emit_screen_triangle(t, &[a, b, c], &mut stats, &mut sink, &finish);
+                        emit_screen_triangle(t, &[a, b, c], &mut stats, &mut sink);
                         continue;
                     }
                     // Flat shading lights the triangle first: not one that is culled.
@@ -349,7 +378,7 @@ fn model_objects(
                         for (v, attr) in screen.iter_mut().zip(&attrs) {
                             v.attr = attr.map(|x| x as f32);
                         }
-                        emit_screen_triangle(t, &screen, &mut stats, &mut sink, &finish);
+                        emit_screen_triangle(t, &screen, &mut stats, &mut sink);
                     }
                     _ => emit_triangle(
                         t,
@@ -358,7 +387,6 @@ fn model_objects(
                         &mut scratch,
                         &mut stats,
                         &mut sink,
-                        &finish,
                     ),
                 }
             }
@@ -673,8 +701,7 @@ fn to_screen(t: &ModelTransform, v: &ClipVertex) -> Option<ScreenVertex> {
     })
 }
 
-/// Clips, projects and sets up one triangle, each resulting object in `sink`, finished by
-/// `finish`.
+/// Clips, projects and sets up one triangle, each resulting object in `sink`.
 fn emit_triangle(
     t: &ModelTransform,
     corners: [DVec3; 3],
@@ -682,7 +709,6 @@ fn emit_triangle(
     scratch: &mut ClipScratch,
     stats: &mut GeometryStats,
     sink: &mut ChunkSlots,
-    finish: &impl Fn(&mut ObjectSetup),
 ) {
     let input = [0, 1, 2].map(|k| to_clip(t, corners[k], attrs[k]));
     let polygon: &[ClipVertex] = if clip::all_inside(&input, t.guard) {
@@ -703,11 +729,11 @@ fn emit_triangle(
         stats.unrepresentable += 1;
         return;
     };
-    emit_screen_triangle(t, &screen, stats, sink, finish);
+    emit_screen_triangle(t, &screen, stats, sink);
 }
 
 /// Sets up the triangles of a convex screen polygon (a fan from its first vertex, which
-/// covers it exactly once), each in `sink`, finished by `finish`. Inlined, with the set-up
+/// covers it exactly once), each in `sink`. Inlined, with the set-up
 /// it calls, into the triangle loop: 0.5 % fewer instructions a frame (teapot, bunny).
 #[inline(always)]
 fn emit_screen_triangle(
@@ -715,7 +741,6 @@ fn emit_screen_triangle(
     screen: &[ScreenVertex],
     stats: &mut GeometryStats,
     sink: &mut ChunkSlots,
-    finish: &impl Fn(&mut ObjectSetup),
 ) {
     let mut any = false;
     let mut unrepresentable = false;
@@ -733,7 +758,6 @@ fn emit_screen_triangle(
             if !setup.planes_representable() {
                 unrepresentable = true;
             } else if !setup.pixels.intersect(&t.screen).is_empty() {
-                finish(setup);
                 sink.keep();
                 any = true;
             }

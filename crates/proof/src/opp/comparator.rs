@@ -137,16 +137,14 @@ impl Listed for Candidate {
     #[inline]
     fn emit(&self, setup: &FrameSetup, i: i32, j: i32) -> Entry {
         let id = self.object();
-        let object = &setup.objects[id.0 as usize];
-        let d = distances_at(object, i, j);
-        emit_entry_at_depth(id, object, self.coverage(), self.depth(), i, j, &d)
+        let d = distances_at(&setup.objects[id.0 as usize], i, j);
+        emit_entry_at_depth(setup, id, self.coverage(), self.depth(), i, j, &d)
     }
     #[inline]
     fn emit_for_shading(&self, setup: &FrameSetup, i: i32, j: i32) -> Entry {
         let id = self.object();
-        let object = &setup.objects[id.0 as usize];
-        let d = distances_at(object, i, j);
-        emit_entry_for_shading(id, object, self.coverage(), self.depth(), i, j, &d)
+        let d = distances_at(&setup.objects[id.0 as usize], i, j);
+        emit_entry_for_shading(setup, id, self.coverage(), self.depth(), i, j, &d)
     }
 }
 

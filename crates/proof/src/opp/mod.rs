@@ -18,7 +18,7 @@ pub use coverage::Coverage;
 pub use fixed::SubpixelMask;
 pub use primitive::{ObjectSetup, PixelRect, PrimitiveKind, MAX_EDGES};
 
-use crate::scene::ClassifierKind;
+use crate::geometry::FrameSetup;
 use fixed::PIXEL;
 
 /// The edge distances of pixel `(i, j)`'s centre.
@@ -48,22 +48,22 @@ pub fn down_step(setup: &ObjectSetup) -> [i64; MAX_EDGES] {
     setup.edges.map(|e| e.b * PIXEL)
 }
 
-/// What the object processor holding `setup` emits for pixel `(i, j)`, whose centre
-/// distances are `d`: `None` if the object does not cover the pixel.
+/// What the processor holding object `object` of `frame` emits for pixel `(i, j)`, whose
+/// centre distances are `d`: `None` if the object does not cover the pixel.
 #[inline]
 pub fn object_processor(
+    frame: &FrameSetup,
     object: ObjectId,
-    setup: &ObjectSetup,
-    classifier: ClassifierKind,
     i: i32,
     j: i32,
     d: &[i64; MAX_EDGES],
 ) -> Option<Entry> {
-    let coverage = coverage::classify(classifier, setup, i, j, d);
+    let setup = &frame.objects[object.0 as usize];
+    let coverage = coverage::classify(frame.classifier, setup, i, j, d);
     if coverage == Coverage::None {
         return None;
     }
-    Some(emit_entry(object, setup, coverage, i, j, d))
+    Some(emit_entry(frame, object, coverage, i, j, d))
 }
 
 /// The depth of the object's plane at the centre of pixel `(i, j)`.
@@ -76,29 +76,30 @@ pub fn entry_depth(setup: &ObjectSetup, i: i32, j: i32) -> f32 {
 /// that classify first and may discard the entry on its depth before interpolating the rest.
 #[inline(always)]
 pub fn emit_entry(
+    frame: &FrameSetup,
     object: ObjectId,
-    setup: &ObjectSetup,
     coverage: Coverage,
     i: i32,
     j: i32,
     d: &[i64; MAX_EDGES],
 ) -> Entry {
-    emit_entry_at_depth(object, setup, coverage, entry_depth(setup, i, j), i, j, d)
+    let depth = entry_depth(&frame.objects[object.0 as usize], i, j);
+    emit_entry_at_depth(frame, object, coverage, depth, i, j, d)
 }
 
 /// [`emit_entry`] for a scheduler that kept the entry's [`entry_depth`], `depth`.
 #[inline(always)]
 pub fn emit_entry_at_depth(
+    frame: &FrameSetup,
     object: ObjectId,
-    setup: &ObjectSetup,
     coverage: Coverage,
     depth: f32,
     i: i32,
     j: i32,
     d: &[i64; MAX_EDGES],
 ) -> Entry {
-    let mut entry = emit_entry_for_shading(object, setup, coverage, depth, i, j, d);
-    if let Some(f) = &setup.fast_phong {
+    let mut entry = emit_entry_for_shading(frame, object, coverage, depth, i, j, d);
+    if let Some(f) = frame.fast_phong(object) {
         // Fast Phong (§5.1): the OP evaluates the illumination model itself.
         entry.attr = f.colour_at_pixel(i, j);
     }
@@ -112,22 +113,24 @@ pub fn emit_entry_at_depth(
 /// can see, in the shading stage's batches.
 #[inline(always)]
 pub fn emit_entry_for_shading(
+    frame: &FrameSetup,
     object: ObjectId,
-    setup: &ObjectSetup,
     coverage: Coverage,
     depth: f32,
     i: i32,
     j: i32,
     d: &[i64; MAX_EDGES],
 ) -> Entry {
+    let setup = &frame.objects[object.0 as usize];
     let (x, y) = (i as f32 + 0.5, j as f32 + 0.5);
     Entry {
         object,
         coverage,
         depth,
-        attr: match &setup.fast_phong {
-            Some(_) => [0.0; 3],
-            None => setup.attr.map(|p| p.eval(x, y)),
+        attr: if frame.is_fast_phong(object) {
+            [0.0; 3]
+        } else {
+            setup.attr.map(|p| p.eval(x, y))
         },
         distances: *d,
     }

@@ -163,9 +163,6 @@ pub struct ObjectSetup {
     pub depth: Plane,
     /// The interpolated attribute: the normal (Phong) or the colour (Gouraud and the rest).
     pub attr: [Plane; 3],
-    /// Fast Phong: the per-object quadratics the OP evaluates into the entry's colour
-    /// (boxed, so objects shaded otherwise stay small).
-    pub fast_phong: Option<Box<crate::shade::fast_phong::FastPhongSetup>>,
 }
 
 impl ObjectSetup {
@@ -180,7 +177,6 @@ impl ObjectSetup {
             pixels: PixelRect::default(),
             depth: plane,
             attr: [plane; 3],
-            fast_phong: None,
         }
     }
 
@@ -392,7 +388,6 @@ impl TrianglePrimitive {
         out.pixels = pixel_rect(bounds.0, bounds.1);
         out.depth = depth;
         out.attr = [a0, a1, a2];
-        out.fast_phong = None;
         true
     }
 }
@@ -459,7 +454,6 @@ impl PrimitiveProcessor for VectorPrimitive {
             pixels: pixel_rect(bounds.0, bounds.1),
             depth: along(s.depth, e.depth),
             attr: [0, 1, 2].map(|k| along(s.attr[k], e.attr[k])),
-            fast_phong: None,
         })
     }
 }

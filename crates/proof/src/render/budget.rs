@@ -24,6 +24,7 @@
 //! A frame whose lists all fit is exact: the cap changes nothing.
 
 use std::mem::size_of;
+use std::sync::OnceLock;
 
 use glam::{Vec3, Vec3A};
 
@@ -103,20 +104,11 @@ const KEPT_GRID_BYTES_PER_TILE: u64 =
 
 /// What the frame's setup occupies (objects, LUT entries, fast Phong coefficients).
 pub fn setup_bytes(setup: &FrameSetup) -> u64 {
-    // Only fast Phong gives objects coefficient sets, and counting them reads every
-    // object, a cache miss each (0.3 ms for the bunny's 69 k).
-    let fast_phong = if setup.shading.settings.model == ShadingModel::FastPhong {
-        setup
-            .objects
-            .iter()
-            .filter(|o| o.fast_phong.is_some())
-            .count()
-    } else {
-        0
-    };
+    // Fast Phong's slots, as if every one were set up (its lights' coefficients, on the
+    // heap, are not counted).
     (setup.objects.capacity() * size_of::<ObjectSetup>()
         + setup.luts.objects.capacity() * size_of::<ObjectLut>()
-        + fast_phong * size_of::<FastPhongSetup>()) as u64
+        + setup.fast_phong.len() * size_of::<OnceLock<FastPhongSetup>>()) as u64
 }
 
 /// An upper estimate, before the geometry processor runs, of what the scene's meshes and
@@ -128,7 +120,7 @@ pub fn scene_bytes(scene: &Scene) -> u64 {
         * (size_of::<ObjectSetup>() + size_of::<ObjectLut>() + size_of::<u32>()) as u64
         + SPAN_BYTES;
     let fast_phong = if scene.shading.model == ShadingModel::FastPhong {
-        size_of::<FastPhongSetup>() as u64
+        size_of::<OnceLock<FastPhongSetup>>() as u64
     } else {
         0
     };

@@ -1240,14 +1240,7 @@ pub fn pixel_list(setup: &FrameSetup, i: i32, j: i32) -> Vec<Entry> {
         .enumerate()
         .filter(|(_, o)| o.pixels.contains(i, j))
         .filter_map(|(id, o)| {
-            object_processor(
-                ObjectId(id as u32),
-                o,
-                setup.classifier,
-                i,
-                j,
-                &distances_at(o, i, j),
-            )
+            object_processor(setup, ObjectId(id as u32), i, j, &distances_at(o, i, j))
         })
         .collect();
     apply_list_rule(setup, &mut list);

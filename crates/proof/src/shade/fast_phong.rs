@@ -6,8 +6,9 @@
 //! In: from the geometry processor, one triangle's registers ([`ObjectSetup`]: its normal
 //! planes — the same screen-linear interpolation of the vertex normals that Phong shading
 //! uses — its depth plane and its bounding lines), the shading context and the material.
-//! Out: a [`FastPhongSetup`] held by the object processor, which turns a screen position into
-//! the entry's linear RGB colour (the entry's attribute is then a colour, like Gouraud's,
+//! Out: a [`FastPhongSetup`] held by the object processor (in [`FastPhongSetups`], made the
+//! first time anything asks for it), which turns a screen position into the entry's linear
+//! RGB colour (the entry's attribute is then a colour, like Gouraud's,
 //! and the simulator's shading stage passes it through). The renderer computes the same
 //! colour later, for the entries its filter stage can see only: the shading stage asks the
 //! object for each light's inputs ([`FastPhongSetup::light_inputs_at`]) and runs the
@@ -40,7 +41,7 @@
 //! Over the pixels of nearly every object the sums fit 64 bits, which each object checks
 //! once ([`FastPhongSetup::narrow`]); there they are formed in `i64`, the same integers.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use glam::{DVec3, DVec4, Vec3};
 
@@ -474,6 +475,51 @@ impl FastPhongSetup {
     }
 }
 
+/// A frame's fast-Phong set-ups, a slot per object, each made when it is first asked for
+/// ([`crate::geometry::FrameSetup::fast_phong`]): the geometry processor's per-triangle work
+/// for fast Phong ([`setup`]), done only for the triangles whose entries anything looks at
+/// (on the fine teapot about half of them: the others lie hidden wherever they are listed),
+/// and by whichever thread asks first. A set-up is a function of its object's registers, the
+/// material and the shading context, so it is the same whoever makes it.
+#[derive(Clone, Debug, Default)]
+pub struct FastPhongSetups {
+    slots: Vec<OnceLock<FastPhongSetup>>,
+    /// Per material, how its set-ups raise to `m`: one power shared by all of them.
+    powers: Vec<Arc<Power>>,
+}
+
+impl FastPhongSetups {
+    /// Empty slots for `objects` objects whose materials raise with `powers`.
+    pub fn new(objects: usize, powers: &[Power]) -> FastPhongSetups {
+        FastPhongSetups {
+            slots: (0..objects).map(|_| OnceLock::new()).collect(),
+            powers: powers.iter().cloned().map(Arc::new).collect(),
+        }
+    }
+
+    /// Whether the frame has none: it is not shaded by fast Phong.
+    pub fn is_empty(&self) -> bool {
+        self.slots.is_empty()
+    }
+
+    /// The slots, for what the memory budget counts.
+    pub fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Object `index`'s set-up, made now by [`setup`] if nobody has yet.
+    pub fn get_or_set_up(
+        &self,
+        index: usize,
+        ctx: &ShadingContext,
+        material: (u32, &Material),
+        object: &ObjectSetup,
+    ) -> &FastPhongSetup {
+        self.slots[index]
+            .get_or_init(|| setup(ctx, material.1, &self.powers[material.0 as usize], object))
+    }
+}
+
 /// The geometry processor's per-triangle work for fast Phong: expands every light's terms
 /// about the triangle's centroid. `object` must be a triangle set up with the vertex normals
 /// as its attribute planes.
@@ -723,8 +769,9 @@ mod tests {
         scene.shading.model = crate::scene::ShadingModel::FastPhong;
         let setup = crate::geometry::geometry_processor(&scene);
         let (mut narrow, mut back, mut checked) = (0, 0, 0);
-        for object in &setup.objects {
-            let f = object.fast_phong.as_ref().expect("fast-Phong triangles");
+        for (id, object) in setup.objects.iter().enumerate() {
+            let f = setup.fast_phong(crate::opp::ObjectId(id as u32));
+            let f = f.expect("fast-Phong triangles");
             narrow += usize::from(f.narrow != (0, 0));
             let r = object.pixels;
             let corners = [(r.x0, r.y0), (r.x1, r.y1), (r.x0, r.y1), (r.x1, r.y0)];

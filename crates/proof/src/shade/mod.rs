@@ -817,8 +817,7 @@ impl<'a, const N: usize> Stage<'a, N> {
             || mask.is_full()
             || mask.is_empty();
         if self.fast_phong {
-            let object = &setup.objects[entry.object.0 as usize];
-            if let Some(f) = &object.fast_phong {
+            if let Some(f) = setup.fast_phong(entry.object) {
                 let at = if at_centre {
                     fast_phong::pixel_centre_units(i, j)
                 } else {
@@ -1176,7 +1175,7 @@ mod tests {
                     let (i, j) = ((p % 64) as i32, (p / 64) as i32);
                     for k in range[0]..range[1] {
                         let (entry, mask) = &visible[k];
-                        let f = setup.objects[entry.object.0 as usize].fast_phong.as_ref();
+                        let f = setup.fast_phong(entry.object);
                         let f = f.expect("the teapot's objects are fast-Phong triangles");
                         let expected = if at_centroid && !mask.is_full() {
                             centroids += 1;
