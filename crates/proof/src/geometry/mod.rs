@@ -74,13 +74,12 @@ impl FrameSetup {
             return None;
         }
         let index = object.0 as usize;
-        let material = self.luts.objects[index].material;
-        let with = (material, &self.luts.materials[material as usize]);
-        let setup = &self.objects[index];
-        Some(
-            self.fast_phong
-                .get_or_set_up(index, &self.shading, with, setup),
-        )
+        let (setup, material) = (&self.objects[index], self.luts.objects[index].material);
+        let materials = &self.luts.materials;
+        let made = self
+            .fast_phong
+            .get_or_set_up(index, setup, materials, material, &self.shading);
+        Some(made)
     }
 
     /// Whether `object` is shaded by fast Phong: the frame is, and the object is a triangle
@@ -733,8 +732,8 @@ fn emit_triangle(
 }
 
 /// Sets up the triangles of a convex screen polygon (a fan from its first vertex, which
-/// covers it exactly once), each in `sink`. Inlined, with the set-up
-/// it calls, into the triangle loop: 0.5 % fewer instructions a frame (teapot, bunny).
+/// covers it exactly once), each in `sink`. Inlined, with the set-up it calls, into the
+/// triangle loop: 0.5 % fewer instructions a frame (teapot, bunny).
 #[inline(always)]
 fn emit_screen_triangle(
     t: &ModelTransform,

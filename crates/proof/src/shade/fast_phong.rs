@@ -8,11 +8,11 @@
 //! uses — its depth plane and its bounding lines), the shading context and the material.
 //! Out: a [`FastPhongSetup`] held by the object processor (in [`FastPhongSetups`], made the
 //! first time anything asks for it), which turns a screen position into the entry's linear
-//! RGB colour (the entry's attribute is then a colour, like Gouraud's,
-//! and the simulator's shading stage passes it through). The renderer computes the same
-//! colour later, for the entries its filter stage can see only: the shading stage asks the
-//! object for each light's inputs ([`FastPhongSetup::light_inputs_at`]) and runs the
-//! light-source processors on a batch of entries at once, as it does for Phong.
+//! RGB colour (the entry's attribute is then a colour, like Gouraud's, and the simulator's
+//! shading stage passes it through). The renderer computes the same colour later, for the
+//! entries its filter stage can see only: the shading stage asks the object for each
+//! light's inputs ([`FastPhongSetup::light_inputs_at`]) and runs the light-source processors
+//! on a batch of entries side by side, as it does for Phong.
 //!
 //! **The approximation.** With `N(x, y)` the interpolated normal, each light contributes a
 //! diffuse term `L·N/|N|` and a specular base `H·N/|N|` (raised to `m` afterwards, by the
@@ -397,7 +397,7 @@ impl FastPhongSetup {
     /// Each light's inputs to its diffuse and specular processors at screen position
     /// `(x, y)` in 1/16 pixel: `L·N/|N|` and `H·N/|N|`, negated where the surface is seen
     /// from the back. The shading stage's batches take these, and run the processors of
-    /// [`FastPhongSetup::colour_from`] on eight entries at once.
+    /// [`FastPhongSetup::colour_from`] on many entries side by side.
     #[inline]
     pub fn light_inputs_at(&self, x: i64, y: i64) -> impl Iterator<Item = (f32, f32)> + '_ {
         let (s, t) = (x - self.origin.0, y - self.origin.1);
@@ -507,16 +507,19 @@ impl FastPhongSetups {
         self.slots.len()
     }
 
-    /// Object `index`'s set-up, made now by [`setup`] if nobody has yet.
+    /// The set-up of `object`, the `index`th object, of material `material` of
+    /// `materials`: made now by [`setup`] if nobody has yet.
     pub fn get_or_set_up(
         &self,
         index: usize,
-        ctx: &ShadingContext,
-        material: (u32, &Material),
         object: &ObjectSetup,
+        materials: &[Material],
+        material: u32,
+        ctx: &ShadingContext,
     ) -> &FastPhongSetup {
-        self.slots[index]
-            .get_or_init(|| setup(ctx, material.1, &self.powers[material.0 as usize], object))
+        let material = material as usize;
+        let power = &self.powers[material];
+        self.slots[index].get_or_init(|| setup(ctx, &materials[material], power, object))
     }
 }
 
