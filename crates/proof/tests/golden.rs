@@ -5,9 +5,10 @@
 
 use std::path::{Path, PathBuf};
 
+use glam::{Mat4, Vec3};
 use proof::frame::read_png_rgb8;
 use proof::render::Renderer;
-use proof::scene::{default_scene, FilterKind, Scene};
+use proof::scene::{default_scene, FilterKind, Scene, ShadingModel};
 
 fn golden_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
@@ -58,4 +59,23 @@ fn teapot_box_and_center_filters() {
         scene.image.height = 256;
         check(&format!("teapot-256-{}", filter.name()), &scene);
     }
+}
+
+/// Fast Phong (§5.1), whose coefficients each triangle sets up when first asked for, on two
+/// models of different materials: a smaller teapot before the first.
+#[test]
+fn teapots_fast_phong_two_materials() {
+    let mut scene = default_scene();
+    scene.image.width = 256;
+    scene.image.height = 256;
+    scene.shading.model = ShadingModel::FastPhong;
+    let mut front = scene.models[0].clone();
+    front.transform = Mat4::from_translation(Vec3::new(1.2, -0.6, 2.2))
+        * Mat4::from_scale(Vec3::splat(0.5))
+        * front.transform;
+    front.material.kd = Vec3::new(0.2, 0.5, 0.8);
+    front.material.ks = 0.8;
+    front.material.m = 8.0;
+    scene.models.push(front);
+    check("teapots-256-fast-phong", &scene);
 }

@@ -1135,17 +1135,28 @@ mod tests {
     /// and one at a time, is the object processor's, bit for bit: at the pixel centre the
     /// colour it emits (clamped), at the centroid of a partly covered entry's subpixels
     /// [`FastPhongSetup::colour_at_point`]'s. The teapot's visible entries, seen in
-    /// perspective with a point light beside the directional ones, and the switches that
-    /// change the light-source processors' inputs or powers.
+    /// perspective with a point light beside the directional ones, the switches that change
+    /// the light-source processors' inputs or powers, and a second teapot of another material.
     #[test]
     fn fast_phong_batches_give_the_object_processors_colours() {
-        let variants: [fn(&mut Scene); 6] = [
+        let variants: [fn(&mut Scene); 7] = [
             |_| {},
             |s| s.shading.position = ShadingPosition::Centroid,
             |s| s.shading.normalize = false,
             |s| s.shading.two_sided = false,
             |s| s.shading.power = PowerMode::Table(64),
             |s| s.shading.viewer_at_infinity = true,
+            // A second teapot of another material, smaller, in front of the first.
+            |s| {
+                let mut front = s.models[0].clone();
+                front.transform = glam::Mat4::from_translation(Vec3::new(1.2, -0.6, 2.2))
+                    * glam::Mat4::from_scale(Vec3::splat(0.5))
+                    * front.transform;
+                front.material.kd = Vec3::new(0.2, 0.5, 0.8);
+                front.material.ks = 0.8;
+                front.material.m = 8.0;
+                s.models.push(front);
+            },
         ];
         for variant in variants {
             let mut scene = default_scene();
