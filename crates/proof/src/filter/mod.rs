@@ -27,7 +27,8 @@ use mask::{centre_inside, object_mask};
 /// The filter stage's visibility pass over the list of pixel `(i, j)`: appends the entries
 /// that can still be seen (some subpixel of theirs not yet hidden by opaque entries in
 /// front) with their masks, and returns how many entries it walked before the pixel was
-/// fully covered. The entries it walks are emitted whole ([`Listed::emit`]) as it goes.
+/// fully covered. The entries it walks are emitted as the shading stage needs them
+/// ([`Listed::emit_for_shading`]) as it goes.
 #[inline]
 pub fn visible_entries<L: Listed>(
     setup: &FrameSetup,
@@ -37,16 +38,7 @@ pub fn visible_entries<L: Listed>(
     out: &mut Vec<(Entry, SubpixelMask)>,
 ) -> usize {
     if setup.intersection_aa {
-        // Any entry may be in front at some subpixel: all that cover one are visible.
-        out.extend(
-            list.iter()
-                .map(|e| {
-                    let e = e.emit_for_shading(setup, i, j);
-                    (e, entry_mask(setup, &e))
-                })
-                .filter(|(_, m)| !m.is_empty()),
-        );
-        return list.len();
+        return covering_entries(setup, list, i, j, out);
     }
     let mut open = SubpixelMask::FULL;
     for (walked, item) in list.iter().enumerate() {
@@ -62,6 +54,28 @@ pub fn visible_entries<L: Listed>(
             return walked + 1;
         }
     }
+    list.len()
+}
+
+/// [`visible_entries`] with intersection anti-aliasing, where any entry may be in front at
+/// some subpixel: all that cover one are visible. Out of line, so that the walk of the
+/// default path does not carry its code.
+#[inline(never)]
+fn covering_entries<L: Listed>(
+    setup: &FrameSetup,
+    list: &[L],
+    i: i32,
+    j: i32,
+    out: &mut Vec<(Entry, SubpixelMask)>,
+) -> usize {
+    out.extend(
+        list.iter()
+            .map(|e| {
+                let e = e.emit_for_shading(setup, i, j);
+                (e, entry_mask(setup, &e))
+            })
+            .filter(|(_, m)| !m.is_empty()),
+    );
     list.len()
 }
 
