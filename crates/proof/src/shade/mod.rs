@@ -536,10 +536,7 @@ impl<const N: usize> Batch<N> {
                 self.n.set(k, turned_towards(self.n.get(k), self.v.get(k)));
             }
         }
-        // Ambient processor: k_d · I_a + 0.
-        for k in 0..N {
-            self.acc.set(k, self.kd.get(k) * ctx.settings.ambient);
-        }
+        self.ambient(ctx);
         for (index, light) in ctx.lights.iter().enumerate() {
             let mut negligible = negligible_of(negligible, ctx, powers, index);
             match *light {
@@ -569,6 +566,14 @@ impl<const N: usize> Batch<N> {
         }
     }
 
+    /// The ambient processor on every lane: `k_d · I_a + 0`, the chain's first sum.
+    #[inline(always)]
+    fn ambient(&mut self, ctx: &ShadingContext) {
+        for k in 0..N {
+            self.acc.set(k, self.kd.get(k) * ctx.settings.ambient);
+        }
+    }
+
     /// [`Batch::illuminate`] for lanes whose processors' inputs are [given](Batch::given):
     /// the ambient processor and each light's two, on every lane.
     #[inline(always)]
@@ -578,9 +583,7 @@ impl<const N: usize> Batch<N> {
         powers: &[Power],
         negligible: &mut Negligible,
     ) {
-        for k in 0..N {
-            self.acc.set(k, self.kd.get(k) * ctx.settings.ambient);
-        }
+        self.ambient(ctx);
         for (index, light) in ctx.lights.iter().enumerate() {
             let mut negligible = negligible_of(negligible, ctx, powers, index);
             let given = |b: &Self, k: usize| {
