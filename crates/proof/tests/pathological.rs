@@ -93,7 +93,7 @@ fn check_representable(object: &ObjectSetup) {
         );
         assert!(e.c.abs() <= 8 * MAX_COORD * MAX_COORD + 1, "{e:?}");
     }
-    for p in std::iter::once(&object.depth).chain(&object.attr) {
+    for p in std::iter::once(object.depth).chain(object.attr.planes()) {
         assert!(
             [p.x0, p.y0, p.v0, p.dx, p.dy].iter().all(|v| v.is_finite()),
             "a non-finite plane {p:?}"

@@ -16,7 +16,7 @@ pub mod primitive;
 pub use comparator::{Entry, ObjectId};
 pub use coverage::Coverage;
 pub use fixed::SubpixelMask;
-pub use primitive::{ObjectSetup, PixelRect, PrimitiveKind, MAX_EDGES};
+pub use primitive::{AttrPlanes, ObjectSetup, PixelRect, PrimitiveKind, MAX_EDGES};
 
 use crate::geometry::FrameSetup;
 use fixed::PIXEL;
@@ -130,7 +130,7 @@ pub fn emit_entry_for_shading(
         attr: if frame.is_fast_phong(object) {
             [0.0; 3]
         } else {
-            setup.attr.map(|p| p.eval(x, y))
+            setup.attr.eval(x, y)
         },
         distances: *d,
     }

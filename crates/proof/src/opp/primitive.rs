@@ -98,6 +98,61 @@ impl Plane {
     }
 }
 
+/// An object's three attribute planes side by side, in lanes 1 to 3 of four (lane 0 is the
+/// zero plane), so that the visibility pass interpolates an entry's attribute in one vector
+/// evaluation ([`AttrPlanes::eval`]) instead of three scalar ones. Each lane's operations
+/// are [`Plane::eval`]'s, so each value has the same bits. Callgrind, per frame, against
+/// three scalar planes: fine teapot 135.5 → 134.2 M instructions, bunny 311.4 → 309.4 M.
+/// The depth plane stays a plane of its own, which the scan reads alone: as lane 0 here,
+/// the scan ran 3.6 M more instructions a bunny frame; with the attribute in lanes 0 to 2,
+/// the walk gained a quarter as much (taking lanes 0 to 2 out into the entry costs more).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct AttrPlanes {
+    x0: [f32; 4],
+    y0: [f32; 4],
+    v0: [f32; 4],
+    dx: [f32; 4],
+    dy: [f32; 4],
+}
+
+impl AttrPlanes {
+    pub fn new(planes: [Plane; 3]) -> AttrPlanes {
+        let [p0, p1, p2] = planes;
+        let lanes = |f: fn(&Plane) -> f32| [0.0, f(&p0), f(&p1), f(&p2)];
+        AttrPlanes {
+            x0: lanes(|p| p.x0),
+            y0: lanes(|p| p.y0),
+            v0: lanes(|p| p.v0),
+            dx: lanes(|p| p.dx),
+            dy: lanes(|p| p.dy),
+        }
+    }
+
+    /// The three planes.
+    #[inline]
+    pub fn planes(&self) -> [Plane; 3] {
+        [1, 2, 3].map(|k| Plane {
+            x0: self.x0[k],
+            y0: self.y0[k],
+            v0: self.v0[k],
+            dx: self.dx[k],
+            dy: self.dy[k],
+        })
+    }
+
+    /// Each plane's [`Plane::eval`] at `(x, y)`, the three side by side.
+    #[inline(always)]
+    pub fn eval(&self, x: f32, y: f32) -> [f32; 3] {
+        use glam::Vec4;
+        let lanes = Vec4::from_array;
+        let value = lanes(self.v0)
+            + lanes(self.dx) * (Vec4::splat(x) - lanes(self.x0))
+            + lanes(self.dy) * (Vec4::splat(y) - lanes(self.y0));
+        let [_, a0, a1, a2] = value.to_array();
+        [a0, a1, a2]
+    }
+}
+
 /// The largest distance, in x and in y, from `(x0, y0)` to a point of `r` widened by a pixel:
 /// the spans of [`Plane::bounded_over`].
 #[inline]
@@ -162,7 +217,7 @@ pub struct ObjectSetup {
     /// `z/w` in `[0, 1]` over the screen.
     pub depth: Plane,
     /// The interpolated attribute: the normal (Phong) or the colour (Gouraud and the rest).
-    pub attr: [Plane; 3],
+    pub attr: AttrPlanes,
 }
 
 impl ObjectSetup {
@@ -176,7 +231,7 @@ impl ObjectSetup {
             bounds: (FixedPoint { x: 0, y: 0 }, FixedPoint { x: 0, y: 0 }),
             pixels: PixelRect::default(),
             depth: plane,
-            attr: [plane; 3],
+            attr: AttrPlanes::new([plane; 3]),
         }
     }
 
@@ -229,10 +284,11 @@ impl ObjectSetup {
     /// 1 unit², `|dx|, |dy| < 2^34` and the value stays below 2^51); only attribute
     /// values beyond ~2^77 (a Gouraud colour of an absurd light) can fail it.
     pub fn planes_representable(&self) -> bool {
-        let planes = [&self.depth, &self.attr[0], &self.attr[1], &self.attr[2]];
-        if surely_bounded(&planes, &self.pixels) {
+        if surely_bounded(&self.depth, &self.attr, &self.pixels) {
             return true;
         }
+        let attr = self.attr.planes();
+        let planes = [&self.depth, &attr[0], &attr[1], &attr[2]];
         let (x0, y0) = (self.depth.x0.to_bits(), self.depth.y0.to_bits());
         if planes
             .iter()
@@ -260,15 +316,19 @@ const SURE_REACH: i32 = 1 << 30;
 /// included). A NaN fails every comparison, so it is left to the full check. The usual
 /// triangle (depth in `[0, 1]`, unit normals, `|dx| < 2^34`) passes it.
 #[inline]
-fn surely_bounded(planes: &[&Plane; 4], r: &PixelRect) -> bool {
+fn surely_bounded(depth: &Plane, attr: &AttrPlanes, r: &PixelRect) -> bool {
     // The magnitude's bits order as the magnitude, and a NaN's lie above every finite
-    // value's: a maximum of integers, which has no branch and cannot lose a NaN.
+    // value's: a maximum of integers, which has no branch and cannot lose a NaN. The
+    // attribute's unused lane is zero, the least magnitude.
     let magnitude = |v: f32| v.to_bits() & !(1 << 31);
-    let (mut values, mut points) = (0, 0);
-    for p in planes {
-        values = values.max(magnitude(p.v0).max(magnitude(p.dx)).max(magnitude(p.dy)));
-        points = points.max(magnitude(p.x0).max(magnitude(p.y0)));
-    }
+    let most = |v: &[f32]| v.iter().fold(0, |m, &v| m.max(magnitude(v)));
+    let values = most(&[depth.v0, depth.dx, depth.dy])
+        .max(most(&attr.v0))
+        .max(most(&attr.dx))
+        .max(most(&attr.dy));
+    let points = most(&[depth.x0, depth.y0])
+        .max(most(&attr.x0))
+        .max(most(&attr.y0));
     let pixels = [r.x0, r.y0, r.x1, r.y1].map(i32::unsigned_abs);
     values <= SURE_VALUE.to_bits()
         && points <= (SURE_REACH as f32).to_bits()
@@ -387,7 +447,7 @@ impl TrianglePrimitive {
         out.bounds = bounds;
         out.pixels = pixel_rect(bounds.0, bounds.1);
         out.depth = depth;
-        out.attr = [a0, a1, a2];
+        out.attr = AttrPlanes::new([a0, a1, a2]);
         true
     }
 }
@@ -453,7 +513,7 @@ impl PrimitiveProcessor for VectorPrimitive {
             bounds,
             pixels: pixel_rect(bounds.0, bounds.1),
             depth: along(s.depth, e.depth),
-            attr: [0, 1, 2].map(|k| along(s.attr[k], e.attr[k])),
+            attr: AttrPlanes::new([0, 1, 2].map(|k| along(s.attr[k], e.attr[k]))),
         })
     }
 }
@@ -461,6 +521,58 @@ impl PrimitiveProcessor for VectorPrimitive {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_rng::XorShift;
+
+    /// The three lanes of an [`AttrPlanes`] evaluation are the three planes' scalar
+    /// [`Plane::eval`]s, bit for bit, and [`AttrPlanes::planes`] gives back the planes it
+    /// was made of: on random bit patterns of every field and point, and on planes of the
+    /// usual sizes. A NaN is only asked to be a NaN: which operand's payload an `x86`
+    /// operation keeps depends on the order the compiler gives commutative operands, and
+    /// the renderer never evaluates a plane that `planes_representable` refuses.
+    #[test]
+    fn attribute_lanes_are_the_planes_one_by_one() {
+        let mut rng = XorShift(0x2545_f491_4f6c_dd1d);
+        let mut any = || f32::from_bits(rng.next_u64() as u32);
+        let mut usual = XorShift(77);
+        let mut small = move |scale: f32| (usual.next_u64() % 2001) as f32 / 1000.0 * scale - scale;
+        for k in 0..20_000 {
+            let (planes, x, y) = if k % 2 == 0 {
+                let mut plane = || Plane {
+                    x0: any(),
+                    y0: any(),
+                    v0: any(),
+                    dx: any(),
+                    dy: any(),
+                };
+                ([plane(), plane(), plane()], any(), any())
+            } else {
+                let mut plane = || Plane {
+                    x0: small(512.0),
+                    y0: small(512.0),
+                    v0: small(1.0),
+                    dx: small(0.5),
+                    dy: small(0.5),
+                };
+                ([plane(), plane(), plane()], small(512.0), small(512.0))
+            };
+            let lanes = AttrPlanes::new(planes);
+            let bits = |v: f32| {
+                if v.is_nan() {
+                    f32::NAN.to_bits()
+                } else {
+                    v.to_bits()
+                }
+            };
+            let one_by_one = planes.map(|p| bits(p.eval(x, y)));
+            assert_eq!(lanes.eval(x, y).map(bits), one_by_one, "{planes:?} {x} {y}");
+            assert_eq!(
+                lanes
+                    .planes()
+                    .map(|p| [p.x0, p.y0, p.v0, p.dx, p.dy].map(f32::to_bits)),
+                planes.map(|p| [p.x0, p.y0, p.v0, p.dx, p.dy].map(f32::to_bits))
+            );
+        }
+    }
 
     /// What `surely_bounded` accepts, `bounded_over` accepts: planes at its limits (values,
     /// slopes, reference points and box corners at ±the largest it takes) are bounded over
@@ -493,12 +605,13 @@ mod tests {
         for r in boxes {
             for sign in [1.0, -1.0] {
                 let p = at_limits(sign);
-                assert!(surely_bounded(&[&p; 4], &r));
+                assert!(surely_bounded(&p, &AttrPlanes::new([p; 3]), &r));
                 assert!(p.bounded_over(&r));
                 let past = |f: &dyn Fn(&mut Plane)| {
                     let mut q = p;
                     f(&mut q);
-                    !surely_bounded(&[&p, &p, &q, &p], &r)
+                    !surely_bounded(&p, &AttrPlanes::new([p, q, p]), &r)
+                        && !surely_bounded(&q, &AttrPlanes::new([p; 3]), &r)
                 };
                 let above = |v: f32| v * (1.0 + f32::EPSILON);
                 assert!(past(&|q| q.v0 = above(q.v0)));
@@ -510,7 +623,7 @@ mod tests {
             let mut wide = r;
             wide.x1 = SURE_REACH + 1;
             let p = Plane::constant(0.5);
-            assert!(!surely_bounded(&[&p; 4], &wide));
+            assert!(!surely_bounded(&p, &AttrPlanes::new([p; 3]), &wide));
         }
     }
 
@@ -537,7 +650,10 @@ mod tests {
                     };
                 }
                 planes[k].dx = dx;
-                (o.depth, o.attr) = (planes[0], [planes[1], planes[2], planes[3]]);
+                (o.depth, o.attr) = (
+                    planes[0],
+                    AttrPlanes::new([planes[1], planes[2], planes[3]]),
+                );
                 let one_by_one = planes.iter().all(|p| p.bounded_over(&o.pixels));
                 assert_eq!(o.planes_representable(), one_by_one, "{shared} {k} {dx}");
             }

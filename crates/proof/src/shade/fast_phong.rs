@@ -541,9 +541,10 @@ pub fn setup(
         origin.0 as f64 / UNITS_PER_PIXEL as f64,
         origin.1 as f64 / UNITS_PER_PIXEL as f64,
     );
-    let n0 = DVec3::from(object.attr.map(|p| eval64(&p, x, y)));
-    let nu = DVec3::from(object.attr.map(|p| p.dx as f64));
-    let nv = DVec3::from(object.attr.map(|p| p.dy as f64));
+    let attr = object.attr.planes();
+    let n0 = DVec3::from(attr.map(|p| eval64(&p, x, y)));
+    let nu = DVec3::from(attr.map(|p| p.dx as f64));
+    let nv = DVec3::from(attr.map(|p| p.dy as f64));
     let depth = eval64(&object.depth, x, y) as f32;
     let p = ctx.world_position(x as f32, y as f32, depth);
     let v = ctx.view_at(p);

@@ -839,7 +839,7 @@ impl<'a, const N: usize> Stage<'a, N> {
         let object = &setup.objects[entry.object.0 as usize];
         let at_centroid = Entry {
             depth: object.depth.eval(x, y),
-            attr: object.attr.map(|p| p.eval(x, y)),
+            attr: object.attr.eval(x, y),
             ..*entry
         };
         self.shade_at(&at_centroid, x, y, slot, colours);
