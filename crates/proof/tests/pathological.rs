@@ -86,7 +86,7 @@ fn check_representable(object: &ObjectSetup) {
             "bound {v} beyond the grid: {object:?}"
         );
     }
-    for e in &object.edges {
+    for e in &object.edges.all() {
         assert!(
             e.a.abs() <= 2 * MAX_COORD && e.b.abs() <= 2 * MAX_COORD,
             "{e:?}"

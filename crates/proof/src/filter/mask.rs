@@ -8,7 +8,7 @@
 //! the exact point-in-object test at the 64 subpixel centres, with the top-left fill rule.
 
 use crate::opp::fixed::{Edge, SubpixelMask, SUBPIXEL, SUBPIXEL_REACH};
-use crate::opp::primitive::{ObjectSetup, MAX_EDGES};
+use crate::opp::primitive::{EdgeLanes, ObjectSetup, MAX_EDGES};
 
 /// The mask of the half-plane `E ≥ 0` of one edge, given `d = E(pixel centre)`.
 #[inline]
@@ -67,7 +67,12 @@ enum Crossing {
     Edges(u32),
 }
 
-/// [`Crossing`], one edge at a time.
+/// [`Crossing`], one edge at a time: the definition, which AVX2 builds run side by side
+/// (`simd::classify`).
+#[cfg_attr(
+    all(target_arch = "x86_64", target_feature = "avx2", not(test)),
+    allow(dead_code)
+)]
 #[inline]
 fn classify(reach: &[i64; MAX_EDGES], d: &[i64; MAX_EDGES]) -> Crossing {
     let mut crossing = 0u32;
@@ -91,9 +96,9 @@ fn classify(reach: &[i64; MAX_EDGES], d: &[i64; MAX_EDGES]) -> Crossing {
 /// that the common path stays small.
 #[cold]
 #[inline(never)]
-fn object_mask_wide(edges: &[Edge; MAX_EDGES], d: &[i64; MAX_EDGES]) -> SubpixelMask {
+fn object_mask_wide(edges: &EdgeLanes, d: &[i64; MAX_EDGES]) -> SubpixelMask {
     let mut mask = SubpixelMask::FULL;
-    for (edge, &dk) in edges.iter().zip(d) {
+    for (edge, &dk) in edges.all().iter().zip(d) {
         mask = mask & edge_mask(edge, dk);
     }
     mask
@@ -113,22 +118,18 @@ fn narrow_params(edge: &Edge, d: i64) -> (i32, i32, i32) {
 
 /// The intersection of crossing edges' half-planes over the 8×8 subpixel centres.
 mod simd {
-    use super::{narrow_params, Crossing, Edge, SubpixelMask, MAX_EDGES};
+    use super::{narrow_params, Crossing, Edge, EdgeLanes, SubpixelMask, MAX_EDGES};
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     use std::arch::x86_64::*;
 
     /// [`super::object_mask`] on the object's edges, their reaches and the distances.
     #[inline]
     pub fn object_mask(
-        edges: &[Edge; MAX_EDGES],
+        edges: &EdgeLanes,
         reach: &[i64; MAX_EDGES],
         d: &[i64; MAX_EDGES],
     ) -> SubpixelMask {
-        // Scalar, not four edges in one register: the caller has usually just written `d`
-        // a word at a time, and a 256-bit load of it waits for those stores to retire
-        // (store forwarding fails): 11–12 % of a frame's cycles in this function against
-        // 6 % this way (perf, fine teapot, one thread), for 2 % more instructions.
-        let crossing = super::classify(reach, d);
+        let crossing = classify(reach, d);
         match crossing {
             Crossing::Empty => SubpixelMask::EMPTY,
             Crossing::Edges(0) => SubpixelMask::FULL,
@@ -141,15 +142,44 @@ mod simd {
         }
     }
 
+    /// [`super::classify`], the four edges side by side. `d` comes from
+    /// [`crate::opp::distances_at`], whose vector store a 256-bit load can take its value
+    /// from (an earlier round's caller wrote `d` a word at a time, and the load waited for
+    /// those stores to retire: 11–12 % of a frame's cycles here against 6 % scalar).
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[inline(always)]
+    pub fn classify(reach: &[i64; MAX_EDGES], d: &[i64; MAX_EDGES]) -> Crossing {
+        // SAFETY: the loads read two `[i64; 4]`, 32 bytes each; the rest computes on
+        // registers.
+        unsafe {
+            let load = |v: &[i64; MAX_EDGES]| _mm256_loadu_si256(v.as_ptr().cast());
+            let (d, reach) = (load(d), load(reach));
+            let sign = |v: __m256i| _mm256_movemask_pd(_mm256_castsi256_pd(v)) as u32;
+            let empty = sign(_mm256_add_epi64(d, reach));
+            let crossing = sign(_mm256_sub_epi64(d, reach));
+            let long = sign(_mm256_cmpgt_epi64(reach, _mm256_set1_epi64x((1 << 29) - 1)));
+            if empty != 0 {
+                Crossing::Empty
+            } else if crossing & long != 0 {
+                Crossing::Wide
+            } else {
+                Crossing::Edges(crossing)
+            }
+        }
+    }
+
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    use super::classify;
+
     /// The intersection of the half-planes of the edges in `bits`, one subscanline at a
     /// time.
     #[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
-    fn crossing_mask_portable(edges: &[Edge; MAX_EDGES], d: &[i64; MAX_EDGES], bits: u32) -> u64 {
+    fn crossing_mask_portable(edges: &EdgeLanes, d: &[i64; MAX_EDGES], bits: u32) -> u64 {
         let mut params = [(0i32, 0i32, 0i32); MAX_EDGES];
         let mut n = 0;
-        for (k, (edge, &dk)) in edges.iter().zip(d).enumerate() {
+        for (k, &dk) in d.iter().enumerate() {
             if bits >> k & 1 == 1 {
-                params[n] = narrow_params(edge, dk);
+                params[n] = narrow_params(&edges.get(k), dk);
                 n += 1;
             }
         }
@@ -186,18 +216,14 @@ mod simd {
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     #[target_feature(enable = "avx2")]
     #[inline]
-    unsafe fn crossing_mask_avx2(
-        edges: &[Edge; MAX_EDGES],
-        d: &[i64; MAX_EDGES],
-        bits: u32,
-    ) -> u64 {
+    unsafe fn crossing_mask_avx2(edges: &EdgeLanes, d: &[i64; MAX_EDGES], bits: u32) -> u64 {
         let mut rest = bits;
         let k = rest.trailing_zeros() as usize;
-        let mut outside = edge_values(&edges[k], d[k]);
+        let mut outside = edge_values(&edges.get(k), d[k]);
         rest &= rest - 1;
         while rest != 0 {
             let k = rest.trailing_zeros() as usize;
-            for (o, v) in outside.iter_mut().zip(edge_values(&edges[k], d[k])) {
+            for (o, v) in outside.iter_mut().zip(edge_values(&edges.get(k), d[k])) {
                 *o = _mm256_or_si256(*o, v);
             }
             rest &= rest - 1;
@@ -275,20 +301,23 @@ mod simd {
                     c: 0,
                 });
                 let reach = edges.map(|e| e.subpixel_reach());
+                let (edges, lanes) = (&edges, &EdgeLanes::new(edges));
                 let d: [i64; MAX_EDGES] = std::array::from_fn(|k| {
                     let r = reach[k].max(1);
                     next(r + r / 4)
                 });
-                let expected = match super::super::classify(&reach, &d) {
+                let crossing = super::super::classify(&reach, &d);
+                assert_eq!(classify(&reach, &d), crossing, "{edges:?} {d:?}");
+                let expected = match crossing {
                     Crossing::Empty => SubpixelMask::EMPTY,
                     Crossing::Edges(0) => SubpixelMask::FULL,
-                    Crossing::Wide => super::super::object_mask_wide(&edges, &d),
-                    Crossing::Edges(bits) => SubpixelMask(crossing_mask_portable(&edges, &d, bits)),
+                    Crossing::Wide => super::super::object_mask_wide(lanes, &d),
+                    Crossing::Edges(bits) => SubpixelMask(crossing_mask_portable(lanes, &d, bits)),
                 };
-                assert_eq!(object_mask(&edges, &reach, &d), expected, "{edges:?} {d:?}");
+                assert_eq!(object_mask(lanes, &reach, &d), expected, "{edges:?} {d:?}");
                 assert_eq!(
                     expected,
-                    super::super::object_mask_wide(&edges, &d),
+                    super::super::object_mask_wide(lanes, &d),
                     "{edges:?} {d:?}"
                 );
             }

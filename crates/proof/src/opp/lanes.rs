@@ -12,7 +12,30 @@
 //! functions the scalar ones.
 
 use super::coverage::Coverage;
+use super::fixed::{HALF_PIXEL, PIXEL};
+use super::primitive::EdgeLanes;
 use super::MAX_EDGES;
+
+/// The centre of pixel `(i, j)` in grid units, if both coordinates lie within ±2^31 (the
+/// centres of any image's pixels do, by far): the 32-bit factors of [`distances`].
+#[inline(always)]
+fn centre_i32(i: i32, j: i32) -> Option<(i32, i32)> {
+    let (x, y) = (i as i64 * PIXEL + HALF_PIXEL, j as i64 * PIXEL + HALF_PIXEL);
+    Some((i32::try_from(x).ok()?, i32::try_from(y).ok()?))
+}
+
+/// The edge distances at the centre of pixel `(i, j)`, `a·x + b·y + c` per edge: the same
+/// integers as [`super::fixed::Edge::at_pixel_centre`] for each edge, in one vector
+/// evaluation where the centre's coordinates fit 32 bits (the directions always do:
+/// [`EdgeLanes::MAX_DIRECTION`]), so that each product is one signed 32 × 32 → 64-bit
+/// multiply, exact.
+#[inline(always)]
+pub fn distances(edges: &EdgeLanes, i: i32, j: i32) -> [i64; MAX_EDGES] {
+    match centre_i32(i, j) {
+        Some((x, y)) => imp::distances(edges, x, y),
+        None => std::array::from_fn(|k| edges.get(k).at_pixel_centre(i, j)),
+    }
+}
 
 // SAFETY (every `unsafe` block below): the blocks call AVX2 intrinsics that only compute on
 // registers (no pointers). They are compiled only when the whole build targets AVX2
@@ -21,7 +44,7 @@ use super::MAX_EDGES;
 // these blocks add no requirement (the `proof` binary checks the CPU before it starts).
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod imp {
-    use super::{box_fits, Coverage, NarrowBox, LANES_MAGNITUDE, MAX_EDGES};
+    use super::{box_fits, Coverage, EdgeLanes, NarrowBox, LANES_MAGNITUDE, MAX_EDGES};
     use std::arch::x86_64::*;
 
     /// The rows of a narrow box, one at a time: per edge the offsets of the row's pixels
@@ -141,6 +164,21 @@ mod imp {
         }
     }
 
+    /// [`super::distances`] for a centre `(x, y)` in grid units.
+    #[inline(always)]
+    pub fn distances(edges: &EdgeLanes, x: i32, y: i32) -> [i64; MAX_EDGES] {
+        let load = |v: &[i64; MAX_EDGES]| unsafe { _mm256_loadu_si256(v.as_ptr().cast()) };
+        // SAFETY: `[i64; 4]` and `__m256i` are 32 bytes of plain integers each.
+        unsafe {
+            // `vpmuldq` multiplies each lane's low 32 bits, signed: the directions' lanes
+            // hold values below 2^30 in magnitude, whose low halves are themselves.
+            let ax = _mm256_mul_epi32(load(&edges.a), _mm256_set1_epi64x(x as i64));
+            let by = _mm256_mul_epi32(load(&edges.b), _mm256_set1_epi64x(y as i64));
+            let d = _mm256_add_epi64(_mm256_add_epi64(ax, by), load(&edges.c));
+            std::mem::transmute::<__m256i, [i64; MAX_EDGES]>(d)
+        }
+    }
+
     /// Four `i64` lanes, one per edge.
     #[derive(Clone, Copy)]
     pub struct Lanes(__m256i);
@@ -192,7 +230,7 @@ mod imp {
 
 #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
 mod imp {
-    use super::{fits_lanes, Coverage, NarrowBox, MAX_EDGES};
+    use super::{fits_lanes, Coverage, EdgeLanes, NarrowBox, MAX_EDGES};
 
     /// The rows of a narrow box, one at a time (each pixel's lanes by themselves here,
     /// whatever `R`): the box, its `first` the current row's.
@@ -219,6 +257,12 @@ mod imp {
             b.first = b.first.plus(b.down);
             (covered, full)
         }
+    }
+
+    /// [`super::distances`] for a centre `(x, y)` in grid units.
+    #[inline(always)]
+    pub fn distances(edges: &EdgeLanes, x: i32, y: i32) -> [i64; MAX_EDGES] {
+        std::array::from_fn(|k| edges.get(k).eval(x as i64, y as i64))
     }
 
     /// Four `i64` lanes, one per edge.
@@ -341,6 +385,34 @@ impl std::ops::Add for Lanes {
 mod tests {
     use super::*;
     use crate::opp::coverage::against_margins;
+    use crate::opp::fixed::Edge;
+
+    /// The distances of a pixel centre, side by side, are each edge's own
+    /// [`Edge::at_pixel_centre`]: for directions up to the largest [`EdgeLanes`] takes,
+    /// any offset, and pixels near the origin, far out, and beyond the 32-bit centres
+    /// (the one-by-one path).
+    #[test]
+    fn distances_are_each_edges_at_the_pixel_centre() {
+        let mut rng = crate::test_rng::XorShift(0x9e37_79b9_7f4a_7c15);
+        let mut next = |range: i64| (rng.next_u64() % (2 * range as u64 + 1)) as i64 - range;
+        let limit = EdgeLanes::MAX_DIRECTION - 1;
+        for round in 0..20_000 {
+            let scale = [100, 1 << 24, limit][round % 3];
+            let edges: [Edge; MAX_EDGES] = std::array::from_fn(|_| Edge {
+                a: next(scale),
+                b: next(scale),
+                c: next(1 << 55),
+            });
+            let pixels = [1 << 10, 1 << 22, i32::MAX as i64][round % 3 / 2 + round % 2];
+            let (i, j) = (next(pixels) as i32, next(pixels) as i32);
+            let lanes = EdgeLanes::new(edges);
+            assert_eq!(
+                distances(&lanes, i, j),
+                edges.map(|e| e.at_pixel_centre(i, j)),
+                "{edges:?} ({i}, {j})"
+            );
+        }
+    }
 
     /// A narrow box's rows classify as its pixels one by one, wherever the 32-bit lanes are
     /// accepted; boxes whose distances leave 32 bits are refused.

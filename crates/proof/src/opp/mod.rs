@@ -16,15 +16,15 @@ pub mod primitive;
 pub use comparator::{Entry, ObjectId};
 pub use coverage::Coverage;
 pub use fixed::SubpixelMask;
-pub use primitive::{AttrPlanes, ObjectSetup, PixelRect, PrimitiveKind, MAX_EDGES};
+pub use primitive::{AttrPlanes, EdgeLanes, ObjectSetup, PixelRect, PrimitiveKind, MAX_EDGES};
 
 use crate::geometry::FrameSetup;
 use fixed::PIXEL;
 
-/// The edge distances of pixel `(i, j)`'s centre.
+/// The edge distances of pixel `(i, j)`'s centre, the four side by side ([`lanes::distances`]).
 #[inline]
 pub fn distances_at(setup: &ObjectSetup, i: i32, j: i32) -> [i64; MAX_EDGES] {
-    setup.edges.map(|e| e.at_pixel_centre(i, j))
+    lanes::distances(&setup.edges, i, j)
 }
 
 /// One step right along a scanline: the incremental update of the distances (§4.4).
@@ -38,14 +38,14 @@ pub fn step_right(setup: &ObjectSetup, d: &mut [i64; MAX_EDGES]) {
 /// How much each distance changes one pixel to the right.
 #[inline]
 pub fn right_step(setup: &ObjectSetup) -> [i64; MAX_EDGES] {
-    setup.edges.map(|e| e.a * PIXEL)
+    setup.edges.a.map(|a| a * PIXEL)
 }
 
 /// How much each distance changes one pixel down: what a scan adds to go from a row's
 /// first pixel to the next row's.
 #[inline]
 pub fn down_step(setup: &ObjectSetup) -> [i64; MAX_EDGES] {
-    setup.edges.map(|e| e.b * PIXEL)
+    setup.edges.b.map(|b| b * PIXEL)
 }
 
 /// What the processor holding object `object` of `frame` emits for pixel `(i, j)`, whose

@@ -98,6 +98,57 @@ impl Plane {
     }
 }
 
+/// An object's bounding lines side by side: lane `k` of each array is edge `k`'s
+/// coefficient. The four distances of a pixel centre are then one vector evaluation
+/// ([`super::distances_at`]), which the visibility pass asks for every entry it walks.
+/// Every `|a|` and `|b|` is below [`EdgeLanes::MAX_DIRECTION`], so that they multiply as
+/// 32-bit factors.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub struct EdgeLanes {
+    pub(crate) a: [i64; MAX_EDGES],
+    pub(crate) b: [i64; MAX_EDGES],
+    pub(crate) c: [i64; MAX_EDGES],
+}
+
+impl EdgeLanes {
+    /// The bound on the directions' magnitudes. A snapped primitive's are differences of
+    /// two coordinates within ±[`MAX_COORD`](super::fixed::MAX_COORD), at most `2^24`.
+    pub const MAX_DIRECTION: i64 = 1 << 30;
+
+    /// # Panics
+    /// If an edge's `|a|` or `|b|` is [`EdgeLanes::MAX_DIRECTION`] or more, which no
+    /// snapped primitive's edge is.
+    pub fn new(edges: [Edge; MAX_EDGES]) -> EdgeLanes {
+        assert!(
+            edges
+                .iter()
+                .all(|e| e.a.abs() < Self::MAX_DIRECTION && e.b.abs() < Self::MAX_DIRECTION),
+            "edge directions beyond the snapped grid's: {edges:?}"
+        );
+        EdgeLanes {
+            a: edges.map(|e| e.a),
+            b: edges.map(|e| e.b),
+            c: edges.map(|e| e.c),
+        }
+    }
+
+    /// Edge `k`.
+    #[inline(always)]
+    pub fn get(&self, k: usize) -> Edge {
+        Edge {
+            a: self.a[k],
+            b: self.b[k],
+            c: self.c[k],
+        }
+    }
+
+    /// The edges, one by one.
+    #[inline]
+    pub fn all(&self) -> [Edge; MAX_EDGES] {
+        std::array::from_fn(|k| self.get(k))
+    }
+}
+
 /// An object's three attribute planes side by side, in lanes 1 to 3 of four (lane 0 is the
 /// zero plane), so that the visibility pass interpolates an entry's attribute in one vector
 /// evaluation ([`AttrPlanes::eval`]) instead of three scalar ones. Each lane's operations
@@ -206,7 +257,7 @@ impl PixelRect {
 pub struct ObjectSetup {
     pub kind: PrimitiveKind,
     /// Bounding lines; `E ≥ 0` on all of them is inside.
-    pub edges: [Edge; MAX_EDGES],
+    pub edges: EdgeLanes,
     /// Per edge, how far its value moves from the pixel centre to the farthest subpixel
     /// centre ([`Edge::subpixel_reach`]), kept because every classification needs it.
     pub reach: [i64; MAX_EDGES],
@@ -226,7 +277,7 @@ impl ObjectSetup {
         let plane = Plane::default();
         ObjectSetup {
             kind: PrimitiveKind::Triangle,
-            edges: [Edge::default(); MAX_EDGES],
+            edges: EdgeLanes::default(),
             reach: [0; MAX_EDGES],
             bounds: (FixedPoint { x: 0, y: 0 }, FixedPoint { x: 0, y: 0 }),
             pixels: PixelRect::default(),
@@ -262,7 +313,7 @@ impl ObjectSetup {
     /// classifier's scan asks once per object and tile.
     #[inline]
     pub fn grow(&self) -> [i64; MAX_EDGES] {
-        grow_all(&self.edges)
+        grow_all(&self.edges.all())
     }
 
     /// [`ObjectSetup::prefetch`] for the pixel box alone.
@@ -442,7 +493,7 @@ impl TrianglePrimitive {
         ];
         let bounds = bounds_of(&p);
         out.kind = PrimitiveKind::Triangle;
-        out.edges = edges;
+        out.edges = EdgeLanes::new(edges);
         out.reach = edges.map(|e| e.subpixel_reach());
         out.bounds = bounds;
         out.pixels = pixel_rect(bounds.0, bounds.1);
@@ -508,7 +559,7 @@ impl PrimitiveProcessor for VectorPrimitive {
         let along = |a: f32, b: f32| Plane::along(x0, y0, a as f64, x1 - x0, y1 - y0, b as f64);
         Some(ObjectSetup {
             kind: PrimitiveKind::Vector,
-            edges,
+            edges: EdgeLanes::new(edges),
             reach: edges.map(|e| e.subpixel_reach()),
             bounds,
             pixels: pixel_rect(bounds.0, bounds.1),

@@ -1160,7 +1160,7 @@ fn row_span(
 ) -> (i32, i32) {
     let (mut lo, mut hi) = (x0 as i64, x1 as i64);
     let yc = j as i64 * PIXEL + HALF_PIXEL;
-    for (e, m) in object.edges.iter().zip(margin) {
+    for (e, m) in object.edges.all().iter().zip(margin) {
         // d(i) + m = (PIXEL·a)·i + k.
         let k = e.b * yc + e.c + HALF_PIXEL * e.a + m;
         let step = PIXEL * e.a;

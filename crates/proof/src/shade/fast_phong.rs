@@ -657,7 +657,7 @@ fn eval64(p: &Plane, x: f64, y: f64) -> f64 {
 /// fill rule's unit in `c` moves a vertex by at most 1/256 pixel, which does not matter for
 /// an expansion point. Falls back to the bounding box's centre should two lines be parallel.
 fn centroid(object: &ObjectSetup) -> (f64, f64) {
-    let e = &object.edges;
+    let e = object.edges.all();
     let mut sum = (0.0, 0.0);
     for k in 0..3 {
         let (p, q) = (e[(k + 2) % 3], e[k]);
