@@ -31,9 +31,17 @@ fn centre_i32(i: i32, j: i32) -> Option<(i32, i32)> {
 /// multiply, exact.
 #[inline(always)]
 pub fn distances(edges: &EdgeLanes, i: i32, j: i32) -> [i64; MAX_EDGES] {
-    match centre_i32(i, j) {
-        Some((x, y)) => imp::distances(edges, x, y),
-        None => std::array::from_fn(|k| edges.get(k).at_pixel_centre(i, j)),
+    Lanes::distances(edges, i, j).to_array()
+}
+
+impl Lanes {
+    /// [`distances`] in lanes.
+    #[inline(always)]
+    pub fn distances(edges: &EdgeLanes, i: i32, j: i32) -> Lanes {
+        match centre_i32(i, j) {
+            Some((x, y)) => imp::distances(edges, x, y),
+            None => Lanes::new(std::array::from_fn(|k| edges.get(k).at_pixel_centre(i, j))),
+        }
     }
 }
 
@@ -166,16 +174,14 @@ mod imp {
 
     /// [`super::distances`] for a centre `(x, y)` in grid units.
     #[inline(always)]
-    pub fn distances(edges: &EdgeLanes, x: i32, y: i32) -> [i64; MAX_EDGES] {
+    pub fn distances(edges: &EdgeLanes, x: i32, y: i32) -> Lanes {
         let load = |v: &[i64; MAX_EDGES]| unsafe { _mm256_loadu_si256(v.as_ptr().cast()) };
-        // SAFETY: `[i64; 4]` and `__m256i` are 32 bytes of plain integers each.
         unsafe {
             // `vpmuldq` multiplies each lane's low 32 bits, signed: the directions' lanes
             // hold values below 2^30 in magnitude, whose low halves are themselves.
             let ax = _mm256_mul_epi32(load(&edges.a), _mm256_set1_epi64x(x as i64));
             let by = _mm256_mul_epi32(load(&edges.b), _mm256_set1_epi64x(y as i64));
-            let d = _mm256_add_epi64(_mm256_add_epi64(ax, by), load(&edges.c));
-            std::mem::transmute::<__m256i, [i64; MAX_EDGES]>(d)
+            Lanes(_mm256_add_epi64(_mm256_add_epi64(ax, by), load(&edges.c)))
         }
     }
 
@@ -194,15 +200,12 @@ mod imp {
             Lanes(unsafe { _mm256_add_epi64(self.0, other.0) })
         }
 
+        /// The lanes as an array: the register stored whole, so that a 256-bit load of
+        /// the array takes its value from the store.
+        #[inline(always)]
         pub fn to_array(self) -> [i64; MAX_EDGES] {
-            unsafe {
-                [
-                    _mm256_extract_epi64::<0>(self.0),
-                    _mm256_extract_epi64::<1>(self.0),
-                    _mm256_extract_epi64::<2>(self.0),
-                    _mm256_extract_epi64::<3>(self.0),
-                ]
-            }
+            // SAFETY: `__m256i` and `[i64; 4]` are 32 bytes of plain integers each.
+            unsafe { std::mem::transmute::<__m256i, [i64; MAX_EDGES]>(self.0) }
         }
 
         /// `None` when `d + margin < 0` in some lane, `Full` when `d − margin ≥ 0` in every
@@ -261,8 +264,10 @@ mod imp {
 
     /// [`super::distances`] for a centre `(x, y)` in grid units.
     #[inline(always)]
-    pub fn distances(edges: &EdgeLanes, x: i32, y: i32) -> [i64; MAX_EDGES] {
-        std::array::from_fn(|k| edges.get(k).eval(x as i64, y as i64))
+    pub fn distances(edges: &EdgeLanes, x: i32, y: i32) -> Lanes {
+        Lanes(std::array::from_fn(|k| {
+            edges.get(k).eval(x as i64, y as i64)
+        }))
     }
 
     /// Four `i64` lanes, one per edge.

@@ -688,7 +688,7 @@ impl Scan<'_> {
             let step = Lanes::new(right_step(object));
             let down = Lanes::new(down_step(object));
             // The distances at each row's first pixel, stepped down from the box's corner.
-            let mut row_start = Lanes::new(distances_at(object, r.x0, r.y0));
+            let mut row_start = Lanes::distances(&object.edges, r.x0, r.y0);
             // The tile's own columns of the box, bit `b` for column `r.x0 + b` (the rows of
             // the apron have none).
             let own_columns = bit_span(tile.x0 - r.x0, tile.x1 - r.x0, (r.x1 - r.x0) as usize);
@@ -738,7 +738,7 @@ impl Scan<'_> {
                         if lo == r.x0 {
                             at_x0
                         } else {
-                            Lanes::new(distances_at(object, lo, j))
+                            Lanes::distances(&object.edges, lo, j)
                         },
                         step,
                         (hi - lo) as usize,
