@@ -195,13 +195,30 @@ impl AttrPlanes {
     #[inline(always)]
     pub fn eval(&self, x: f32, y: f32) -> [f32; 3] {
         use glam::Vec4;
-        let lanes = Vec4::from_array;
-        let value = lanes(self.v0)
-            + lanes(self.dx) * (Vec4::splat(x) - lanes(self.x0))
-            + lanes(self.dy) * (Vec4::splat(y) - lanes(self.y0));
+        // Each field whole, as one load: built from its four values (`from_array`), the
+        // unused lane 0 let the compiler load each in two pieces.
+        let lanes = |v: &[f32; 4]| Vec4::from(vector_load(v));
+        let value = lanes(&self.v0)
+            + lanes(&self.dx) * (Vec4::splat(x) - lanes(&self.x0))
+            + lanes(&self.dy) * (Vec4::splat(y) - lanes(&self.y0));
         let [_, a0, a1, a2] = value.to_array();
         [a0, a1, a2]
     }
+}
+
+/// Four `f32` as one vector load.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn vector_load(v: &[f32; 4]) -> std::arch::x86_64::__m128 {
+    // SAFETY: an unaligned 16-byte load of a `[f32; 4]`, which is 16 bytes; SSE is part
+    // of every x86-64 CPU.
+    unsafe { std::arch::x86_64::_mm_loadu_ps(v.as_ptr()) }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn vector_load(v: &[f32; 4]) -> [f32; 4] {
+    *v
 }
 
 /// The largest distance, in x and in y, from `(x0, y0)` to a point of `r` widened by a pixel:
