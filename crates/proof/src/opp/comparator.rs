@@ -439,9 +439,10 @@ const NETWORK_SORT_MAX: usize = 16;
 
 /// Sorts candidates into the comparator's order. A short list (most are) is sorted without
 /// branches on the data, where an insertion sort mispredicts about once per element: by a
-/// sorting network in registers where the CPU has AVX-512, else by rank (each candidate's
-/// place is the number of keys smaller than its own; keys are unique) up to eight and by
-/// a network in AVX2 registers up to 16.
+/// sorting network in registers where the CPU has AVX-512, else up to four by a network
+/// of scalar compare-exchanges, then by rank (each candidate's place is the number of keys
+/// smaller than its own; keys are unique) up to eight and by a network in AVX2 registers
+/// up to 16.
 #[inline]
 fn sort_candidates(list: &mut [Candidate]) {
     let n = list.len();
@@ -451,6 +452,9 @@ fn sort_candidates(list: &mut [Candidate]) {
         // asked), and a list of at most `NETWORK_SORT_MAX` (checked).
         return unsafe { network_sort_avx512(list) };
     }
+    if n <= SMALL_NETWORK_MAX {
+        return small_network_sort(list);
+    }
     if n <= RANK_SORT_MAX {
         return rank_sort(list);
     }
@@ -459,6 +463,44 @@ fn sort_candidates(list: &mut [Candidate]) {
         return network_sort_avx2(list);
     }
     list.sort_unstable_by_key(|c| c.key);
+}
+
+/// Lists up to this long are sorted by a sorting network in scalar registers, ahead of the
+/// rank sort.
+const SMALL_NETWORK_MAX: usize = 4;
+
+/// [`sort_candidates`]'s sort of a list of two to [`SMALL_NETWORK_MAX`] candidates: the
+/// optimal networks of one, three and five compare-exchanges, each an unsigned minimum and
+/// maximum of two keys (compares and conditional moves, no branch on the data), written out
+/// per length. Against the rank sort, callgrind per frame: teapot 127.6 → 126.5 M
+/// instructions, bunny 294.7 → 294.2 M (the same networks as a loop over a table of pairs
+/// ran 0.1 and 0.5 M more than the rank sort).
+#[inline]
+fn small_network_sort(list: &mut [Candidate]) {
+    #[inline(always)]
+    fn exchange(x: u64, y: u64) -> (u64, u64) {
+        (x.min(y), x.max(y))
+    }
+    match list {
+        [a, b] => {
+            (a.key, b.key) = exchange(a.key, b.key);
+        }
+        [a, b, c] => {
+            let (x, y) = exchange(a.key, b.key);
+            let (y, z) = exchange(y, c.key);
+            let (x, y) = exchange(x, y);
+            (a.key, b.key, c.key) = (x, y, z);
+        }
+        [a, b, c, d] => {
+            let (w, x) = exchange(a.key, b.key);
+            let (y, z) = exchange(c.key, d.key);
+            let (w, y) = exchange(w, y);
+            let (x, z) = exchange(x, z);
+            let (x, y) = exchange(x, y);
+            (a.key, b.key, c.key, d.key) = (w, x, y, z);
+        }
+        _ => {}
+    }
 }
 
 /// [`sort_candidates`]'s rank sort of a list of at most [`RANK_SORT_MAX`], portably (the
@@ -751,8 +793,9 @@ mod tests {
         }
     }
 
-    /// The rank sort and the sorting network give the order a comparison sort gives, for
-    /// every length up to past their limits, on keys with equal depths and awkward ids.
+    /// The small lists' networks, the rank sort and the sorting networks in registers give
+    /// the order a comparison sort gives, for every length up to past their limits, on keys
+    /// with equal depths and awkward ids.
     #[test]
     fn candidates_sort_as_the_comparator_orders() {
         let mut rng = crate::test_rng::XorShift(0x2545_f491_4f6c_dd1d);
@@ -776,6 +819,11 @@ mod tests {
                 let mut expected = list.clone();
                 expected.sort_by_key(|c| c.key);
                 // Each path the CPU has, whichever `sort_candidates` picks.
+                if n <= SMALL_NETWORK_MAX {
+                    let mut small = list.clone();
+                    small_network_sort(&mut small);
+                    assert_eq!(small, expected);
+                }
                 if n <= RANK_SORT_MAX {
                     let mut portable = list.clone();
                     rank_sort(&mut portable);
