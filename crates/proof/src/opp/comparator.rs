@@ -428,21 +428,16 @@ impl Offer<'_> {
     }
 }
 
-/// Lists up to this long are sorted by rank, without branches on the data...
-const RANK_SORT_MAX: usize = 8;
-
-/// ...and up to this long by a sorting network in registers: two 512-bit ones where the CPU
-/// has AVX-512 (a fifth of the bunny's covered pixels have lists of 9 to 16), four 256-bit
-/// ones from 9 on where the build targets AVX2.
+/// Lists up to this long are sorted by a sorting network in vector registers: two 512-bit
+/// ones where the CPU has AVX-512 (a fifth of the bunny's covered pixels have lists of 9
+/// to 16), four 256-bit ones past [`SMALL_NETWORK_MAX`] where the build targets AVX2.
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 const NETWORK_SORT_MAX: usize = 16;
 
 /// Sorts candidates into the comparator's order. A short list (most are) is sorted without
 /// branches on the data, where an insertion sort mispredicts about once per element: by a
-/// sorting network in registers where the CPU has AVX-512, else up to four by a network
-/// of scalar compare-exchanges, then by rank (each candidate's place is the number of keys
-/// smaller than its own; keys are unique) up to eight and by a network in AVX2 registers
-/// up to 16.
+/// sorting network in registers where the CPU has AVX-512, else up to eight by a network
+/// of scalar compare-exchanges and up to 16 by a network in AVX2 registers.
 #[inline]
 fn sort_candidates(list: &mut [Candidate]) {
     let n = list.len();
@@ -455,9 +450,6 @@ fn sort_candidates(list: &mut [Candidate]) {
     if n <= SMALL_NETWORK_MAX {
         return small_network_sort(list);
     }
-    if n <= RANK_SORT_MAX {
-        return rank_sort(list);
-    }
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     if n <= NETWORK_SORT_MAX {
         return network_sort_avx2(list);
@@ -465,53 +457,48 @@ fn sort_candidates(list: &mut [Candidate]) {
     list.sort_unstable_by_key(|c| c.key);
 }
 
-/// Lists up to this long are sorted by a sorting network in scalar registers, ahead of the
-/// rank sort.
-const SMALL_NETWORK_MAX: usize = 4;
+/// Lists up to this long are sorted by a sorting network in scalar registers.
+const SMALL_NETWORK_MAX: usize = 8;
 
 /// [`sort_candidates`]'s sort of a list of two to [`SMALL_NETWORK_MAX`] candidates: the
-/// optimal networks of one, three and five compare-exchanges, each an unsigned minimum and
-/// maximum of two keys (compares and conditional moves, no branch on the data), written out
-/// per length. Against the rank sort, callgrind per frame: teapot 127.6 → 126.5 M
-/// instructions, bunny 294.7 → 294.2 M (the same networks as a loop over a table of pairs
-/// ran 0.1 and 0.5 M more than the rank sort).
+/// optimal networks of 1, 3, 5, 9, 12, 16 and 19 compare-exchanges, each an unsigned
+/// minimum and maximum of two keys (compares and conditional moves, no branch on the data),
+/// written out per length, the keys in registers. They replaced a rank sort (each key's
+/// place the number of keys below it) of lists up to eight; callgrind per frame, fine
+/// teapot 127.6 → 126.5 → 124.6 M instructions with networks up to four and then up to
+/// eight, bunny 294.7 → 294.2 → 288.6 M (networks up to four as a loop over a table of
+/// pairs ran 0.1 and 0.5 M more than the rank sort).
 #[inline]
 fn small_network_sort(list: &mut [Candidate]) {
-    #[inline(always)]
-    fn exchange(x: u64, y: u64) -> (u64, u64) {
-        (x.min(y), x.max(y))
+    /// The network of `pairs` on a list of `N`, its keys in registers.
+    macro_rules! network {
+        ($n:literal: $(($a:literal, $b:literal))*) => {{
+            let mut k = [0u64; $n];
+            for (k, c) in k.iter_mut().zip(list.iter()) {
+                *k = c.key;
+            }
+            $(
+                let (x, y) = (k[$a], k[$b]);
+                (k[$a], k[$b]) = (x.min(y), x.max(y));
+            )*
+            for (c, &k) in list.iter_mut().zip(&k) {
+                c.key = k;
+            }
+        }};
     }
-    match list {
-        [a, b] => {
-            (a.key, b.key) = exchange(a.key, b.key);
-        }
-        [a, b, c] => {
-            let (x, y) = exchange(a.key, b.key);
-            let (y, z) = exchange(y, c.key);
-            let (x, y) = exchange(x, y);
-            (a.key, b.key, c.key) = (x, y, z);
-        }
-        [a, b, c, d] => {
-            let (w, x) = exchange(a.key, b.key);
-            let (y, z) = exchange(c.key, d.key);
-            let (w, y) = exchange(w, y);
-            let (x, z) = exchange(x, z);
-            let (x, y) = exchange(x, y);
-            (a.key, b.key, c.key, d.key) = (w, x, y, z);
-        }
+    match list.len() {
+        2 => network!(2: (0, 1)),
+        3 => network!(3: (0, 1) (1, 2) (0, 1)),
+        4 => network!(4: (0, 1) (2, 3) (0, 2) (1, 3) (1, 2)),
+        5 => network!(5: (0, 1) (3, 4) (2, 4) (2, 3) (0, 3) (0, 2) (1, 4) (1, 3) (1, 2)),
+        6 => network!(6: (1, 2) (4, 5) (0, 2) (3, 5) (0, 1) (3, 4) (2, 5) (0, 3) (1, 4) (2, 4)
+            (1, 3) (2, 3)),
+        7 => network!(7: (0, 6) (2, 3) (4, 5) (0, 2) (1, 4) (3, 6) (0, 1) (2, 5) (3, 4) (1, 2)
+            (4, 6) (2, 3) (4, 5) (1, 2) (3, 4) (5, 6)),
+        8 => network!(8: (0, 2) (1, 3) (4, 6) (5, 7) (0, 4) (1, 5) (2, 6) (3, 7) (0, 1) (2, 3)
+            (4, 5) (6, 7) (2, 4) (3, 5) (1, 4) (3, 6) (1, 2) (3, 4) (5, 6)),
         _ => {}
     }
-}
-
-/// [`sort_candidates`]'s rank sort of a list of at most [`RANK_SORT_MAX`], portably (the
-/// compiler vectorises the count).
-fn rank_sort(list: &mut [Candidate]) {
-    let mut sorted = [Candidate { key: 0 }; RANK_SORT_MAX];
-    for c in list.iter() {
-        let rank: usize = list.iter().map(|o| usize::from(o.key < c.key)).sum();
-        sorted[rank] = *c;
-    }
-    list.copy_from_slice(&sorted[..list.len()]);
 }
 
 /// [`sort_candidates`]'s sort of a list of at most [`NETWORK_SORT_MAX`] = 16 in two 512-bit
@@ -793,7 +780,7 @@ mod tests {
         }
     }
 
-    /// The small lists' networks, the rank sort and the sorting networks in registers give
+    /// The small lists' networks and the sorting networks in vector registers give
     /// the order a comparison sort gives, for every length up to past their limits, on keys
     /// with equal depths and awkward ids.
     #[test]
@@ -824,13 +811,8 @@ mod tests {
                     small_network_sort(&mut small);
                     assert_eq!(small, expected);
                 }
-                if n <= RANK_SORT_MAX {
-                    let mut portable = list.clone();
-                    rank_sort(&mut portable);
-                    assert_eq!(portable, expected);
-                }
                 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-                if n > RANK_SORT_MAX && n <= NETWORK_SORT_MAX {
+                if n > SMALL_NETWORK_MAX && n <= NETWORK_SORT_MAX {
                     let mut four = list.clone();
                     network_sort_avx2(&mut four);
                     assert_eq!(four, expected);
