@@ -15,7 +15,7 @@ use std::cmp::Ordering;
 
 use super::coverage::Coverage;
 use super::primitive::{ObjectSetup, MAX_EDGES};
-use super::{distances_at, emit_entry_at_depth, emit_entry_for_shading, entry_depth};
+use super::{distances_at, emit_entry_at_depth, emit_entry_for_shading};
 use crate::geometry::FrameSetup;
 #[cfg(target_arch = "x86_64")]
 use crate::vector_unit::VectorUnit;
@@ -386,14 +386,13 @@ pub struct Offer<'a> {
 }
 
 impl Offer<'_> {
-    /// Adds the entry (as a [`Candidate`]) to the list of pixel `(i, j)` unless the
-    /// early cut or the cap rules it out (counting it as dropped if it is the cap); cuts
-    /// the list to `cap` when it reaches `2·cap`.
+    /// Adds the entry (as a [`Candidate`]) to a pixel's list, `depth` its [`entry_depth`]
+    /// there, unless the early cut or the cap rules it out (counting it as dropped if it is
+    /// the cap); cuts the list to `cap` when it reaches `2·cap`.
     #[inline(always)]
-    pub fn gather(&self, setup: &FrameSetup, cap: usize, list: &mut PixelList, i: i32, j: i32) {
+    pub fn gather(&self, setup: &FrameSetup, cap: usize, list: &mut PixelList, depth: f32) {
         // The comparator's early cut looks at the depth alone: interpolate the rest only
         // for entries that stay. What `cuts_list` decides: opaque and covering the pixel.
-        let depth = entry_depth(self.object, i, j);
         let key = Candidate::new(ObjectId(self.id), self.coverage, depth).key;
         // Only a `Full` entry can cut, so only its object's opacity is looked up: most
         // objects offer none (bunny: −2.8 M instructions a frame).

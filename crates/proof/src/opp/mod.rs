@@ -16,7 +16,9 @@ pub mod primitive;
 pub use comparator::{Entry, ObjectId};
 pub use coverage::Coverage;
 pub use fixed::SubpixelMask;
-pub use primitive::{AttrPlanes, EdgeLanes, ObjectSetup, PixelRect, PrimitiveKind, MAX_EDGES};
+pub use primitive::{
+    AttrPlanes, EdgeLanes, ObjectSetup, PixelRect, PlaneRow, PrimitiveKind, MAX_EDGES,
+};
 
 use crate::geometry::FrameSetup;
 use fixed::PIXEL;
@@ -69,7 +71,20 @@ pub fn object_processor(
 /// The depth of the object's plane at the centre of pixel `(i, j)`.
 #[inline(always)]
 pub fn entry_depth(setup: &ObjectSetup, i: i32, j: i32) -> f32 {
-    setup.depth.eval(i as f32 + 0.5, j as f32 + 0.5)
+    entry_depth_on(&depth_row(setup, j), i)
+}
+
+/// The object's depth plane along the centres of pixel row `j`, for [`entry_depth_on`].
+#[inline(always)]
+pub fn depth_row(setup: &ObjectSetup, j: i32) -> PlaneRow {
+    setup.depth.along_row(j as f32 + 0.5)
+}
+
+/// [`entry_depth`] of pixel `(i, j)` from [`depth_row`] of row `j`: a scan of a row forms
+/// the row's term once.
+#[inline(always)]
+pub fn entry_depth_on(row: &PlaneRow, i: i32) -> f32 {
+    row.eval(i as f32 + 0.5)
 }
 
 /// The entry of a covered pixel: the second half of [`object_processor`], for schedulers

@@ -32,6 +32,25 @@ pub struct Plane {
     pub dy: f32,
 }
 
+/// A [`Plane`] along one row: `v(x) = v0 + dx (x − x0) + y_term`, the same operations in
+/// the same order as [`Plane::eval`], so the same bits.
+#[derive(Clone, Copy, Debug)]
+pub struct PlaneRow {
+    x0: f32,
+    v0: f32,
+    dx: f32,
+    /// `dy (y − y0)` for the row's `y`.
+    y_term: f32,
+}
+
+impl PlaneRow {
+    /// The value at `x` on the row.
+    #[inline(always)]
+    pub fn eval(&self, x: f32) -> f32 {
+        self.v0 + self.dx * (x - self.x0) + self.y_term
+    }
+}
+
 impl Plane {
     pub fn constant(v: f32) -> Plane {
         Plane {
@@ -43,7 +62,18 @@ impl Plane {
     /// The value at screen position `(x, y)` (pixels).
     #[inline]
     pub fn eval(&self, x: f32, y: f32) -> f32 {
-        self.v0 + self.dx * (x - self.x0) + self.dy * (y - self.y0)
+        self.along_row(y).eval(x)
+    }
+
+    /// The plane along the row at `y`, its `y` term formed once for the row's pixels.
+    #[inline(always)]
+    pub fn along_row(&self, y: f32) -> PlaneRow {
+        PlaneRow {
+            x0: self.x0,
+            v0: self.v0,
+            dx: self.dx,
+            y_term: self.dy * (y - self.y0),
+        }
     }
 
     /// The plane through three points `(x, y, v)`; `None` if they are collinear in `(x, y)`.

@@ -52,8 +52,8 @@ use crate::opp::coverage::{classify, exact, refined_box};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::lanes::{BoxRows, Lanes, NarrowBox};
 use crate::opp::{
-    distances_at, down_step, object_processor, right_step, Coverage, Entry, ObjectId, PixelRect,
-    SubpixelMask,
+    depth_row, distances_at, down_step, entry_depth, entry_depth_on, object_processor, right_step,
+    Coverage, Entry, ObjectId, PixelRect, SubpixelMask,
 };
 use crate::opp::{ObjectSetup, MAX_EDGES};
 use crate::scene::{ClassifierKind, Scene};
@@ -757,6 +757,7 @@ impl Scan<'_> {
                 offered[(j - ext.y0) as usize] |= hit << (lo - ext.x0);
                 covered += u64::from((hit & own).count_ones());
                 full += u64::from((whole & own).count_ones());
+                let depths = depth_row(object, j);
                 let mut rest = hit;
                 while rest != 0 {
                     let k = rest.trailing_zeros() as usize;
@@ -766,7 +767,8 @@ impl Scan<'_> {
                     } else {
                         Coverage::Partial
                     };
-                    offer.gather(setup, self.cap, &mut row[k], lo + k as i32, j);
+                    let depth = entry_depth_on(&depths, lo + k as i32);
+                    offer.gather(setup, self.cap, &mut row[k], depth);
                 }
             }
         }
@@ -1267,7 +1269,7 @@ pub fn pixel_list_capped(setup: &FrameSetup, i: i32, j: i32, cap: usize) -> (Vec
             coverage,
             reach: setup.intersection_aa.then(|| depth_reach(object)),
         };
-        offer.gather(setup, cap, &mut list, i, j);
+        offer.gather(setup, cap, &mut list, entry_depth(object, i, j));
     }
     list.finish(setup, cap);
     let entries = list.entries.iter().map(|c| c.emit(setup, i, j)).collect();
