@@ -753,13 +753,13 @@ fn emit_screen_triangle(
             continue;
         }
         let setup = sink.slot();
-        if primitive.setup_into(setup) {
-            if !setup.planes_representable() {
-                unrepresentable = true;
-            } else if !setup.pixels.intersect(&t.screen).is_empty() {
+        match primitive.setup_into(setup) {
+            Some(false) => unrepresentable = true,
+            Some(true) if !setup.pixels.intersect(&t.screen).is_empty() => {
                 sink.keep();
                 any = true;
             }
+            _ => {}
         }
     }
     if unrepresentable {

@@ -503,16 +503,18 @@ fn px(v: &ScreenVertex) -> (f64, f64) {
 }
 
 impl TrianglePrimitive {
-    /// [`PrimitiveProcessor::setup`] into `out`, whatever it held; `false` (with `out` partly
-    /// overwritten) where `setup` gives `None`. The geometry processor sets up each triangle
-    /// in its slot of the frame's objects, so the registers are written once, not built and
-    /// then moved. Inlined into the geometry processor's loop (see `emit_screen_triangle`).
+    /// [`PrimitiveProcessor::setup`] into `out`, whatever it held, and then whether its
+    /// planes are representable ([`ObjectSetup::planes_representable`]); `None` (with `out`
+    /// partly overwritten) where `setup` gives `None`. The geometry processor sets up each
+    /// triangle in its slot of the frame's objects, so the registers are written once, not
+    /// built and then moved. Inlined into the geometry processor's loop (see
+    /// `emit_screen_triangle`).
     #[inline(always)]
-    pub fn setup_into(&self, out: &mut ObjectSetup) -> bool {
+    pub fn setup_into(&self, out: &mut ObjectSetup) -> Option<bool> {
         let mut v = self.vertices;
         let area = doubled_area(v.map(|v| v.pos));
         if area == 0 {
-            return false;
+            return None;
         }
         // Orient so that every edge function is positive inside.
         if area < 0 {
@@ -530,7 +532,7 @@ impl TrianglePrimitive {
             plane(v.map(|v| v.attr[1])),
             plane(v.map(|v| v.attr[2])),
         ) else {
-            return false;
+            return None;
         };
         let edges = [
             Edge::from_to(p[0], p[1]),
@@ -539,21 +541,29 @@ impl TrianglePrimitive {
             Edge::default(),
         ];
         let bounds = bounds_of(&p);
+        let (pixels, attr) = (
+            pixel_rect(bounds.0, bounds.1),
+            AttrPlanes::new([a0, a1, a2]),
+        );
+        // Asked of the values at hand: read back from `out`, the check's wide loads waited
+        // for the narrower stores that had just written them (a failed store forwarding,
+        // 5 % of a bunny frame's cycles, perf).
+        let surely = surely_bounded(&depth, &attr, &pixels);
         out.kind = PrimitiveKind::Triangle;
         out.edges = EdgeLanes::new(edges);
         out.reach = edges.map(|e| e.subpixel_reach());
         out.bounds = bounds;
-        out.pixels = pixel_rect(bounds.0, bounds.1);
+        out.pixels = pixels;
         out.depth = depth;
-        out.attr = AttrPlanes::new([a0, a1, a2]);
-        true
+        out.attr = attr;
+        Some(surely || out.planes_representable())
     }
 }
 
 impl PrimitiveProcessor for TrianglePrimitive {
     fn setup(&self) -> Option<ObjectSetup> {
         let mut out = ObjectSetup::vacant();
-        self.setup_into(&mut out).then_some(out)
+        self.setup_into(&mut out).map(|_| out)
     }
 }
 
