@@ -8,6 +8,9 @@
 //! written out so that a batch of lanes can run it side by side ([`powf_main_path`]), and
 //! so that its bits no longer depend on which `libm` the program meets.
 
+#[cfg(target_arch = "x86_64")]
+use crate::vector_unit::VectorUnit;
+
 /// How one material's light-source processors raise to the power `m`.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Power {
@@ -42,8 +45,23 @@ impl Power {
     /// `wanted` is set, else 0. Exact powers run [`powf_main_path`] over all the lanes side
     /// by side (a select, not a branch, so that the loop vectorises) and call `f32::powf`
     /// only for the wanted lanes off its path; tables, and `m = 1`, go lane by lane.
+    ///
+    /// Where the CPU has AVX-512, exact powers take [`powf_main_path_x8`] eight lanes at
+    /// a time: the same operations, with the tables in registers.
     #[inline(always)]
     pub fn pow_lanes(&self, x: &[f32], m: f32, wanted: u64, out: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        if *self == Power::Exact && m != 1.0 && VectorUnit::Avx512.is_available() {
+            // SAFETY: `pow_lanes_avx512` requires AVX-512F alone, which the CPU has (just
+            // asked).
+            return unsafe { pow_lanes_avx512(x, m, wanted, out) };
+        }
+        self.pow_lanes_by_lane(x, m, wanted, out)
+    }
+
+    /// [`Power::pow_lanes`] as a loop over lanes, which the compiler vectorises.
+    #[inline(always)]
+    fn pow_lanes_by_lane(&self, x: &[f32], m: f32, wanted: u64, out: &mut [f32]) {
         let mut one_by_one = wanted;
         if *self == Power::Exact && m != 1.0 {
             let mut off_path = 0u64;
@@ -142,6 +160,142 @@ pub fn powf_main_path(x: f32, y: f32) -> (f32, bool) {
     (value, x_normal & !y_zero_inf_nan & in_range)
 }
 
+/// [`Power::pow_lanes`] of [`Power::Exact`] with `m ≠ 1`, eight lanes at a time by
+/// [`powf_main_path_x8`] (the last `len % 8` lane by lane), and the wanted lanes off the
+/// main path by `f32::powf`, as there.
+///
+/// # Safety
+/// The CPU must have AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn pow_lanes_avx512(x: &[f32], m: f32, wanted: u64, out: &mut [f32]) {
+    use std::arch::x86_64::*;
+    let n = x.len().min(out.len());
+    let tables = Tables::load();
+    let mut off_path = 0u64;
+    let mut k = 0;
+    while k + 8 <= n {
+        // SAFETY: lanes `k..k + 8` lie within both slices (`k + 8 ≤ n`).
+        let lanes = unsafe { _mm256_loadu_ps(x.as_ptr().add(k)) };
+        let (value, on_path) = powf_main_path_x8(&tables, lanes, m);
+        let lanes_wanted = (wanted >> k) as u8;
+        let value = _mm512_cvtpd_ps(_mm512_maskz_mov_pd(lanes_wanted, value));
+        // SAFETY: as the load.
+        unsafe { _mm256_storeu_ps(out.as_mut_ptr().add(k), value) };
+        off_path |= u64::from(lanes_wanted & !on_path) << k;
+        k += 8;
+    }
+    if k < n {
+        Power::Exact.pow_lanes_by_lane(&x[k..n], m, wanted >> k, &mut out[k..n]);
+    }
+    while off_path != 0 {
+        let k = off_path.trailing_zeros() as usize;
+        out[k] = powf(x[k], m);
+        off_path &= off_path - 1;
+    }
+}
+
+/// [`powf_main_path`]'s tables in 512-bit registers, eight entries each: a lookup is a
+/// permute of two of them (four for the 32 entries of `2^(i/32)`), not a gather from memory.
+#[cfg(target_arch = "x86_64")]
+struct Tables {
+    invc: [std::arch::x86_64::__m512d; 2],
+    logc: [std::arch::x86_64::__m512d; 2],
+    exp2: [std::arch::x86_64::__m512i; 4],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Tables {
+    #[target_feature(enable = "avx512f")]
+    fn load() -> Tables {
+        use std::arch::x86_64::*;
+        let column = |c: usize| -> [u64; 16] {
+            std::array::from_fn(|k| [LOG2_TABLE[k].0, LOG2_TABLE[k].1][c])
+        };
+        let (invc, logc) = (column(0), column(1));
+        // SAFETY: each load reads eight `u64` of a 16- or 32-entry array, from a multiple
+        // of eight.
+        let eight =
+            |t: &[u64], at: usize| unsafe { _mm512_loadu_si512(t[at..at + 8].as_ptr().cast()) };
+        Tables {
+            invc: [0, 8].map(|at| _mm512_castsi512_pd(eight(&invc, at))),
+            logc: [0, 8].map(|at| _mm512_castsi512_pd(eight(&logc, at))),
+            exp2: [0, 8, 16, 24].map(|at| eight(&EXP2_TABLE, at)),
+        }
+    }
+}
+
+/// [`powf_main_path`] of eight lanes `x` (and the one exponent `y`), in `f64` lanes: the
+/// same operations in the same order (`mul_add` as `vfmadd`, the conversions as `as`
+/// rounds), so the same bits. Returns the values before the final rounding to `f32` and
+/// a bit per lane on the path.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn powf_main_path_x8(
+    t: &Tables,
+    x: std::arch::x86_64::__m256,
+    y: f32,
+) -> (std::arch::x86_64::__m512d, u8) {
+    use std::arch::x86_64::*;
+    let int = |v: u32| _mm256_set1_epi32(v as i32);
+    let wide = |v: u64| _mm512_set1_epi64(v as i64);
+    let float = |bits: u64| _mm512_set1_pd(f64::from_bits(bits));
+    let ix = _mm256_castps_si256(x);
+    let x_normal = _mm512_cmplt_epu64_mask(
+        _mm512_cvtepu32_epi64(_mm256_sub_epi32(ix, int(0x0080_0000))),
+        wide(0x7f80_0000 - 0x0080_0000),
+    );
+    let iy = y.to_bits();
+    let y_zero_inf_nan = iy.wrapping_mul(2).wrapping_sub(1) >= 2 * 0x7f80_0000 - 1;
+
+    let tmp = _mm256_sub_epi32(ix, int(0x3f33_0000));
+    let i = _mm512_cvtepu32_epi64(_mm256_and_si256(_mm256_srli_epi32::<19>(tmp), int(15)));
+    let invc = _mm512_permutex2var_pd(t.invc[0], i, t.invc[1]);
+    let logc = _mm512_permutex2var_pd(t.logc[0], i, t.logc[1]);
+    let top = _mm256_and_si256(tmp, int(0xff80_0000));
+    let z = _mm512_cvtps_pd(_mm256_castsi256_ps(_mm256_sub_epi32(ix, top)));
+    let k = _mm512_cvtepi32_pd(_mm256_srai_epi32::<23>(top));
+    let r = _mm512_fmadd_pd(z, invc, _mm512_set1_pd(-1.0));
+    let y0 = _mm512_add_pd(logc, k);
+    let [a0, a1, a2, a3, a4] = LOG2_POLY.map(float);
+    let r2 = _mm512_mul_pd(r, r);
+    let p_hi = _mm512_fmadd_pd(r, a0, a1);
+    let p_mid = _mm512_fmadd_pd(r, a2, a3);
+    let r4 = _mm512_mul_pd(r2, r2);
+    let q = _mm512_fmadd_pd(r, a4, y0);
+    let q = _mm512_fmadd_pd(r2, p_mid, q);
+    let log2_x = _mm512_fmadd_pd(p_hi, r4, q);
+
+    let y_log2_x = _mm512_mul_pd(_mm512_set1_pd(y as f64), log2_x);
+    let exponent = _mm512_and_si512(
+        _mm512_srli_epi64::<47>(_mm512_castpd_si512(y_log2_x)),
+        wide(0xffff),
+    );
+    let in_range = _mm512_cmple_epu64_mask(exponent, wide(0x80be));
+
+    let shift = float(EXP2_SHIFT);
+    let kd = _mm512_add_pd(y_log2_x, shift);
+    let ki = _mm512_castpd_si512(kd);
+    let r = _mm512_sub_pd(y_log2_x, _mm512_sub_pd(kd, shift));
+    let j = _mm512_and_si512(ki, wide(31));
+    let low = _mm512_permutex2var_epi64(t.exp2[0], j, t.exp2[1]);
+    let high = _mm512_permutex2var_epi64(t.exp2[2], j, t.exp2[3]);
+    let entry = _mm512_mask_blend_epi64(_mm512_test_epi64_mask(j, wide(16)), low, high);
+    let scale = _mm512_castsi512_pd(_mm512_add_epi64(entry, _mm512_slli_epi64::<47>(ki)));
+    let [c0, c1, c2] = EXP2_POLY.map(float);
+    let p = _mm512_fmadd_pd(r, c0, c1);
+    let r2 = _mm512_mul_pd(r, r);
+    let q = _mm512_fmadd_pd(r, c2, _mm512_set1_pd(1.0));
+    let value = _mm512_mul_pd(_mm512_fmadd_pd(p, r2, q), scale);
+    let on_path = if y_zero_inf_nan {
+        0
+    } else {
+        x_normal & in_range
+    };
+    (value, on_path)
+}
+
 /// glibc's `__powf_log2_data`: `(1/c, log2 c)` as bits, for the 16 subintervals of `z`.
 const LOG2_TABLE: [(u64, u64); 16] = [
     (0x3ff661ec79f8f3be, 0xbfdefec65b963019),
@@ -233,16 +387,26 @@ mod tests {
                 .collect();
             let wanted = rng.next_u64();
             let m = [1.0, 3.0, 30.0, 0.5][round % 4];
+            // Runs of every length, so that the eight-lane path meets every tail.
+            let len = [64, 63, 9, 8, 7, 1, 0][round % 7];
+            let x = &x[..len];
+            // Only lanes of the run are ever wanted.
+            let wanted = wanted & u64::MAX.checked_shr(64 - len as u32).unwrap_or(0);
             for power in [Power::Exact, Power::table(m, 17), Power::table(m, 2)] {
-                let mut out = vec![f32::NAN; 64];
-                power.pow_lanes(&x, m, wanted, &mut out);
+                let mut by_lane = vec![f32::NAN; len];
+                power.pow_lanes_by_lane(x, m, wanted, &mut by_lane);
+                let mut out = vec![f32::NAN; len];
+                // The CPU's own path: eight lanes at a time where it has AVX-512.
+                power.pow_lanes(x, m, wanted, &mut out);
                 for (k, (&x, &got)) in x.iter().zip(&out).enumerate() {
                     let expected = if wanted >> k & 1 == 1 {
                         power.pow(x, m)
                     } else {
                         0.0
                     };
-                    assert_eq!(got.to_bits(), expected.to_bits(), "x {x}, m {m}, lane {k}");
+                    let at = format!("x {x}, m {m}, lane {k} of {len}");
+                    assert_eq!(got.to_bits(), expected.to_bits(), "{at}");
+                    assert_eq!(by_lane[k].to_bits(), expected.to_bits(), "{at}");
                 }
             }
         }
