@@ -209,17 +209,24 @@ impl Tables {
     #[target_feature(enable = "avx512f")]
     fn load() -> Tables {
         use std::arch::x86_64::*;
-        let column = |c: usize| -> [u64; 16] {
-            std::array::from_fn(|k| [LOG2_TABLE[k].0, LOG2_TABLE[k].1][c])
+        /// [`LOG2_TABLE`]'s `1/c` and `log2 c` apart, formed when compiled.
+        const COLUMNS: [[u64; 16]; 2] = {
+            let mut columns = [[0; 16]; 2];
+            let mut k = 0;
+            while k < 16 {
+                (columns[0][k], columns[1][k]) = LOG2_TABLE[k];
+                k += 1;
+            }
+            columns
         };
-        let (invc, logc) = (column(0), column(1));
         // SAFETY: each load reads eight `u64` of a 16- or 32-entry array, from a multiple
         // of eight.
         let eight =
             |t: &[u64], at: usize| unsafe { _mm512_loadu_si512(t[at..at + 8].as_ptr().cast()) };
+        let [invc, logc] = &COLUMNS;
         Tables {
-            invc: [0, 8].map(|at| _mm512_castsi512_pd(eight(&invc, at))),
-            logc: [0, 8].map(|at| _mm512_castsi512_pd(eight(&logc, at))),
+            invc: [0, 8].map(|at| _mm512_castsi512_pd(eight(invc, at))),
+            logc: [0, 8].map(|at| _mm512_castsi512_pd(eight(logc, at))),
             exp2: [0, 8, 16, 24].map(|at| eight(&EXP2_TABLE, at)),
         }
     }
