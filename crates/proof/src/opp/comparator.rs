@@ -359,8 +359,14 @@ impl PixelList {
             // rule is "sort, then drop what lies behind the cut" (keys are unique).
             if self.entries.len() > 1 {
                 sort_candidates(&mut self.entries);
-                let kept = self.entries.partition_point(|e| e.key <= self.cut);
-                self.entries.truncate(kept);
+                // Without a cut every entry stays: `gather` took none behind the bound,
+                // which is then `NO_CUT`. With one, those at or before it are a prefix of
+                // the sorted list, counted without a branch on the data (a binary search
+                // over a few entries waits on each of its steps in turn).
+                if self.cut != NO_CUT {
+                    let kept = self.entries.iter().filter(|e| e.key <= self.cut).count();
+                    self.entries.truncate(kept);
+                }
             }
         } else {
             if setup.intersection_aa && self.dropped > 0 {
