@@ -395,21 +395,33 @@ mod tests {
     /// The distances of a pixel centre, side by side, are each edge's own
     /// [`Edge::at_pixel_centre`]: for directions up to the largest [`EdgeLanes`] takes,
     /// any offset, and pixels near the origin, far out, and beyond the 32-bit centres
-    /// (the one-by-one path).
+    /// (the one-by-one path), wherever the edge's own value fits 64 bits (with the largest
+    /// directions, pixels out to 2^22; beyond the 32-bit centres, directions to 2^22).
     #[test]
     fn distances_are_each_edges_at_the_pixel_centre() {
         let mut rng = crate::test_rng::XorShift(0x9e37_79b9_7f4a_7c15);
         let mut next = |range: i64| (rng.next_u64() % (2 * range as u64 + 1)) as i64 - range;
         let limit = EdgeLanes::MAX_DIRECTION - 1;
+        let far = i32::MAX as i64;
+        let (mut near, mut one_by_one) = (0, 0);
         for round in 0..20_000 {
-            let scale = [100, 1 << 24, limit][round % 3];
+            let (scale, pixels) = [
+                (100, 1 << 10),
+                (1 << 24, 1 << 22),
+                (limit, 1 << 22),
+                (100, far),
+                (1 << 22, far),
+            ][round % 5];
             let edges: [Edge; MAX_EDGES] = std::array::from_fn(|_| Edge {
                 a: next(scale),
                 b: next(scale),
                 c: next(1 << 55),
             });
-            let pixels = [1 << 10, 1 << 22, i32::MAX as i64][round % 3 / 2 + round % 2];
             let (i, j) = (next(pixels) as i32, next(pixels) as i32);
+            match centre_i32(i, j) {
+                Some(_) => near += 1,
+                None => one_by_one += 1,
+            }
             let lanes = EdgeLanes::new(edges);
             assert_eq!(
                 distances(&lanes, i, j),
@@ -417,6 +429,7 @@ mod tests {
                 "{edges:?} ({i}, {j})"
             );
         }
+        assert!(near > 10_000 && one_by_one > 5_000, "{near} {one_by_one}");
     }
 
     /// A narrow box's rows classify as its pixels one by one, wherever the 32-bit lanes are
