@@ -12,7 +12,7 @@
 //! functions the scalar ones.
 
 use super::coverage::Coverage;
-use super::fixed::{HALF_PIXEL, PIXEL};
+use super::fixed::{Edge, FixedPoint, HALF_PIXEL, PIXEL};
 use super::primitive::EdgeLanes;
 use super::MAX_EDGES;
 
@@ -34,6 +34,37 @@ pub fn distances(edges: &EdgeLanes, i: i32, j: i32) -> [i64; MAX_EDGES] {
     Lanes::distances(edges, i, j).to_array()
 }
 
+/// A triangle's edges `p0 → p1`, `p1 → p2`, `p2 → p0` ([`Edge::from_to`]) and the unused
+/// fourth ([`Edge::default`]) as [`EdgeLanes`], with each one's [`Edge::subpixel_reach`]:
+/// the same integers, computed side by side where every corner lies within
+/// ±[`SIDE_BY_SIDE_CORNER`] (every snapped one does), else edge by edge.
+#[inline(always)]
+pub fn triangle_edges(p: [FixedPoint; 3]) -> (EdgeLanes, [i64; MAX_EDGES]) {
+    let near = p
+        .iter()
+        .all(|q| q.x.abs() < SIDE_BY_SIDE_CORNER && q.y.abs() < SIDE_BY_SIDE_CORNER);
+    if near {
+        return imp::triangle_edges(p);
+    }
+    triangle_edges_one_by_one(p)
+}
+
+/// [`triangle_edges`]' bound on the corners: within it the directions (differences of two
+/// coordinates) stay below 2^30 and the sums of their magnitudes below 2^31, so each
+/// product is one signed 32 × 32 → 64-bit multiply, exact, and every sum fits 64 bits.
+const SIDE_BY_SIDE_CORNER: i64 = 1 << 29;
+
+/// [`triangle_edges`] edge by edge: the definition.
+fn triangle_edges_one_by_one(p: [FixedPoint; 3]) -> (EdgeLanes, [i64; MAX_EDGES]) {
+    let edges = [
+        Edge::from_to(p[0], p[1]),
+        Edge::from_to(p[1], p[2]),
+        Edge::from_to(p[2], p[0]),
+        Edge::default(),
+    ];
+    (EdgeLanes::new(edges), edges.map(|e| e.subpixel_reach()))
+}
+
 impl Lanes {
     /// [`distances`] in lanes.
     #[inline(always)]
@@ -52,7 +83,7 @@ impl Lanes {
 // these blocks add no requirement (the `proof` binary checks the CPU before it starts).
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod imp {
-    use super::{box_fits, Coverage, EdgeLanes, NarrowBox, LANES_MAGNITUDE, MAX_EDGES};
+    use super::{box_fits, Coverage, EdgeLanes, FixedPoint, NarrowBox, LANES_MAGNITUDE, MAX_EDGES};
     use std::arch::x86_64::*;
 
     /// The rows of a narrow box, one at a time: per edge the offsets of the row's pixels
@@ -185,6 +216,50 @@ mod imp {
         }
     }
 
+    /// [`super::triangle_edges`] side by side, for corners within its bound: per lane the
+    /// side from corner `k` to `k + 1`, `a = p.y − q.y`, `b = q.x − p.x`,
+    /// `c = −a·p.x − b·p.y − (top-left ? 0 : 1)` as [`Edge::through`] forms it, lane 3 the
+    /// zero edge; the reach `(|a| + |b|)·SUBPIXEL_REACH`.
+    #[inline(always)]
+    pub fn triangle_edges(p: [FixedPoint; 3]) -> (EdgeLanes, [i64; MAX_EDGES]) {
+        use crate::opp::fixed::SUBPIXEL_REACH;
+        unsafe {
+            let lanes = |v: [i64; 3]| _mm256_setr_epi64x(v[0], v[1], v[2], 0);
+            let (px, py) = (lanes(p.map(|q| q.x)), lanes(p.map(|q| q.y)));
+            let next = [p[1], p[2], p[0]];
+            let (qx, qy) = (lanes(next.map(|q| q.x)), lanes(next.map(|q| q.y)));
+            let zero = _mm256_setzero_si256();
+            let a = _mm256_sub_epi64(py, qy);
+            let b = _mm256_sub_epi64(qx, px);
+            // −1 where the edge is top-left (`a > 0`, or `a = 0` and `b > 0`), else 0.
+            let top_left = _mm256_or_si256(
+                _mm256_cmpgt_epi64(a, zero),
+                _mm256_and_si256(_mm256_cmpeq_epi64(a, zero), _mm256_cmpgt_epi64(b, zero)),
+            );
+            let products = _mm256_add_epi64(_mm256_mul_epi32(a, px), _mm256_mul_epi32(b, py));
+            // `−products − (top-left ? 0 : 1)`, and the zero edge's `c` is 0.
+            let c = _mm256_sub_epi64(_mm256_sub_epi64(_mm256_set1_epi64x(-1), top_left), products);
+            let c = _mm256_blend_epi32::<0b1100_0000>(c, zero);
+            let magnitude = |v: __m256i| {
+                let negative = _mm256_cmpgt_epi64(zero, v);
+                _mm256_sub_epi64(_mm256_xor_si256(v, negative), negative)
+            };
+            let reach = _mm256_mul_epi32(
+                _mm256_add_epi64(magnitude(a), magnitude(b)),
+                _mm256_set1_epi64x(SUBPIXEL_REACH),
+            );
+            let array = |v: __m256i| Lanes(v).to_array();
+            (
+                EdgeLanes {
+                    a: array(a),
+                    b: array(b),
+                    c: array(c),
+                },
+                array(reach),
+            )
+        }
+    }
+
     /// Four `i64` lanes, one per edge.
     #[derive(Clone, Copy)]
     pub struct Lanes(__m256i);
@@ -233,7 +308,13 @@ mod imp {
 
 #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
 mod imp {
-    use super::{fits_lanes, Coverage, EdgeLanes, NarrowBox, MAX_EDGES};
+    use super::{fits_lanes, Coverage, EdgeLanes, FixedPoint, NarrowBox, MAX_EDGES};
+
+    /// [`super::triangle_edges`]: edge by edge here.
+    #[inline(always)]
+    pub fn triangle_edges(p: [FixedPoint; 3]) -> (EdgeLanes, [i64; MAX_EDGES]) {
+        super::triangle_edges_one_by_one(p)
+    }
 
     /// The rows of a narrow box, one at a time (each pixel's lanes by themselves here,
     /// whatever `R`): the box, its `first` the current row's.
@@ -391,6 +472,55 @@ mod tests {
     use super::*;
     use crate::opp::coverage::against_margins;
     use crate::opp::fixed::Edge;
+
+    /// A triangle's edges side by side are [`Edge::from_to`]'s, edge by edge, and so are
+    /// their reaches: for corners near the origin, across the snapped grid, up to the
+    /// side-by-side bound (with the largest directions it allows), beyond it (edge by edge,
+    /// where the definition's products still fit 64 bits), with shared corners and sides
+    /// along the axes (the fill rule's cases).
+    #[test]
+    fn triangle_edges_are_each_sides_edge() {
+        let mut rng = crate::test_rng::XorShift(0x6a09_e667_f3bc_c909);
+        let mut next = |range: i64| (rng.next_u64() % (2 * range as u64 + 1)) as i64 - range;
+        let edge = SIDE_BY_SIDE_CORNER - 1;
+        let mut side_by_side = 0;
+        for round in 0..20_000 {
+            // Around a centre, so that far corners still make directions below 2^30.
+            let (centre, spread) = [
+                (0, 1000),
+                (0, 1 << 23),
+                (0, edge),
+                (1 << 30, 1 << 28),
+                (0, 3),
+            ][round % 5];
+            let mut corner = || FixedPoint {
+                x: centre + next(spread),
+                y: centre + next(spread),
+            };
+            let mut p = [corner(), corner(), corner()];
+            match round % 7 {
+                0 => p[2] = p[0],
+                1 => p[1].y = p[0].y,
+                2 => p[2].x = p[1].x,
+                _ => {}
+            }
+            let expected = triangle_edges_one_by_one(p);
+            let got = triangle_edges(p);
+            assert_eq!(got.0.all(), expected.0.all(), "{p:?}");
+            assert_eq!(got.1, expected.1, "{p:?}");
+            if p.iter()
+                .all(|q| q.x.abs() < SIDE_BY_SIDE_CORNER && q.y.abs() < SIDE_BY_SIDE_CORNER)
+            {
+                let direct = imp::triangle_edges(p);
+                assert_eq!((direct.0.all(), direct.1), (expected.0.all(), expected.1));
+                side_by_side += 1;
+            }
+        }
+        assert!(
+            side_by_side > 10_000 && side_by_side < 20_000,
+            "{side_by_side}"
+        );
+    }
 
     /// The distances of a pixel centre, side by side, are each edge's own
     /// [`Edge::at_pixel_centre`]: for directions up to the largest [`EdgeLanes`] takes,

@@ -10,6 +10,7 @@
 //! else.
 
 use super::fixed::{doubled_area, Edge, FixedPoint, HALF_PIXEL, PIXEL};
+use super::lanes::triangle_edges;
 
 /// Bounding lines per object. Triangles use three; the fourth is `E ≡ 0` (always inside).
 pub const MAX_EDGES: usize = 4;
@@ -534,12 +535,7 @@ impl TrianglePrimitive {
         ) else {
             return None;
         };
-        let edges = [
-            Edge::from_to(p[0], p[1]),
-            Edge::from_to(p[1], p[2]),
-            Edge::from_to(p[2], p[0]),
-            Edge::default(),
-        ];
+        let (edges, reach) = triangle_edges(p);
         let bounds = bounds_of(&p);
         let (pixels, attr) = (
             pixel_rect(bounds.0, bounds.1),
@@ -550,8 +546,8 @@ impl TrianglePrimitive {
         // 5 % of a bunny frame's cycles, perf).
         let surely = surely_bounded(&depth, &attr, &pixels);
         out.kind = PrimitiveKind::Triangle;
-        out.edges = EdgeLanes::new(edges);
-        out.reach = edges.map(|e| e.subpixel_reach());
+        out.edges = edges;
+        out.reach = reach;
         out.bounds = bounds;
         out.pixels = pixels;
         out.depth = depth;
