@@ -503,6 +503,97 @@ fn px(v: &ScreenVertex) -> (f64, f64) {
     v.pos.to_pixels()
 }
 
+/// [`Plane::through`] a triangle's corners `xy` of its depth and of each attribute
+/// component, `values[k]` being corner `k`'s depth and attribute: the depth plane and the
+/// [`AttrPlanes`]. The four share the corners' positions, and so the determinant; where the
+/// build targets AVX2 they are formed side by side in four `f64` lanes, each lane the
+/// operations of [`Plane::through`] in its order, so the same bits. `None` where the
+/// corners are collinear.
+#[inline(always)]
+fn triangle_planes(xy: [(f64, f64); 3], values: [[f32; 4]; 3]) -> Option<(Plane, AttrPlanes)> {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    {
+        triangle_planes_avx2(xy, values)
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    {
+        triangle_planes_one_by_one(xy, values)
+    }
+}
+
+/// [`triangle_planes`] plane by plane: the definition.
+#[cfg_attr(
+    all(target_arch = "x86_64", target_feature = "avx2", not(test)),
+    allow(dead_code)
+)]
+fn triangle_planes_one_by_one(
+    xy: [(f64, f64); 3],
+    values: [[f32; 4]; 3],
+) -> Option<(Plane, AttrPlanes)> {
+    let plane =
+        |c: usize| Plane::through([0, 1, 2].map(|k| (xy[k].0, xy[k].1, values[k][c] as f64)));
+    let (Some(depth), Some(a0), Some(a1), Some(a2)) = (plane(0), plane(1), plane(2), plane(3))
+    else {
+        return None;
+    };
+    Some((depth, AttrPlanes::new([a0, a1, a2])))
+}
+
+/// [`triangle_planes`] in AVX2 lanes: lane `c` is plane `c` (the depth, then the
+/// attribute's components), the corners' differences and the determinant formed once.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+#[inline(always)]
+fn triangle_planes_avx2(xy: [(f64, f64); 3], values: [[f32; 4]; 3]) -> Option<(Plane, AttrPlanes)> {
+    use std::arch::x86_64::*;
+    let (x0, y0) = xy[0];
+    let (ux, uy) = (xy[1].0 - x0, xy[1].1 - y0);
+    let (wx, wy) = (xy[2].0 - x0, xy[2].1 - y0);
+    let det = ux * wy - uy * wx;
+    if det == 0.0 {
+        return None;
+    }
+    // SAFETY: the build targets AVX2 (this function's `cfg`); the loads read three
+    // `[f32; 4]`, 16 bytes each, and the rest computes on registers.
+    let [dx, dy] = unsafe {
+        let corner = |k: usize| _mm256_cvtps_pd(_mm_loadu_ps(values[k].as_ptr()));
+        let (v0, v1, v2) = (corner(0), corner(1), corner(2));
+        let (uv, wv) = (_mm256_sub_pd(v1, v0), _mm256_sub_pd(v2, v0));
+        let all = |x: f64| _mm256_set1_pd(x);
+        let dx = _mm256_div_pd(
+            _mm256_sub_pd(_mm256_mul_pd(uv, all(wy)), _mm256_mul_pd(all(uy), wv)),
+            all(det),
+        );
+        let dy = _mm256_div_pd(
+            _mm256_sub_pd(_mm256_mul_pd(all(ux), wv), _mm256_mul_pd(uv, all(wx))),
+            all(det),
+        );
+        // The `as f32` of each lane (round to nearest).
+        let narrow = |v: __m256d| std::mem::transmute::<__m128, [f32; 4]>(_mm256_cvtpd_ps(v));
+        [narrow(dx), narrow(dy)]
+    };
+    // Through `f64` and back, a value is itself (a NaN stays a NaN, its payload as the
+    // compiler pleases either way).
+    let v0 = values[0];
+    let (x0, y0) = (x0 as f32, y0 as f32);
+    let depth = Plane {
+        x0,
+        y0,
+        v0: v0[0],
+        dx: dx[0],
+        dy: dy[0],
+    };
+    // Lane 0 of the attribute's planes is the zero plane.
+    let attribute = |v: [f32; 4]| [0.0, v[1], v[2], v[3]];
+    let attr = AttrPlanes {
+        x0: attribute([x0; 4]),
+        y0: attribute([y0; 4]),
+        v0: attribute(v0),
+        dx: attribute(dx),
+        dy: attribute(dy),
+    };
+    Some((depth, attr))
+}
+
 impl TrianglePrimitive {
     /// [`PrimitiveProcessor::setup`] into `out`, whatever it held, and then whether its
     /// planes are representable ([`ObjectSetup::planes_representable`]); `None` (with `out`
@@ -524,23 +615,11 @@ impl TrianglePrimitive {
         let p = v.map(|v| v.pos);
         // The corners in pixels, converted once for the four planes.
         let xy = v.map(|v| px(&v));
-        let plane = |value: [f32; 3]| {
-            Plane::through([0, 1, 2].map(|k| (xy[k].0, xy[k].1, value[k] as f64)))
-        };
-        let (Some(depth), Some(a0), Some(a1), Some(a2)) = (
-            plane(v.map(|v| v.depth)),
-            plane(v.map(|v| v.attr[0])),
-            plane(v.map(|v| v.attr[1])),
-            plane(v.map(|v| v.attr[2])),
-        ) else {
-            return None;
-        };
+        let values = v.map(|v| [v.depth, v.attr[0], v.attr[1], v.attr[2]]);
+        let (depth, attr) = triangle_planes(xy, values)?;
         let (edges, reach) = triangle_edges(p);
         let bounds = bounds_of(&p);
-        let (pixels, attr) = (
-            pixel_rect(bounds.0, bounds.1),
-            AttrPlanes::new([a0, a1, a2]),
-        );
+        let pixels = pixel_rect(bounds.0, bounds.1);
         // Asked of the values at hand: read back from `out`, the check's wide loads waited
         // for the narrower stores that had just written them (a failed store forwarding,
         // 5 % of a bunny frame's cycles, perf).
@@ -729,6 +808,67 @@ mod tests {
             let p = Plane::constant(0.5);
             assert!(!surely_bounded(&p, &AttrPlanes::new([p; 3]), &wide));
         }
+    }
+
+    /// A triangle's four planes side by side are [`Plane::through`] plane by plane, bit for
+    /// bit (a NaN only asked to be a NaN: its payload is the compiler's to choose on either
+    /// path), and collinear corners give none: over corners on the pixel grid and off it,
+    /// and values from the usual to the extreme (zeros of both signs, subnormals, the
+    /// largest, infinities, NaNs).
+    #[test]
+    fn triangle_planes_are_each_planes_own() {
+        let mut rng = XorShift(0x3c6e_f372_fe94_f82b);
+        let specials = [
+            0.0f32,
+            -0.0,
+            1e-40,
+            f32::MAX,
+            -f32::MAX,
+            f32::INFINITY,
+            f32::NAN,
+            f32::from_bits(0x7f80_0001),
+            1.0,
+        ];
+        let mut value = |rng: &mut XorShift| match rng.next_u64() % 6 {
+            0 => specials[(rng.next_u64() % specials.len() as u64) as usize],
+            _ => (rng.next_u64() >> 40) as f32 / (1u64 << 20) as f32 - 8.0,
+        };
+        let bits = |p: &Plane| {
+            [p.x0, p.y0, p.v0, p.dx, p.dy].map(|v| if v.is_nan() { u32::MAX } else { v.to_bits() })
+        };
+        let (mut planes, mut collinear) = (0, 0);
+        for round in 0..20_000 {
+            let scale = [4.0, 600.0, 1e6][round % 3];
+            let mut corner = || {
+                let mut c = || (rng.next_u64() % 100_000) as f64 / 100_000.0 * scale;
+                (c(), c())
+            };
+            let mut xy = [corner(), corner(), corner()];
+            if round % 11 == 0 {
+                xy[2] = (2.0 * xy[1].0 - xy[0].0, 2.0 * xy[1].1 - xy[0].1);
+            }
+            let values: [[f32; 4]; 3] =
+                std::array::from_fn(|_| std::array::from_fn(|_| value(&mut rng)));
+            let expected = triangle_planes_one_by_one(xy, values);
+            let got = triangle_planes(xy, values);
+            match (got, expected) {
+                (None, None) => collinear += 1,
+                (Some((depth, attr)), Some((d, a))) => {
+                    assert_eq!(bits(&depth), bits(&d), "{xy:?} {values:?}");
+                    for (p, q) in attr.planes().iter().zip(&a.planes()) {
+                        assert_eq!(bits(p), bits(q), "{xy:?} {values:?}");
+                    }
+                    let lane0 = |a: &AttrPlanes| {
+                        [a.x0[0], a.y0[0], a.v0[0], a.dx[0], a.dy[0]].map(f32::to_bits)
+                    };
+                    assert_eq!(lane0(&attr), [0; 5]);
+                    assert_eq!(lane0(&a), [0; 5]);
+                    planes += 1;
+                }
+                (got, expected) => panic!("{xy:?} {values:?}: {got:?} against {expected:?}"),
+            }
+        }
+        assert!(planes > 15_000 && collinear > 500, "{planes} {collinear}");
     }
 
     /// `planes_representable` must answer as `bounded_over` plane by plane, whether the planes
