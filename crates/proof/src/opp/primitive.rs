@@ -829,7 +829,7 @@ mod tests {
             f32::from_bits(0x7f80_0001),
             1.0,
         ];
-        let mut value = |rng: &mut XorShift| match rng.next_u64() % 6 {
+        let value = |rng: &mut XorShift| match rng.next_u64() % 6 {
             0 => specials[(rng.next_u64() % specials.len() as u64) as usize],
             _ => (rng.next_u64() >> 40) as f32 / (1u64 << 20) as f32 - 8.0,
         };
