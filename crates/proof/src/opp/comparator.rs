@@ -392,9 +392,10 @@ pub struct Offer<'a> {
 }
 
 impl Offer<'_> {
-    /// Adds the entry (as a [`Candidate`]) to a pixel's list, `depth` its [`entry_depth`]
-    /// there, unless the early cut or the cap rules it out (counting it as dropped if it is
-    /// the cap); cuts the list to `cap` when it reaches `2·cap`.
+    /// Adds the entry (as a [`Candidate`]) to a pixel's list, `depth` its
+    /// [`entry_depth`](super::entry_depth) there, unless the early cut or the cap rules it
+    /// out (counting it as dropped if it is the cap); cuts the list to `cap` when it reaches
+    /// `2·cap`.
     #[inline(always)]
     pub fn gather(&self, setup: &FrameSetup, cap: usize, list: &mut PixelList, depth: f32) {
         // The comparator's early cut looks at the depth alone: interpolate the rest only

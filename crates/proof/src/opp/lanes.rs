@@ -36,8 +36,8 @@ pub fn distances(edges: &EdgeLanes, i: i32, j: i32) -> [i64; MAX_EDGES] {
 
 /// A triangle's edges `p0 → p1`, `p1 → p2`, `p2 → p0` ([`Edge::from_to`]) and the unused
 /// fourth ([`Edge::default`]) as [`EdgeLanes`], with each one's [`Edge::subpixel_reach`]:
-/// the same integers, computed side by side where every corner lies within
-/// ±[`SIDE_BY_SIDE_CORNER`] (every snapped one does), else edge by edge.
+/// the same integers, computed side by side where every corner lies within ±2^29 (every
+/// snapped one does), else edge by edge.
 #[inline(always)]
 pub fn triangle_edges(p: [FixedPoint; 3]) -> (EdgeLanes, [i64; MAX_EDGES]) {
     let near = p

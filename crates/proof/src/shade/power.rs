@@ -46,8 +46,8 @@ impl Power {
     /// by side (a select, not a branch, so that the loop vectorises) and call `f32::powf`
     /// only for the wanted lanes off its path; tables, and `m = 1`, go lane by lane.
     ///
-    /// Where the CPU has AVX-512, exact powers take [`powf_main_path_x8`] eight lanes at
-    /// a time: the same operations, with the tables in registers.
+    /// Where the CPU has AVX-512, exact powers take the main path eight lanes at a time:
+    /// the same operations, with the tables in registers.
     #[inline(always)]
     pub fn pow_lanes(&self, x: &[f32], m: f32, wanted: u64, out: &mut [f32]) {
         #[cfg(target_arch = "x86_64")]
