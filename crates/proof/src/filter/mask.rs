@@ -50,9 +50,12 @@ fn edge_mask_wide(edge: &Edge, d: i64) -> SubpixelMask {
 
 /// The mask of an object: the intersection of its edges' half-planes.
 ///
-/// Not inlined: inlined into `render_tile` it measured 1.3 M instructions per frame more
-/// than as a call (callgrind, fine teapot), the caller's registers being all in use.
-#[inline(never)]
+/// Inlined. An earlier round kept it out of line (inlined into `render_tile` it had cost
+/// 1.3 M instructions a teapot frame more than as a call); since its edges are classified
+/// side by side, inlined it runs fewer (teapot 121.9 → 120.8 M, bunny 279.5 → 277.6 M) and
+/// the filter stage is 4–5 % faster (one thread, 5 alternated runs, Zen 5: teapot 2.85 →
+/// 2.70 ms, bunny 6.11 → 5.84 ms).
+#[inline]
 pub fn object_mask(setup: &ObjectSetup, d: &[i64; MAX_EDGES]) -> SubpixelMask {
     simd::object_mask(&setup.edges, &setup.reach, d)
 }
