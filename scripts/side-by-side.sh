@@ -9,7 +9,8 @@
 # 1 and 4 samples, proof on 1 and 2 threads (512×512, Phong, two directional lights,
 # proof's `tent` filter; each a median of 40 frames after 5 warm-up frames). The ratios
 # are taken within a round; the table gives each column's median over the rounds and the
-# median of the rounds' ratios, with their range.
+# median of the rounds' ratios, with their range; a second table the same over the rounds
+# of the machine's fast mode alone (see `table` below).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROUNDS=${1:-5}
@@ -39,25 +40,42 @@ for r in $(seq "$ROUNDS"); do
   done
 done
 
-echo "| scene | llvmpipe 1× | llvmpipe 4× MSAA | proof, 1 thread | proof, 2 threads | proof / llvmpipe 4× | proof / llvmpipe 1× | 2 threads / 1 |"
-echo "|---|---|---|---|---|---|---|---|"
-awk -f scripts/median.awk -f /dev/stdin "$LOG" <<'AWK'
+# The table over the rounds: every round (FAST=0), or (FAST=1) only those where proof's
+# two-thread frame is within 1.15× of its fastest of the run. On a shared machine two
+# threads' frames may come in two modes, the slow about 1.3× the fast (the README tells
+# of it): the second table shows the fast mode's rounds, and says how many they are.
+table() {
+  echo "| scene | llvmpipe 1× | llvmpipe 4× MSAA | proof, 1 thread | proof, 2 threads | proof / llvmpipe 4× | proof / llvmpipe 1× | 2 threads / 1 |"
+  echo "|---|---|---|---|---|---|---|---|"
+  awk -v fast="$1" -f scripts/median.awk -f /dev/stdin "$LOG" "$LOG" <<'AWK'
   function spread(list,   a, n, i, lo, hi) {
     n = split(list, a, " "); lo = hi = a[1]
     for (i = 2; i <= n; i++) { if (a[i] + 0 < lo + 0) lo = a[i]; if (a[i] + 0 > hi + 0) hi = a[i] }
     return sprintf("%.2f× (%.2f–%.2f)", median(list), lo, hi)
   }
+  # First pass: each scene's rounds and its fastest two-thread frame.
+  NR == FNR { rounds[$1]++; if (!($1 in best) || $5 + 0 < best[$1]) best[$1] = $5 + 0; next }
+  fast && $5 + 0 > 1.15 * best[$1] { next }
   {
     s = $1; if (!(s in seen)) { seen[s] = 1; name[++scenes] = s }
+    kept[s]++
     for (c = 2; c <= 5; c++) col[s, c] = col[s, c] " " $c
     r4[s] = r4[s] " " $3 / $5; r1[s] = r1[s] " " $2 / $5; sc[s] = sc[s] " " $4 / $5
   }
   END {
     for (k = 1; k <= scenes; k++) {
       s = name[k]; label = s == "teapot" ? "fine teapot" : s
+      if (fast) label = sprintf("%s (%d of %d rounds)", label, kept[s], rounds[s])
       printf "| %s | %.2f ms | %.2f ms | %.2f ms | %.2f ms (%.0f fps) | %s | %s | %s |\n", label,
         median(col[s, 2]), median(col[s, 3]), median(col[s, 4]), median(col[s, 5]),
         1000 / median(col[s, 5]), spread(r4[s]), spread(r1[s]), spread(sc[s])
     }
   }
 AWK
+}
+
+table 0
+echo
+echo "The rounds of the fast mode alone (proof's two-thread frame within 1.15× of its fastest):"
+echo
+table 1
