@@ -54,11 +54,13 @@ table() {
     return sprintf("%.2f× (%.2f–%.2f)", median(list), lo, hi)
   }
   # First pass: each scene's rounds and its fastest two-thread frame.
-  NR == FNR { rounds[$1]++; if (!($1 in best) || $5 + 0 < best[$1]) best[$1] = $5 + 0; next }
+  NR == FNR {
+    if (!($1 in rounds)) name[++scenes] = $1
+    rounds[$1]++; if (!($1 in best) || $5 + 0 < best[$1]) best[$1] = $5 + 0; next
+  }
   fast && $5 + 0 > 1.15 * best[$1] { next }
   {
-    s = $1; if (!(s in seen)) { seen[s] = 1; name[++scenes] = s }
-    kept[s]++
+    s = $1; kept[s]++
     for (c = 2; c <= 5; c++) col[s, c] = col[s, c] " " $c
     r4[s] = r4[s] " " $3 / $5; r1[s] = r1[s] " " $2 / $5; sc[s] = sc[s] " " $4 / $5
   }
