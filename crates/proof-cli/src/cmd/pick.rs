@@ -143,7 +143,7 @@ fn walk(setup: &FrameSetup, list: &[Entry], i: i32, j: i32) -> Vec<Picked> {
                 mask,
                 wins,
                 visible,
-                colour: shade_visible(setup, entry, mask, i, j),
+                colour: shade_visible(setup, &entry.for_shading(), mask, i, j),
             }
         })
         .collect()

@@ -20,7 +20,7 @@ use glam::{Vec3, Vec3A};
 
 use crate::geometry::FrameSetup;
 use crate::opp::comparator::Listed;
-use crate::opp::{Coverage, Entry, PixelRect, SubpixelMask};
+use crate::opp::{Coverage, Entry, PixelRect, ShadingEntry, SubpixelMask};
 use crate::scene::FilterKind;
 use mask::{centre_inside, object_mask};
 
@@ -35,7 +35,7 @@ pub fn visible_entries<L: Listed>(
     list: &[L],
     i: i32,
     j: i32,
-    out: &mut Vec<(Entry, SubpixelMask)>,
+    out: &mut Vec<(ShadingEntry, SubpixelMask)>,
 ) -> usize {
     if setup.intersection_aa {
         return covering_entries(setup, list, i, j, out);
@@ -45,7 +45,7 @@ pub fn visible_entries<L: Listed>(
         let entry = item.emit_for_shading(setup, i, j);
         let mask = entry_mask(setup, &entry);
         if !(mask & open).is_empty() {
-            out.push((entry, mask));
+            out.push((entry.for_shading(), mask));
             if setup.luts.is_opaque(entry.object) {
                 open = open & !mask;
             }
@@ -66,13 +66,13 @@ fn covering_entries<L: Listed>(
     list: &[L],
     i: i32,
     j: i32,
-    out: &mut Vec<(Entry, SubpixelMask)>,
+    out: &mut Vec<(ShadingEntry, SubpixelMask)>,
 ) -> usize {
     out.extend(
         list.iter()
             .map(|e| {
                 let e = e.emit_for_shading(setup, i, j);
-                (e, entry_mask(setup, &e))
+                (e.for_shading(), entry_mask(setup, &e))
             })
             .filter(|(_, m)| !m.is_empty()),
     );
@@ -181,7 +181,7 @@ impl Resolver {
         setup: &FrameSetup,
         i: i32,
         j: i32,
-        visible: &[(Entry, SubpixelMask)],
+        visible: &[(ShadingEntry, SubpixelMask)],
         colours: &[Vec3],
     ) -> &[Fragment] {
         if setup.intersection_aa && !visible.is_empty() {

@@ -20,7 +20,7 @@ use glam::Vec3;
 use super::{Fragment, Resolver};
 use crate::geometry::FrameSetup;
 use crate::opp::primitive::Plane;
-use crate::opp::{Entry, SubpixelMask};
+use crate::opp::{ShadingEntry, SubpixelMask};
 
 /// The most entries a pixel may have for [`pixel_depth_order`] to look for one order (it
 /// compares every pair); pixels with more take the per-subpixel path.
@@ -35,7 +35,7 @@ impl Resolver {
         setup: &FrameSetup,
         i: i32,
         j: i32,
-        visible: &[(Entry, SubpixelMask)],
+        visible: &[(ShadingEntry, SubpixelMask)],
         colours: &[Vec3],
     ) -> &[Fragment] {
         self.open.clear();
@@ -54,7 +54,7 @@ impl Resolver {
     fn composite_in_pixel_order(
         &mut self,
         setup: &FrameSetup,
-        visible: &[(Entry, SubpixelMask)],
+        visible: &[(ShadingEntry, SubpixelMask)],
         colours: &[Vec3],
     ) {
         let order = &self.order;
@@ -86,7 +86,7 @@ impl Resolver {
         setup: &FrameSetup,
         i: i32,
         j: i32,
-        visible: &[(Entry, SubpixelMask)],
+        visible: &[(ShadingEntry, SubpixelMask)],
         colours: &[Vec3],
     ) {
         let layers = &mut self.layers;
@@ -124,7 +124,7 @@ fn subpixel_centre(i: i32, j: i32, bit: u32) -> (f32, f32) {
 fn composite(
     setup: &FrameSetup,
     layers: impl Iterator<Item = usize>,
-    visible: &[(Entry, SubpixelMask)],
+    visible: &[(ShadingEntry, SubpixelMask)],
     colours: &[Vec3],
 ) -> Vec3 {
     let (mut colour, mut transmittance) = (Vec3::ZERO, 1.0f32);
@@ -147,7 +147,7 @@ fn pixel_depth_order(
     setup: &FrameSetup,
     i: i32,
     j: i32,
-    visible: &[(Entry, SubpixelMask)],
+    visible: &[(ShadingEntry, SubpixelMask)],
     order: &mut Vec<usize>,
 ) -> bool {
     let n = visible.len();
@@ -213,7 +213,7 @@ mod tests {
         setup: &FrameSetup,
         i: i32,
         j: i32,
-        visible: &[(Entry, SubpixelMask)],
+        visible: &[(ShadingEntry, SubpixelMask)],
         colours: &[Vec3],
     ) -> Vec<Fragment> {
         (0..64u32)

@@ -39,6 +39,32 @@ pub struct Entry {
     pub distances: [i64; MAX_EDGES],
 }
 
+/// An entry as the shading stage needs it: the object, its coverage class, the depth and
+/// the attribute, without the edge distances, which the filter stage's visibility pass has
+/// made the entry's subpixel mask of by then. Half the bytes of an [`Entry`] beside its
+/// mask, so that what the pass hands on to the shading stage and the filter is half the
+/// memory.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadingEntry {
+    pub object: ObjectId,
+    pub coverage: Coverage,
+    pub depth: f32,
+    pub attr: [f32; 3],
+}
+
+impl Entry {
+    /// The entry as the shading stage needs it.
+    #[inline(always)]
+    pub fn for_shading(&self) -> ShadingEntry {
+        ShadingEntry {
+            object: self.object,
+            coverage: self.coverage,
+            depth: self.depth,
+            attr: self.attr,
+        }
+    }
+}
+
 /// What the comparator keeps of an entry while a pixel's list is gathered: the object, its
 /// coverage class and its depth at the pixel centre — all the list rule reads. The rest of
 /// the entry (the interpolated attribute, the edge distances) is a function of the object

@@ -13,7 +13,7 @@ pub mod fixed;
 pub mod lanes;
 pub mod primitive;
 
-pub use comparator::{Entry, ObjectId};
+pub use comparator::{Entry, ObjectId, ShadingEntry};
 pub use coverage::Coverage;
 pub use fixed::SubpixelMask;
 pub use primitive::{

@@ -34,7 +34,7 @@ use crate::filter::{needs_neighbours, TentGrid};
 use crate::geometry::lut::ObjectLut;
 use crate::geometry::FrameSetup;
 use crate::opp::comparator::{Candidate, PixelList};
-use crate::opp::{Entry, ObjectSetup, SubpixelMask};
+use crate::opp::{ObjectSetup, ShadingEntry, SubpixelMask};
 use crate::scene::{Scene, ShadingModel};
 use crate::shade::fast_phong::FastPhongSetup;
 
@@ -69,7 +69,7 @@ pub struct Plan {
 /// before it is cut, and up to `cap` entries reach the filter stage's visibility buffer
 /// (entry, mask) and the shading stage's colours.
 const BYTES_PER_CAP: usize =
-    2 * size_of::<Candidate>() + size_of::<(Entry, SubpixelMask)>() + size_of::<Vec3>();
+    2 * size_of::<Candidate>() + size_of::<(ShadingEntry, SubpixelMask)>() + size_of::<Vec3>();
 
 /// Bytes of one pixel's buffers whatever the cap: the gathered list (its header, the early
 /// cut, the count of dropped entries), the visibility index, the tent grid's cell and mixed

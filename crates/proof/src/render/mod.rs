@@ -53,7 +53,7 @@ use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::lanes::{BoxRows, Lanes, NarrowBox};
 use crate::opp::{
     depth_row, distances_at, down_step, entry_depth, entry_depth_on, object_processor, right_step,
-    Coverage, Entry, ObjectId, PixelRect, SubpixelMask,
+    Coverage, Entry, ObjectId, PixelRect, ShadingEntry, SubpixelMask,
 };
 use crate::opp::{ObjectSetup, MAX_EDGES};
 use crate::scene::{ClassifierKind, Scene};
@@ -884,7 +884,7 @@ struct TileScratch {
     lists: Vec<PixelList>,
     /// The entries the filter can see, flat, with their masks; `visible_start[p]` is where
     /// pixel `p`'s begin.
-    visible: Vec<(Entry, SubpixelMask)>,
+    visible: Vec<(ShadingEntry, SubpixelMask)>,
     visible_start: Vec<usize>,
     /// A tile's bin when it is gathered from several runs ([`Bins::bin`]).
     bin: Vec<u32>,
@@ -1130,7 +1130,7 @@ fn empty_run(
 #[inline]
 fn uniform_pixel(
     setup: &FrameSetup,
-    visible: &[(Entry, SubpixelMask)],
+    visible: &[(ShadingEntry, SubpixelMask)],
     colours: &[Vec3],
 ) -> Option<Fragment> {
     let colour = match visible {

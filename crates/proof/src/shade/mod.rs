@@ -34,7 +34,7 @@ use glam::{DMat4, DVec4, Vec3};
 
 use crate::geometry::lut::{AttrKind, Luts};
 use crate::geometry::FrameSetup;
-use crate::opp::{Entry, PixelRect, SubpixelMask};
+use crate::opp::{Entry, PixelRect, ShadingEntry, SubpixelMask};
 use crate::scene::{
     Light, Material, Projection, Scene, ShadingModel, ShadingPosition, ShadingSettings,
 };
@@ -666,7 +666,7 @@ impl<const N: usize> Batch<N> {
 /// evaluated at the pixel centre, or at the centroid of `mask` if the scene asks for it.
 pub fn shade_visible(
     setup: &FrameSetup,
-    entry: &Entry,
+    entry: &ShadingEntry,
     mask: SubpixelMask,
     i: i32,
     j: i32,
@@ -684,7 +684,7 @@ pub fn shade_visible(
 pub fn shade_pixels(
     setup: &FrameSetup,
     rect: PixelRect,
-    visible: &[(Entry, SubpixelMask)],
+    visible: &[(ShadingEntry, SubpixelMask)],
     start: &[usize],
     colours: &mut Vec<Vec3>,
 ) {
@@ -697,7 +697,7 @@ pub fn shade_pixels_on(
     unit: VectorUnit,
     setup: &FrameSetup,
     rect: PixelRect,
-    visible: &[(Entry, SubpixelMask)],
+    visible: &[(ShadingEntry, SubpixelMask)],
     start: &[usize],
     colours: &mut Vec<Vec3>,
 ) {
@@ -754,7 +754,13 @@ pub fn mask_centroid(mask: SubpixelMask) -> (f32, f32) {
 pub fn shade_entry(ctx: &ShadingContext, luts: &Luts, entry: &Entry, i: i32, j: i32) -> Vec3 {
     let mut colour = [Vec3::ZERO];
     let mut stage = Stage::<1>::new(ctx, luts);
-    stage.shade_at(entry, i as f32 + 0.5, j as f32 + 0.5, 0, &mut colour);
+    stage.shade_at(
+        &entry.for_shading(),
+        i as f32 + 0.5,
+        j as f32 + 0.5,
+        0,
+        &mut colour,
+    );
     stage.flush(&mut colour);
     colour[0]
 }
@@ -809,7 +815,7 @@ impl<'a, const N: usize> Stage<'a, N> {
     fn shade_visible(
         &mut self,
         setup: &FrameSetup,
-        entry: &Entry,
+        entry: &ShadingEntry,
         mask: SubpixelMask,
         i: i32,
         j: i32,
@@ -837,7 +843,7 @@ impl<'a, const N: usize> Stage<'a, N> {
         let (cx, cy) = mask_centroid(mask);
         let (x, y) = (i as f32 + cx, j as f32 + cy);
         let object = &setup.objects[entry.object.0 as usize];
-        let at_centroid = Entry {
+        let at_centroid = ShadingEntry {
             depth: object.depth.eval(x, y),
             attr: object.attr.eval(x, y),
             ..*entry
@@ -873,7 +879,14 @@ impl<'a, const N: usize> Stage<'a, N> {
     /// The colour of an entry whose depth and attribute are those at screen point
     /// `(x, y)`, into `colours[slot]` (now, or when the batch is flushed).
     #[inline]
-    fn shade_at(&mut self, entry: &Entry, x: f32, y: f32, slot: usize, colours: &mut [Vec3]) {
+    fn shade_at(
+        &mut self,
+        entry: &ShadingEntry,
+        x: f32,
+        y: f32,
+        slot: usize,
+        colours: &mut [Vec3],
+    ) {
         let lut = &self.luts.objects[entry.object.0 as usize];
         let attr = Vec3::from(entry.attr);
         match lut.attr {
@@ -963,7 +976,7 @@ impl<'a, const N: usize> Stage<'a, N> {
 mod tests {
     use super::*;
     use crate::geometry::geometry_processor;
-    use crate::opp::{Coverage, ObjectId, MAX_EDGES};
+    use crate::opp::{Coverage, ObjectId};
     use crate::scene::{default_scene, PowerMode, Scene};
 
     /// The batched stage (vector steps, negligible specular terms left out) gives the bits
@@ -990,12 +1003,11 @@ mod tests {
                 } else {
                     firsts[0]
                 };
-                let entry = Entry {
+                let entry = ShadingEntry {
                     object,
                     coverage: Coverage::Full,
                     depth: next(),
                     attr: [next() * 2.0 - 1.0, next() * 2.0 - 1.0, next() * 2.0 - 1.0],
-                    distances: [0; MAX_EDGES],
                 };
                 visible.push((entry, SubpixelMask::FULL));
             }
@@ -1011,7 +1023,7 @@ mod tests {
     /// Each entry of a batched shading against the entry shaded alone, bit for bit.
     fn compare(
         setup: &FrameSetup,
-        visible: &[(Entry, SubpixelMask)],
+        visible: &[(ShadingEntry, SubpixelMask)],
         start: &[usize],
         batched: &[Vec3],
         unit: VectorUnit,
