@@ -40,13 +40,18 @@ pub fn distances(edges: &EdgeLanes, i: i32, j: i32) -> [i64; MAX_EDGES] {
 /// snapped one does), else edge by edge.
 #[inline(always)]
 pub fn triangle_edges(p: [FixedPoint; 3]) -> (EdgeLanes, [i64; MAX_EDGES]) {
-    let near = p
-        .iter()
-        .all(|q| q.x.abs() < SIDE_BY_SIDE_CORNER && q.y.abs() < SIDE_BY_SIDE_CORNER);
-    if near {
+    if corners_side_by_side(&p) {
         return imp::triangle_edges(p);
     }
     triangle_edges_one_by_one(p)
+}
+
+/// Whether every corner lies within ±[`SIDE_BY_SIDE_CORNER`], where [`triangle_edges`]
+/// forms the edges side by side.
+#[inline(always)]
+fn corners_side_by_side(p: &[FixedPoint; 3]) -> bool {
+    p.iter()
+        .all(|q| q.x.abs() < SIDE_BY_SIDE_CORNER && q.y.abs() < SIDE_BY_SIDE_CORNER)
 }
 
 /// [`triangle_edges`]' bound on the corners: within it the directions (differences of two
@@ -508,9 +513,7 @@ mod tests {
             let got = triangle_edges(p);
             assert_eq!(got.0.all(), expected.0.all(), "{p:?}");
             assert_eq!(got.1, expected.1, "{p:?}");
-            if p.iter()
-                .all(|q| q.x.abs() < SIDE_BY_SIDE_CORNER && q.y.abs() < SIDE_BY_SIDE_CORNER)
-            {
+            if corners_side_by_side(&p) {
                 let direct = imp::triangle_edges(p);
                 assert_eq!((direct.0.all(), direct.1), (expected.0.all(), expected.1));
                 side_by_side += 1;

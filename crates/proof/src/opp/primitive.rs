@@ -383,9 +383,13 @@ impl ObjectSetup {
     /// 1 unit², `|dx|, |dy| < 2^34` and the value stays below 2^51); only attribute
     /// values beyond ~2^77 (a Gouraud colour of an absurd light) can fail it.
     pub fn planes_representable(&self) -> bool {
-        if surely_bounded(&self.depth, &self.attr, &self.pixels) {
-            return true;
-        }
+        surely_bounded(&self.depth, &self.attr, &self.pixels) || self.planes_bounded()
+    }
+
+    /// [`ObjectSetup::planes_representable`] without its cheap sufficient test: each plane's
+    /// bound computed.
+    #[cold]
+    fn planes_bounded(&self) -> bool {
         let attr = self.attr.planes();
         let planes = [&self.depth, &attr[0], &attr[1], &attr[2]];
         let (x0, y0) = (self.depth.x0.to_bits(), self.depth.y0.to_bits());
@@ -631,7 +635,7 @@ impl TrianglePrimitive {
         out.pixels = pixels;
         out.depth = depth;
         out.attr = attr;
-        Some(surely || out.planes_representable())
+        Some(surely || out.planes_bounded())
     }
 }
 
