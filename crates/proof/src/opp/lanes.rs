@@ -384,6 +384,22 @@ mod imp {
 
 pub use imp::{Lanes, RowLanes};
 
+impl<const R: usize> RowLanes<R> {
+    /// [`RowLanes::next_row`] for the box's first `height` rows (at most eight, of a
+    /// box at most eight wide), row `y`'s bits at bit `8·y`.
+    #[inline(always)]
+    pub fn all_rows(&mut self, height: i32) -> (u64, u64) {
+        debug_assert!(R == 1 && (0..=8).contains(&height));
+        let (mut covered, mut full) = (0, 0);
+        for y in 0..height {
+            let (c, f) = self.next_row();
+            covered |= c << (8 * y);
+            full |= f << (8 * y);
+        }
+        (covered, full)
+    }
+}
+
 /// A box of an object's pixels for [`BoxRows`]: the distances at its first pixel, their
 /// steps one pixel right and one down, the classifier's margins, and its size in pixels.
 #[derive(Clone, Copy)]
@@ -571,7 +587,7 @@ mod tests {
     fn row_lanes_classify_as_pixels_one_by_one() {
         let mut rng = crate::test_rng::XorShift(0x2545_f491_4f6c_dd1d);
         let mut next = || rng.next_u64();
-        let (mut accepted, mut refused, mut two) = (0, 0, 0);
+        let (mut accepted, mut refused, mut two, mut small) = (0, 0, 0, 0);
         // What `BoxRows` picks: one register per edge up to eight pixels, else two.
         let fits = |b: &NarrowBox| {
             if b.width <= 8 {
@@ -614,9 +630,20 @@ mod tests {
             };
             accepted += 1;
             two += usize::from(matches!(rows, BoxRows::Two(_)));
+            // A box of up to eight rows, all at once, is its rows one by one, eight bits
+            // a row.
+            let packed = match rows {
+                BoxRows::One(mut all) if height <= 8 => Some(all.all_rows(height)),
+                _ => None,
+            };
+            let mut one_by_one = (0, 0);
             let mut first = Lanes::new(d);
-            for _ in 0..height {
+            for y in 0..height {
                 let (covered, full) = rows.next_row();
+                if y < 8 {
+                    one_by_one.0 |= covered << (8 * y);
+                    one_by_one.1 |= full << (8 * y);
+                }
                 let mut at = first;
                 for k in 0..width {
                     let class = at.against(Lanes::new(margin));
@@ -627,7 +654,15 @@ mod tests {
                 assert_eq!(covered >> width, 0);
                 first = first + Lanes::new(down);
             }
+            if let Some(packed) = packed {
+                assert_eq!(
+                    packed, one_by_one,
+                    "{d:?} {step:?} {down:?} {width}×{height}"
+                );
+                small += 1;
+            }
         }
+        assert!(small > 1_000, "{small}");
         assert!(
             accepted > 10_000 && refused > 1_000 && two > 3_000,
             "{accepted} {refused} {two}"

@@ -35,7 +35,7 @@ pub struct Plane {
 
 /// A [`Plane`] along one row: `v(x) = v0 + dx (x − x0) + y_term`, the same operations in
 /// the same order as [`Plane::eval`], so the same bits.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct PlaneRow {
     x0: f32,
     v0: f32,

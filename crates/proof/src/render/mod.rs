@@ -55,7 +55,7 @@ use crate::opp::{
     depth_row, distances_at, down_step, entry_depth, entry_depth_on, object_processor, right_step,
     Coverage, Entry, ObjectId, PixelRect, ShadingEntry, SubpixelMask,
 };
-use crate::opp::{ObjectSetup, MAX_EDGES};
+use crate::opp::{ObjectSetup, PlaneRow, MAX_EDGES};
 use crate::scene::{ClassifierKind, Scene};
 use crate::shade::{shade_pixels, shade_visible};
 use crate::stats::{BudgetStats, FrameStats};
@@ -713,6 +713,20 @@ impl Scan<'_> {
             } else {
                 None
             };
+            if let Some(BoxRows::One(rows)) = &mut box_rows {
+                if r.y1 - r.y0 <= SMALL_BOX {
+                    let small = SmallBox {
+                        r,
+                        classes: rows.all_rows(r.y1 - r.y0),
+                        own_columns,
+                    };
+                    let counts =
+                        small.offer((setup, self.cap), (tile, ext), lists, offered, &mut offer);
+                    covered += counts.0;
+                    full += counts.1;
+                    continue;
+                }
+            }
             for j in r.y0..r.y1 {
                 // The row's covered pixels in `lo..hi`, as bits (a row is at most `ext`'s
                 // width, which fits a word), and which of them are `Full`.
@@ -762,19 +776,100 @@ impl Scan<'_> {
                 while rest != 0 {
                     let k = rest.trailing_zeros() as usize;
                     rest &= rest - 1;
-                    offer.coverage = if whole >> k & 1 == 1 {
-                        Coverage::Full
-                    } else {
-                        Coverage::Partial
-                    };
                     let depth = entry_depth_on(&depths, lo + k as i32);
-                    offer.gather(setup, self.cap, &mut row[k], depth);
+                    offer_at(
+                        setup,
+                        self.cap,
+                        &mut offer,
+                        whole >> k & 1,
+                        &mut row[k],
+                        depth,
+                    );
                 }
             }
         }
         self.stats.coverage.full += full;
         self.stats.coverage.partial += covered - full;
         self.stats.coverage.none += boxed - covered;
+    }
+}
+
+/// A covered pixel's offer of `offer`'s entry to its `list`, `Full` where `whole` is 1.
+#[inline(always)]
+fn offer_at(
+    setup: &FrameSetup,
+    cap: usize,
+    offer: &mut Offer,
+    whole: u64,
+    list: &mut PixelList,
+    depth: f32,
+) {
+    offer.coverage = if whole == 1 {
+        Coverage::Full
+    } else {
+        Coverage::Partial
+    };
+    offer.gather(setup, cap, list, depth);
+}
+
+/// The tallest box (at most eight pixels wide) whose rows [`SmallBox`] takes whole.
+const SMALL_BOX: i32 = 8;
+
+/// A box of an object's pixels at most eight wide and [`SMALL_BOX`] tall (most objects of
+/// a fine mesh), its rows classified at once: its offers and its bookkeeping go over the
+/// whole box, not row by row. The same offers in the same order as the row-by-row scan,
+/// with the same depths (each row's [`depth_row`]).
+struct SmallBox {
+    r: PixelRect,
+    /// The rows' classes, eight bits a row ([`crate::opp::lanes::RowLanes::all_rows`]).
+    classes: (u64, u64),
+    /// The tile's own columns of the box, bit `b` for column `r.x0 + b`.
+    own_columns: u64,
+}
+
+impl SmallBox {
+    /// Offers the box's covered pixels' entries, marks them offered, and returns how many of
+    /// the tile's own pixels are covered, and covered whole.
+    #[inline(always)]
+    fn offer(
+        &self,
+        (setup, cap): (&FrameSetup, usize),
+        (tile, ext): (PixelRect, PixelRect),
+        lists: &mut [PixelList],
+        offered: &mut [u64],
+        offer: &mut Offer,
+    ) -> (u64, u64) {
+        let SmallBox {
+            r,
+            classes: (hit, whole),
+            own_columns,
+        } = *self;
+        let ew = (ext.x1 - ext.x0) as usize;
+        let height = (r.y1 - r.y0) as usize;
+        let (row0, column0) = ((r.y0 - ext.y0) as usize, (r.x0 - ext.x0) as usize);
+        let own_rows = bit_span(tile.y0 - r.y0, tile.y1 - r.y0, height);
+        let mut own = 0u64;
+        let mut depths = [PlaneRow::default(); SMALL_BOX as usize];
+        for (y, depth) in depths.iter_mut().enumerate().take(height) {
+            offered[row0 + y] |= (hit >> (8 * y) & 0xff) << column0;
+            // The row's own columns if the row is the tile's own, else none.
+            let own_row = (own_columns & 0xff) * (own_rows >> y & 1);
+            own |= own_row << (8 * y);
+            *depth = depth_row(offer.object, r.y0 + y as i32);
+        }
+        let mut rest = hit;
+        while rest != 0 {
+            let b = rest.trailing_zeros() as usize;
+            rest &= rest - 1;
+            let (x, y) = (b % 8, b / 8);
+            let depth = entry_depth_on(&depths[y], r.x0 + x as i32);
+            let list = &mut lists[(row0 + y) * ew + column0 + x];
+            offer_at(setup, cap, offer, whole >> b & 1, list, depth);
+        }
+        (
+            u64::from((hit & own).count_ones()),
+            u64::from((whole & own).count_ones()),
+        )
     }
 }
 
