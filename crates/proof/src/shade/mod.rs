@@ -708,19 +708,36 @@ pub fn shade_pixels_on(
     colours.resize(visible.len(), Vec3::ZERO);
     let mut stage = Stage::<BATCH>::of_frame(setup);
     stage.unit = unit;
-    let w = (rect.x1 - rect.x0).max(0) as usize;
-    for (row, j) in (rect.y0..rect.y1).enumerate() {
-        let row_start = &start[row * w..=row * w + w];
-        if row_start[0] == row_start[w] {
-            continue; // Nothing visible in the whole row.
-        }
-        for (i, ends) in (rect.x0..).zip(row_start.windows(2)) {
-            for (slot, (entry, mask)) in (ends[0]..).zip(&visible[ends[0]..ends[1]]) {
-                stage.shade_visible(setup, entry, *mask, i, j, slot, colours);
-            }
+    let w = (rect.x1 - rect.x0).max(0) as u32;
+    // Each entry's pixel, so that the entries are shaded in one loop: a loop over pixels
+    // and one over each pixel's few entries inside it leave the inner loop at a different
+    // count at nearly every pixel, which branch prediction cannot follow. Pixel `p` marks
+    // its first entry; the entries' running count of marks is then the last pixel whose
+    // entries start at or before each, which is its own (`start` does not decrease).
+    // The buffer is taken out of the thread's slot and put back, not used in a closure
+    // there: the loop below is the stage's hot loop, and in a closure the stage no longer
+    // stays in registers (the shading column +15 %).
+    let mut marks = MARKS.take();
+    marks.clear();
+    marks.resize(visible.len(), 0);
+    for &first in &start[1..start.len() - 1] {
+        if let Some(mark) = marks.get_mut(first) {
+            *mark += 1;
         }
     }
+    let mut pixel = 0;
+    for (slot, ((entry, mask), mark)) in visible.iter().zip(&marks).enumerate() {
+        pixel += mark;
+        let (i, j) = (rect.x0 + (pixel % w) as i32, rect.y0 + (pixel / w) as i32);
+        stage.shade_visible(setup, entry, *mask, i, j, slot, colours);
+    }
+    MARKS.set(marks);
     stage.flush(colours);
+}
+
+thread_local! {
+    /// [`shade_pixels_on`]'s per-entry marks, kept from call to call (it never re-enters).
+    static MARKS: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// The mean position of a mask's subpixel centres within the pixel, in pixels.
@@ -983,7 +1000,7 @@ mod tests {
     /// of the batch of one (every term raised to the power), entry by entry: the first
     /// object of each model (drawn at random, so that batches mix materials when the scene
     /// has several) with normals all around (many near the highlight, many near grazing),
-    /// `per_pixel` entries in every pixel.
+    /// up to `per_pixel` entries in a pixel.
     fn check(scene: &Scene, per_pixel: usize) {
         let setup = geometry_processor(scene);
         let firsts: Vec<ObjectId> = (0..scene.models.len() as u32)
@@ -996,8 +1013,15 @@ mod tests {
         let mut next = move || (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32;
         let screen = setup.screen();
         let (mut visible, mut start) = (Vec::new(), vec![0]);
-        for _ in 0..screen.area() {
-            for _ in 0..per_pixel {
+        for p in 0..screen.area() {
+            // Up to `per_pixel` entries a pixel, runs of pixels with none among them, and
+            // none in the first and last pixels: the entries' pixels are found from `start`.
+            let n = match p {
+                0 => 0,
+                p if p + 1 == screen.area() => 0,
+                _ => (next() * (per_pixel + 1) as f32) as usize % (per_pixel + 1),
+            };
+            for _ in 0..n {
                 let object = if firsts.len() > 1 {
                     firsts[(next() * firsts.len() as f32) as usize % firsts.len()]
                 } else {
