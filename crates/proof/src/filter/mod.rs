@@ -196,10 +196,10 @@ impl Resolver {
         let mut open = SubpixelMask::FULL;
         let mut entries = visible.iter().zip(colours);
         for ((entry, mask), colour) in entries.by_ref() {
-            let opacity = setup.luts.opacity(entry.object);
-            // As `add` decides (a NaN opacity is not opaque).
-            let opaque = opacity >= 1.0;
-            if !opaque {
+            // The table's flag is `opacity ≥ 1`, as `add` decides (a NaN opacity is not
+            // opaque): one load, where the opacity itself is two in turn.
+            if !setup.luts.is_opaque(entry.object) {
+                let opacity = setup.luts.opacity(entry.object);
                 if !open.is_empty() {
                     self.open.push(Open {
                         mask: open,
