@@ -656,6 +656,9 @@ impl Scan<'_> {
         let (setup, tile, ext, bin) = (self.setup, self.tile, self.ext, self.bin);
         let (lists, offered) = (&mut *self.lists, &mut *self.offered);
         let ew = (ext.x1 - ext.x0) as usize;
+        // Whether the tile's pixels are scanned with an apron around them: without one
+        // every scanned pixel is the tile's own.
+        let apron = ext != tile;
         // Pixels of the tile in the objects' bounding boxes, and those covered: the rest
         // are the objects' `None` pixels.
         let (mut boxed, mut full, mut covered) = (0u64, 0u64, 0u64);
@@ -679,8 +682,16 @@ impl Scan<'_> {
                 setup.objects[ahead as usize].prefetch();
             }
             let object = &setup.objects[id as usize];
-            boxed += object.pixels.intersect(&tile).area();
-            let r = scanned(object, object.pixels.intersect(&ext));
+            let in_tile = object.pixels.intersect(&tile);
+            boxed += in_tile.area();
+            let r = scanned(
+                object,
+                if apron {
+                    object.pixels.intersect(&ext)
+                } else {
+                    in_tile
+                },
+            );
             if r.is_empty() {
                 continue;
             }
@@ -719,6 +730,7 @@ impl Scan<'_> {
                         r,
                         classes: rows.all_rows(r.y1 - r.y0),
                         own_columns,
+                        apron,
                     };
                     let counts =
                         small.offer((setup, self.cap), (tile, ext), lists, offered, &mut offer);
@@ -825,6 +837,8 @@ struct SmallBox {
     classes: (u64, u64),
     /// The tile's own columns of the box, bit `b` for column `r.x0 + b`.
     own_columns: u64,
+    /// Whether the tile is scanned with an apron (else all of the box is the tile's own).
+    apron: bool,
 }
 
 impl SmallBox {
@@ -843,20 +857,26 @@ impl SmallBox {
             r,
             classes: (hit, whole),
             own_columns,
+            apron,
         } = *self;
         let ew = (ext.x1 - ext.x0) as usize;
         let height = (r.y1 - r.y0) as usize;
         let (row0, column0) = ((r.y0 - ext.y0) as usize, (r.x0 - ext.x0) as usize);
-        let own_rows = bit_span(tile.y0 - r.y0, tile.y1 - r.y0, height);
-        let mut own = 0u64;
         let mut depths = [PlaneRow::default(); SMALL_BOX as usize];
         for (y, depth) in depths.iter_mut().enumerate().take(height) {
             offered[row0 + y] |= (hit >> (8 * y) & 0xff) << column0;
-            // The row's own columns if the row is the tile's own, else none.
-            let own_row = (own_columns & 0xff) * (own_rows >> y & 1);
-            own |= own_row << (8 * y);
             *depth = depth_row(offer.object, r.y0 + y as i32);
         }
+        let own = if apron {
+            let own_rows = bit_span(tile.y0 - r.y0, tile.y1 - r.y0, height);
+            (0..height).fold(0u64, |own, y| {
+                // The row's own columns if the row is the tile's own, else none.
+                let own_row = (own_columns & 0xff) * (own_rows >> y & 1);
+                own | own_row << (8 * y)
+            })
+        } else {
+            u64::MAX
+        };
         let mut rest = hit;
         while rest != 0 {
             let b = rest.trailing_zeros() as usize;
