@@ -588,8 +588,11 @@ const NARROW_ROW: i32 = 16;
 /// How many objects ahead of the one it scans a tile asks for an object's registers. With
 /// 272-byte objects, bunny, one thread, 3 alternating rounds: the object processor
 /// pipeline 11.9–12.8 ms a frame with 2, 9.9–10.3 with 4, 9.7–10.6 with 8 (earlier, with
-/// 304-byte objects, 2, 4 and 8 had been alike within the noise).
-const PREFETCH_AHEAD: usize = 4;
+/// 304-byte objects, 2, 4 and 8 had been alike within the noise). Once most objects were
+/// scanned as one small box ([`SmallBox`]), each takes less time, and on the Zen 5 the
+/// bunny's pipeline took 4.67–5.27 ms with 8 against 5.05–6.07 ms with 4 (6 alternating
+/// rounds; the fine teapot's alike; 16 no better).
+const PREFETCH_AHEAD: usize = 8;
 
 /// What [`tile_lists`] scans objects over.
 struct Scan<'a> {
