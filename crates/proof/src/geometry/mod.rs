@@ -439,8 +439,10 @@ fn put(objects: &mut Vec<ObjectSetup>, index: usize, setup: ObjectSetup) {
     }
 }
 
-/// How many slots ahead of the one it writes a chunk fetches one into the cache.
-const SLOTS_AHEAD: usize = 4;
+/// How many slots ahead of the one it writes a chunk fetches one into the cache. On the
+/// Zen 5, bunny, one thread, 8 alternating rounds: the geometry processor 2.29 ms a frame
+/// (median) with 4, 2.18 ms with 12 (the fine teapot's 0.51 and 0.50).
+const SLOTS_AHEAD: usize = 12;
 
 /// Where one chunk of triangles sets up its objects, in place, so that an object is
 /// written once and never moved: its own slots (one per triangle) in order, from the
