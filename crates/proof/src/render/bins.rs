@@ -140,10 +140,15 @@ impl Run {
                 _ => [0; 4],
             };
             let [tx0, ty0, tx1, ty1] = span;
-            for ty in ty0..ty1 {
-                let row = (ty * grid.0) as usize;
-                for count in &mut self.counts[row + tx0 as usize..row + tx1 as usize] {
-                    *count += 1;
+            if tx1 - tx0 == 1 && ty1 - ty0 == 1 {
+                // One tile (most objects): what the loops below do for it, without them.
+                self.counts[(ty0 * grid.0 + tx0) as usize] += 1;
+            } else {
+                for ty in ty0..ty1 {
+                    let row = (ty * grid.0) as usize;
+                    for count in &mut self.counts[row + tx0 as usize..row + tx1 as usize] {
+                        *count += 1;
+                    }
                 }
             }
             total += ((tx1 - tx0) * (ty1 - ty0)) as u64;
@@ -168,6 +173,16 @@ impl Run {
         let (first, last) = (pass.start as i32, pass.end as i32);
         for (k, &[tx0, ty0, tx1, ty1]) in self.spans.iter().enumerate() {
             let id = (self.first + k) as u32;
+            if tx1 - tx0 == 1 && ty1 - ty0 == 1 {
+                // One tile (most objects), if it is in the pass: as the loops below.
+                let t = ty0 * columns + tx0;
+                if t >= first && t < last {
+                    let slot = &mut self.next[(t - first) as usize];
+                    self.ids[*slot as usize] = id;
+                    *slot += 1;
+                }
+                continue;
+            }
             for ty in ty0..ty1 {
                 // The pass may start and end part-way along a row of tiles.
                 let lo = (ty * columns + tx0).max(first);
