@@ -384,12 +384,12 @@ mod imp {
 
 pub use imp::{Lanes, RowLanes};
 
-impl<const R: usize> RowLanes<R> {
-    /// [`RowLanes::next_row`] for the box's first `height` rows (at most eight, of a
-    /// box at most eight wide), row `y`'s bits at bit `8·y`.
+impl RowLanes<1> {
+    /// [`RowLanes::next_row`] for the box's first `height` rows (at most eight; the box is
+    /// at most eight wide, one register per edge), row `y`'s bits at bit `8·y`.
     #[inline(always)]
     pub fn all_rows(&mut self, height: i32) -> (u64, u64) {
-        debug_assert!(R == 1 && (0..=8).contains(&height));
+        debug_assert!((0..=8).contains(&height));
         let (mut covered, mut full) = (0, 0);
         for y in 0..height {
             let (c, f) = self.next_row();

@@ -171,15 +171,19 @@ impl Run {
         self.next.clear();
         self.next.extend_from_slice(&self.start[..pass.len()]);
         let (first, last) = (pass.start as i32, pass.end as i32);
+        let (ids, next) = (&mut self.ids, &mut self.next);
+        let mut place = |t: i32, id: u32| {
+            let slot = &mut next[(t - first) as usize];
+            ids[*slot as usize] = id;
+            *slot += 1;
+        };
         for (k, &[tx0, ty0, tx1, ty1]) in self.spans.iter().enumerate() {
             let id = (self.first + k) as u32;
             if tx1 - tx0 == 1 && ty1 - ty0 == 1 {
                 // One tile (most objects), if it is in the pass: as the loops below.
                 let t = ty0 * columns + tx0;
                 if t >= first && t < last {
-                    let slot = &mut self.next[(t - first) as usize];
-                    self.ids[*slot as usize] = id;
-                    *slot += 1;
+                    place(t, id);
                 }
                 continue;
             }
@@ -188,9 +192,7 @@ impl Run {
                 let lo = (ty * columns + tx0).max(first);
                 let hi = (ty * columns + tx1).min(last);
                 for t in lo..hi {
-                    let slot = &mut self.next[(t - first) as usize];
-                    self.ids[*slot as usize] = id;
-                    *slot += 1;
+                    place(t, id);
                 }
             }
         }

@@ -67,7 +67,9 @@ pub struct Plan {
 
 /// Bytes of one pixel's buffers per unit of list cap: a list fills to `2·cap` candidates
 /// before it is cut, and up to `cap` entries reach the filter stage's visibility buffer
-/// (entry, mask) and the shading stage's colours.
+/// (entry, mask) and the shading stage's colours. (The shading stage's marks, four bytes
+/// per visible entry, are left out: counted, they would change the caps and passes that
+/// tight budgets have planned since before them, and so those frames.)
 const BYTES_PER_CAP: usize =
     2 * size_of::<Candidate>() + size_of::<(ShadingEntry, SubpixelMask)>() + size_of::<Vec3>();
 

@@ -634,7 +634,8 @@ enum PixelClass {
 
 impl Scan<'_> {
     /// Each object of `bin` over its pixels in `ext` that `scanned` keeps of a rectangle, row
-    /// by row, stepping the edge distances incrementally; every pixel that `class` (of the
+    /// by row, stepping the edge distances incrementally (a box of at most eight by eight
+    /// pixels all its rows at once, [`SmallBox`]); every pixel that `class` (of the
     /// distances and the object's margins) says is covered offers its entry to that pixel's
     /// list. Pixels outside what `scanned` keeps must be `None`. Inlined into each
     /// classifier's arm, whose `class` is a constant there: each copy holds one way of
@@ -1397,7 +1398,70 @@ pub fn pixel_list_capped(setup: &FrameSetup, i: i32, j: i32, cap: usize) -> (Vec
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::opp::classifier_stats::classifier_stats_for;
     use crate::test_scene::pixel_setup;
+
+    /// The scan's statistics are the definition's however a tile scans its objects (a box of
+    /// up to eight by eight pixels whole, a wider or taller one row by row) and with or
+    /// without the apron: triangles from half a pixel to twenty wide, cut by the tiles'
+    /// borders and the image's edges. The coverage classes are every object's over its box
+    /// ([`classifier_stats_for`]), the lists' lengths those of [`pixel_list`], pixel by
+    /// pixel.
+    #[test]
+    fn scan_statistics_are_the_definitions_with_and_without_the_apron() {
+        let (width, height) = (3 * TILE as u32 + 7, 2 * TILE as u32 + 5);
+        let mut rng = crate::test_rng::XorShift(0x0bad_5eed_1234_5678);
+        let mut next = move |range: f64| (rng.next_u64() % 100_000) as f64 / 100_000.0 * range;
+        let triangles: Vec<String> = (0..400)
+            .map(|k| {
+                let size = [0.6, 1.5, 4.0, 9.0, 20.0][k % 5];
+                let (x, y) = (
+                    next(width as f64 + 4.0) - 2.0,
+                    next(height as f64 + 4.0) - 2.0,
+                );
+                let mut corner = || {
+                    let (dx, dy) = (next(size), next(size));
+                    format!("[{:.3}, {:.3}, {:.3}]", x + dx, y + dy, next(1.0))
+                };
+                format!("[{}, {}, {}]", corner(), corner(), corner())
+            })
+            .collect();
+        let objects = format!(
+            "[[objects]]\ntriangles = [{}]\nmaterial = {{ kd = [0.9, 0.4, 0.2] }}\n",
+            triangles.join(", ")
+        );
+        let setup = pixel_setup(width, height, [0.1, 0.2, 0.3], "tent", &objects);
+        let coverage = classifier_stats_for(&setup, &[setup.classifier])[0]
+            .coverage
+            .clone();
+        let mut lengths = FrameStats::default();
+        for j in 0..height as i32 {
+            for i in 0..width as i32 {
+                lengths.count_list(pixel_list(&setup, i, j).len());
+            }
+        }
+        // Most objects take the small box's path, some the rows'.
+        let small = setup
+            .objects
+            .iter()
+            .filter(|o| o.pixels.x1 - o.pixels.x0 <= 8 && o.pixels.y1 - o.pixels.y0 <= 8)
+            .count();
+        assert!(small > 200 && small < setup.objects.len() - 40, "{small}");
+        for threads in [1, 2] {
+            for apron in [false, true] {
+                let mut renderer = Renderer::new(threads);
+                renderer.force_apron = Some(apron);
+                let stats = renderer.render_setup(&setup).stats;
+                let at = format!("{threads} threads, apron {apron}");
+                assert_eq!(stats.coverage, coverage, "{at}");
+                assert_eq!(
+                    stats.list_length_histogram, lengths.list_length_histogram,
+                    "{at}"
+                );
+                assert_eq!(stats.list_entries, lengths.list_entries, "{at}");
+            }
+        }
+    }
 
     /// Tiles that no object meets, inside the image, take the flat shortcut: with objects
     /// inside, beside and one pixel off such tiles, the frame is the whole-frame grid's, bit

@@ -709,11 +709,19 @@ pub fn shade_pixels_on(
     let mut stage = Stage::<BATCH>::of_frame(setup);
     stage.unit = unit;
     let w = (rect.x1 - rect.x0).max(0) as u32;
+    debug_assert!(
+        start.len() == rect.area() as usize + 1
+            && start[0] == 0
+            && start[start.len() - 1] == visible.len(),
+        "the starts of every pixel of the rectangle, and the end"
+    );
     // Each entry's pixel, so that the entries are shaded in one loop: a loop over pixels
     // and one over each pixel's few entries inside it leave the inner loop at a different
-    // count at nearly every pixel, which branch prediction cannot follow. Pixel `p` marks
-    // its first entry; the entries' running count of marks is then the last pixel whose
-    // entries start at or before each, which is its own (`start` does not decrease).
+    // count at nearly every pixel, which branch prediction cannot follow. Every pixel `p`
+    // but the first adds a mark at `start[p]`, where its entries would begin (several at
+    // one entry when pixels before it have none; none at all past the last entry): the
+    // running count of marks at an entry is then the number of pixels `p ≥ 1` with
+    // `start[p]` at or before it, which is its own pixel (`start` does not decrease).
     // The buffer is taken out of the thread's slot and put back, not used in a closure
     // there: the loop below is the stage's hot loop, and in a closure the stage no longer
     // stays in registers (the shading column +15 %).
