@@ -408,28 +408,34 @@ impl PixelList {
     }
 }
 
-/// An object offering its entry to a pixel's list, with what the comparator needs of it.
+/// An object offering its entries to pixels' lists, with what the comparator needs of it.
 pub struct Offer<'a> {
     pub id: u32,
     pub object: &'a ObjectSetup,
-    pub coverage: Coverage,
     /// The object's [`depth_reach`], with intersection anti-aliasing.
     pub reach: Option<f32>,
 }
 
 impl Offer<'_> {
-    /// Adds the entry (as a [`Candidate`]) to a pixel's list, `depth` its
-    /// [`entry_depth`](super::entry_depth) there, unless the early cut or the cap rules it
-    /// out (counting it as dropped if it is the cap); cuts the list to `cap` when it reaches
-    /// `2·cap`.
+    /// Adds the entry (as a [`Candidate`]) to a pixel's list, `coverage` its class (not
+    /// `None`) and `depth` its [`entry_depth`](super::entry_depth) there, unless the early
+    /// cut or the cap rules it out (counting it as dropped if it is the cap); cuts the list
+    /// to `cap` when it reaches `2·cap`.
     #[inline(always)]
-    pub fn gather(&self, setup: &FrameSetup, cap: usize, list: &mut PixelList, depth: f32) {
+    pub fn gather(
+        &self,
+        setup: &FrameSetup,
+        cap: usize,
+        list: &mut PixelList,
+        coverage: Coverage,
+        depth: f32,
+    ) {
         // The comparator's early cut looks at the depth alone: interpolate the rest only
         // for entries that stay. What `cuts_list` decides: opaque and covering the pixel.
-        let key = Candidate::new(ObjectId(self.id), self.coverage, depth).key;
+        let key = Candidate::new(ObjectId(self.id), coverage, depth).key;
         // Only a `Full` entry can cut, so only its object's opacity is looked up: most
         // objects offer none (bunny: −2.8 M instructions a frame).
-        let cuts = self.coverage == Coverage::Full && setup.luts.is_opaque(ObjectId(self.id));
+        let cuts = coverage == Coverage::Full && setup.luts.is_opaque(ObjectId(self.id));
         match self.reach {
             None => {
                 if key > list.bound {

@@ -707,10 +707,9 @@ impl Scan<'_> {
             // The tile's own columns of the box, bit `b` for column `r.x0 + b` (the rows of
             // the apron have none).
             let own_columns = bit_span(tile.x0 - r.x0, tile.x1 - r.x0, (r.x1 - r.x0) as usize);
-            let mut offer = Offer {
+            let offer = Offer {
                 id,
                 object,
-                coverage: Coverage::None,
                 // With intersection anti-aliasing the early cut compares depth ranges.
                 reach: setup.intersection_aa.then(|| depth_reach(object)),
             };
@@ -737,7 +736,7 @@ impl Scan<'_> {
                         apron,
                     };
                     let counts =
-                        small.offer((setup, self.cap), (tile, ext), lists, offered, &mut offer);
+                        small.offer((setup, self.cap), (tile, ext), lists, offered, &offer);
                     covered += counts.0;
                     full += counts.1;
                     continue;
@@ -793,14 +792,7 @@ impl Scan<'_> {
                     let k = rest.trailing_zeros() as usize;
                     rest &= rest - 1;
                     let depth = entry_depth_on(&depths, lo + k as i32);
-                    offer_at(
-                        setup,
-                        self.cap,
-                        &mut offer,
-                        whole >> k & 1,
-                        &mut row[k],
-                        depth,
-                    );
+                    offer.gather(setup, self.cap, &mut row[k], class_of(whole, k), depth);
                 }
             }
         }
@@ -810,22 +802,15 @@ impl Scan<'_> {
     }
 }
 
-/// A covered pixel's offer of `offer`'s entry to its `list`, `Full` where `whole` is 1.
+/// The class of covered pixel `k` of a row or box whose covered-whole pixels are the bits
+/// of `whole`.
 #[inline(always)]
-fn offer_at(
-    setup: &FrameSetup,
-    cap: usize,
-    offer: &mut Offer,
-    whole: u64,
-    list: &mut PixelList,
-    depth: f32,
-) {
-    offer.coverage = if whole == 1 {
+fn class_of(whole: u64, k: usize) -> Coverage {
+    if whole >> k & 1 == 1 {
         Coverage::Full
     } else {
         Coverage::Partial
-    };
-    offer.gather(setup, cap, list, depth);
+    }
 }
 
 /// The tallest box (at most eight pixels wide) whose rows [`SmallBox`] takes whole.
@@ -855,7 +840,7 @@ impl SmallBox {
         (tile, ext): (PixelRect, PixelRect),
         lists: &mut [PixelList],
         offered: &mut [u64],
-        offer: &mut Offer,
+        offer: &Offer,
     ) -> (u64, u64) {
         let SmallBox {
             r,
@@ -888,7 +873,7 @@ impl SmallBox {
             let (x, y) = (b % 8, b / 8);
             let depth = entry_depth_on(&depths[y], r.x0 + x as i32);
             let list = &mut lists[(row0 + y) * ew + column0 + x];
-            offer_at(setup, cap, offer, whole >> b & 1, list, depth);
+            offer.gather(setup, cap, list, class_of(whole, b), depth);
         }
         (
             u64::from((hit & own).count_ones()),
@@ -1385,10 +1370,9 @@ pub fn pixel_list_capped(setup: &FrameSetup, i: i32, j: i32, cap: usize) -> (Vec
         let offer = Offer {
             id: id as u32,
             object,
-            coverage,
             reach: setup.intersection_aa.then(|| depth_reach(object)),
         };
-        offer.gather(setup, cap, &mut list, entry_depth(object, i, j));
+        offer.gather(setup, cap, &mut list, coverage, entry_depth(object, i, j));
     }
     list.finish(setup, cap);
     let entries = list.entries.iter().map(|c| c.emit(setup, i, j)).collect();
