@@ -439,6 +439,9 @@ struct Batch<const N: usize> {
     /// Per light, the inputs of its processors where they come ready (fast Phong), not from
     /// the normals: empty otherwise.
     given: Vec<LightInputs<N>>,
+    /// What the batch runs on (which the CPU must have, else the portable unit serves): its
+    /// lanes' steps ([`Stage::flush`]) and its specular powers ([`Power::pow_lanes`]).
+    unit: VectorUnit,
 }
 
 /// One light's processors' inputs for the lanes of a [`Batch`]: `N·L` and (before it is
@@ -465,6 +468,7 @@ impl<const N: usize> Default for Batch<N> {
             x_pow_m: [0.0; N],
             slot: [0; N],
             given: Vec::new(),
+            unit: VectorUnit::best(),
         }
     }
 }
@@ -650,7 +654,8 @@ impl<const N: usize> Batch<N> {
                 let x = self.x[k];
                 needed |= ((!adds_nothing(x, m) & (x > negligible)) as u64) << k;
             }
-            power.pow_lanes(&self.x[k..run], m, needed >> k, &mut self.x_pow_m[k..run]);
+            let (x, out) = (&self.x[k..run], &mut self.x_pow_m[k..run]);
+            power.pow_lanes(self.unit, x, m, needed >> k, out);
             k = run;
         }
         for k in 0..N {
@@ -707,7 +712,7 @@ pub fn shade_pixels_on(
     }
     colours.resize(visible.len(), Vec3::ZERO);
     let mut stage = Stage::<BATCH>::of_frame(setup);
-    stage.unit = unit;
+    stage.batch.unit = unit;
     let w = (rect.x1 - rect.x0).max(0) as u32;
     debug_assert!(
         start.len() == rect.area() as usize + 1
@@ -797,8 +802,6 @@ struct Stage<'a, const N: usize> {
     luts: &'a Luts,
     batch: Batch<N>,
     negligible: Negligible,
-    /// What a batch of more than one lane runs on.
-    unit: VectorUnit,
     /// Fast Phong: the lanes' processors' inputs come from their objects' quadratics.
     fast_phong: bool,
 }
@@ -808,14 +811,17 @@ impl<'a, const N: usize> Stage<'a, N> {
         Stage {
             ctx,
             luts,
-            batch: Batch::default(),
-            // A batch of one is the reference path: it raises every term to the power.
+            // A batch of one is the reference path: it raises every term to the power, on the
+            // portable unit.
+            batch: Batch {
+                unit: VectorUnit::Portable,
+                ..Batch::default()
+            },
             negligible: if N > 1 {
                 Negligible::new(luts.materials.len(), ctx.lights.len())
             } else {
                 Negligible::never()
             },
-            unit: VectorUnit::Portable,
             fast_phong: false,
         }
     }
@@ -931,8 +937,8 @@ impl<'a, const N: usize> Stage<'a, N> {
     /// Shades the batch's entries into their slots and empties it.
     fn flush(&mut self, colours: &mut [Vec3]) {
         #[cfg(target_arch = "x86_64")]
-        if self.unit.is_available() {
-            match self.unit {
+        if self.batch.unit.is_available() {
+            match self.batch.unit {
                 // SAFETY: `flush_avx512` only requires AVX-512F, and the CPU has it (just
                 // asked).
                 VectorUnit::Avx512 => return unsafe { self.flush_avx512(colours) },

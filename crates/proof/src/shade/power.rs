@@ -8,7 +8,6 @@
 //! written out so that a batch of lanes can run it side by side ([`powf_main_path`]), and
 //! so that its bits no longer depend on which `libm` the program meets.
 
-#[cfg(target_arch = "x86_64")]
 use crate::vector_unit::VectorUnit;
 
 /// How one material's light-source processors raise to the power `m`.
@@ -46,12 +45,12 @@ impl Power {
     /// by side (a select, not a branch, so that the loop vectorises) and call `f32::powf`
     /// only for the wanted lanes off its path; tables, and `m = 1`, go lane by lane.
     ///
-    /// Where the CPU has AVX-512, exact powers take the main path eight lanes at a time:
-    /// the same operations, with the tables in registers.
+    /// On the AVX-512 `unit` (where the CPU has it), exact powers take the main path eight
+    /// lanes at a time: the same operations, with the tables in registers.
     #[inline(always)]
-    pub fn pow_lanes(&self, x: &[f32], m: f32, wanted: u64, out: &mut [f32]) {
+    pub fn pow_lanes(&self, unit: VectorUnit, x: &[f32], m: f32, wanted: u64, out: &mut [f32]) {
         #[cfg(target_arch = "x86_64")]
-        if *self == Power::Exact && m != 1.0 && VectorUnit::Avx512.is_available() {
+        if unit == VectorUnit::Avx512 && *self == Power::Exact && m != 1.0 && unit.is_available() {
             // SAFETY: `pow_lanes_avx512` requires AVX-512F alone, which the CPU has (just
             // asked).
             return unsafe { pow_lanes_avx512(x, m, wanted, out) };
@@ -402,18 +401,20 @@ mod tests {
             for power in [Power::Exact, Power::table(m, 17), Power::table(m, 2)] {
                 let mut by_lane = vec![f32::NAN; len];
                 power.pow_lanes_by_lane(x, m, wanted, &mut by_lane);
-                let mut out = vec![f32::NAN; len];
-                // The CPU's own path: eight lanes at a time where it has AVX-512.
-                power.pow_lanes(x, m, wanted, &mut out);
-                for (k, (&x, &got)) in x.iter().zip(&out).enumerate() {
-                    let expected = if wanted >> k & 1 == 1 {
-                        power.pow(x, m)
-                    } else {
-                        0.0
-                    };
-                    let at = format!("x {x}, m {m}, lane {k} of {len}");
-                    assert_eq!(got.to_bits(), expected.to_bits(), "{at}");
-                    assert_eq!(by_lane[k].to_bits(), expected.to_bits(), "{at}");
+                // Each unit the CPU has: eight lanes at a time on AVX-512.
+                for unit in VectorUnit::available() {
+                    let mut out = vec![f32::NAN; len];
+                    power.pow_lanes(unit, x, m, wanted, &mut out);
+                    for (k, (&x, &got)) in x.iter().zip(&out).enumerate() {
+                        let expected = if wanted >> k & 1 == 1 {
+                            power.pow(x, m)
+                        } else {
+                            0.0
+                        };
+                        let at = format!("x {x}, m {m}, lane {k} of {len} on {unit:?}");
+                        assert_eq!(got.to_bits(), expected.to_bits(), "{at}");
+                        assert_eq!(by_lane[k].to_bits(), expected.to_bits(), "{at}");
+                    }
                 }
             }
         }
