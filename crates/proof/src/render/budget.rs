@@ -67,11 +67,12 @@ pub struct Plan {
 
 /// Bytes of one pixel's buffers per unit of list cap: a list fills to `2·cap` candidates
 /// before it is cut, and up to `cap` entries reach the filter stage's visibility buffer
-/// (entry, mask) and the shading stage's colours. (The shading stage's marks, four bytes
-/// per visible entry, are left out: counted, they would change the caps and passes that
-/// tight budgets have planned since before them, and so those frames.)
-const BYTES_PER_CAP: usize =
-    2 * size_of::<Candidate>() + size_of::<(ShadingEntry, SubpixelMask)>() + size_of::<Vec3>();
+/// (entry, mask), the shading stage's colours and its marks (one per visible entry, see
+/// [`crate::shade::shade_pixels`]).
+const BYTES_PER_CAP: usize = 2 * size_of::<Candidate>()
+    + size_of::<(ShadingEntry, SubpixelMask)>()
+    + size_of::<Vec3>()
+    + size_of::<u32>();
 
 /// Bytes of one pixel's buffers whatever the cap: the gathered list (its header, the early
 /// cut, the count of dropped entries), the visibility index, the tent grid's cell and mixed
