@@ -167,11 +167,16 @@ impl Renderer {
     pub fn render_with_setup(&self, scene: &Scene) -> (Rendered, FrameSetup) {
         let start = Instant::now();
         let objects = std::mem::take(&mut *self.recycled.lock().unwrap_or_else(|e| e.into_inner()));
-        let setup = self
-            .pool
-            .install(|| geometry_processor_into(scene, objects));
-        let geometry_ms = ms(start);
-        let mut out = self.render_setup(&setup);
+        // The whole frame is one task on the pool: each `install` from outside it hands
+        // the work to a worker and waits to be woken, where the pool's own tasks start at
+        // once (binning the fine teapot, one thread: 0.14 ms a frame as its own `install`,
+        // 0.10 ms inside the frame's).
+        let (setup, geometry_ms, mut out) = self.pool.install(|| {
+            let setup = geometry_processor_into(scene, objects);
+            let geometry_ms = ms(start);
+            let out = self.pixel_stages(&setup);
+            (setup, geometry_ms, out)
+        });
         out.stats.time_ms.geometry = geometry_ms;
         out.stats.time_ms.total = ms(start);
         (out, setup)
@@ -186,6 +191,11 @@ impl Renderer {
 
     /// The pixel stages for a frame the geometry processor has set up.
     pub fn render_setup(&self, setup: &FrameSetup) -> Rendered {
+        self.pool.install(|| self.pixel_stages(setup))
+    }
+
+    /// [`Renderer::render_setup`], on a thread of the renderer's pool.
+    fn pixel_stages(&self, setup: &FrameSetup) -> Rendered {
         let start = Instant::now();
         // No memory holds this many (`check_budget` refuses them long before).
         assert!(
@@ -194,7 +204,7 @@ impl Renderer {
         );
         let tiles = tiles(setup);
         let mut bins = std::mem::take(&mut *self.bins.lock().unwrap_or_else(|e| e.into_inner()));
-        let entries = self.pool.install(|| bins.count(setup, apron(setup)));
+        let entries = bins.count(setup, apron(setup));
         let mut plan = budget::plan(self.budget, setup, self.threads, entries);
         if let (Some(apron), true) = (self.force_apron, needs_neighbours(setup.filter)) {
             assert!(
@@ -210,9 +220,7 @@ impl Renderer {
             .take();
         let mut frame = match spare {
             Some(f) if (f.width, f.height) == (setup.width, setup.height) => f,
-            _ => self
-                .pool
-                .install(|| FrameBuffer::new_parallel(setup.width, setup.height, setup.background)),
+            _ => FrameBuffer::new_parallel(setup.width, setup.height, setup.background),
         };
         let mut stats = FrameStats {
             width: setup.width,
@@ -226,7 +234,7 @@ impl Renderer {
         let per_pass = tiles.len().div_ceil(plan.passes).max(1);
         for first in (0..tiles.len()).step_by(per_pass) {
             let pass = first..(first + per_pass).min(tiles.len());
-            let results: Vec<TileOut> = self.pool.install(|| {
+            let results: Vec<TileOut> = {
                 bins.fill(pass.clone());
                 let bins = &bins;
                 // Busiest tiles first (by objects binned), so that the last tiles the
@@ -268,7 +276,7 @@ impl Renderer {
                     stats.time_ms.filter += ms(t);
                 }
                 results
-            });
+            };
             for (k, tile) in results.into_iter().enumerate() {
                 stats.add_counts(&tile.stats);
                 grids[pass.start + k] = tile.grid;
