@@ -92,7 +92,7 @@ pub fn chain_order(setup: &FrameSetup, order: ChainOrder) -> Vec<u32> {
     let depth = |o: u32| {
         let s = &setup.objects[o as usize];
         let r = s.pixels;
-        s.depth
+        s.depth()
             .eval((r.x0 + r.x1) as f32 * 0.5, (r.y0 + r.y1) as f32 * 0.5)
     };
     match order {

@@ -79,7 +79,7 @@ fn check_representable(object: &ObjectSetup) {
         PrimitiveKind::Triangle => 0,
         PrimitiveKind::Vector => 512 * PIXEL + 1,
     };
-    let (lo, hi) = object.bounds;
+    let (lo, hi) = object.bounds();
     for v in [lo.x, lo.y, hi.x, hi.y] {
         assert!(
             v.abs() <= MAX_COORD + reach,
@@ -93,7 +93,7 @@ fn check_representable(object: &ObjectSetup) {
         );
         assert!(e.c.abs() <= 8 * MAX_COORD * MAX_COORD + 1, "{e:?}");
     }
-    for p in std::iter::once(object.depth).chain(object.attr.planes()) {
+    for p in std::iter::once(object.depth()).chain(object.attr.planes()) {
         assert!(
             [p.x0, p.y0, p.v0, p.dx, p.dy].iter().all(|v| v.is_finite()),
             "a non-finite plane {p:?}"

@@ -95,7 +95,7 @@ impl Resolver {
             layers.clear();
             for (k, (entry, mask)) in visible.iter().enumerate() {
                 if mask.0 >> bit & 1 == 1 {
-                    let depth = setup.objects[entry.object.0 as usize].depth.eval(x, y);
+                    let depth = setup.objects[entry.object.0 as usize].depth().eval(x, y);
                     layers.push((depth, entry.object.0, k));
                 }
             }
@@ -156,7 +156,7 @@ fn pixel_depth_order(
     }
     let mut ranges = [(0.0f32, 0.0f32); MAX_ORDERED];
     for (range, (entry, _)) in ranges.iter_mut().zip(visible) {
-        match depth_range(&setup.objects[entry.object.0 as usize].depth, i, j) {
+        match depth_range(&setup.objects[entry.object.0 as usize].depth(), i, j) {
             Some(r) => *range = r,
             None => return false,
         }
@@ -224,7 +224,7 @@ mod tests {
                     .enumerate()
                     .filter(|(_, (_, mask))| mask.0 >> bit & 1 == 1)
                     .map(|(k, (e, _))| {
-                        let depth = setup.objects[e.object.0 as usize].depth.eval(x, y);
+                        let depth = setup.objects[e.object.0 as usize].depth().eval(x, y);
                         (depth, e.object.0, k)
                     })
                     .collect();

@@ -186,7 +186,7 @@ fn classify_all(
                 let exact = Coverage::of_mask(object_mask(object, &d));
                 let mut candidate = Candidate {
                     pixel: (j as u32) * setup.width + i as u32,
-                    depth: object.depth.eval(i as f32 + 0.5, j as f32 + 0.5),
+                    depth: object.depth().eval(i as f32 + 0.5, j as f32 + 0.5),
                     reach,
                     object: id as u32,
                     cuts: false,

@@ -82,7 +82,7 @@ pub struct Candidate {
 }
 
 /// How many objects a frame may have for its ids to fit a [`Candidate`] (`2^31`): at the
-/// 272 bytes an object's setup takes, 580 GB of objects.
+/// 256 bytes an object's setup takes, 550 GB of objects.
 pub const MAX_OBJECTS: usize = 1 << 31;
 
 impl Candidate {
@@ -253,7 +253,7 @@ pub fn insert(list: &mut Vec<Entry>, entry: Entry, is_opaque: impl Fn(ObjectId) 
 /// generously for the `f32` evaluation of the plane.
 #[inline]
 pub fn depth_reach(setup: &ObjectSetup) -> f32 {
-    (setup.depth.dx.abs() + setup.depth.dy.abs()) * (7.0 / 16.0) * (1.0 + 1e-4) + 1e-6
+    (setup.depth().dx.abs() + setup.depth().dy.abs()) * (7.0 / 16.0) * (1.0 + 1e-4) + 1e-6
 }
 
 /// Whether an entry with centre depth `depth` and [`depth_reach`] `reach` lies behind the

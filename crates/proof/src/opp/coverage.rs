@@ -116,7 +116,7 @@ fn centres_meet_bounds(setup: &ObjectSetup, p: i32, axis: usize) -> bool {
 /// `p·PIXEL + SUBPIXEL/2` at most its high end.
 #[inline]
 fn centres_in_bounds(setup: &ObjectSetup, axis: usize) -> (i64, i64) {
-    let (lo, hi) = setup.bounds;
+    let (lo, hi) = setup.bounds();
     let (lo, hi) = [(lo.x, hi.x), (lo.y, hi.y)][axis];
     (
         -(PIXEL - SUBPIXEL / 2 - lo).div_euclid(PIXEL),

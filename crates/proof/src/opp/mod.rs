@@ -77,7 +77,7 @@ pub fn entry_depth(setup: &ObjectSetup, i: i32, j: i32) -> f32 {
 /// The object's depth plane along the centres of pixel row `j`, for [`entry_depth_on`].
 #[inline(always)]
 pub fn depth_row(setup: &ObjectSetup, j: i32) -> PlaneRow {
-    setup.depth.along_row(j as f32 + 0.5)
+    setup.depth().along_row(j as f32 + 0.5)
 }
 
 /// [`entry_depth`] of pixel `(i, j)` from [`depth_row`] of row `j`: a scan of a row forms

@@ -198,9 +198,10 @@ pub struct AttrPlanes {
 }
 
 impl AttrPlanes {
-    pub fn new(planes: [Plane; 3]) -> AttrPlanes {
+    /// The planes of an object's depth (lane 0) and attribute (lanes 1 to 3).
+    pub fn new(depth: Plane, planes: [Plane; 3]) -> AttrPlanes {
         let [p0, p1, p2] = planes;
-        let lanes = |f: fn(&Plane) -> f32| [0.0, f(&p0), f(&p1), f(&p2)];
+        let lanes = |f: fn(&Plane) -> f32| [f(&depth), f(&p0), f(&p1), f(&p2)];
         AttrPlanes {
             x0: lanes(|p| p.x0),
             y0: lanes(|p| p.y0),
@@ -210,16 +211,22 @@ impl AttrPlanes {
         }
     }
 
-    /// The three planes.
+    /// The attribute's three planes.
     #[inline]
     pub fn planes(&self) -> [Plane; 3] {
-        [1, 2, 3].map(|k| Plane {
+        [1, 2, 3].map(|k| self.lane(k))
+    }
+
+    /// The plane in lane `k`.
+    #[inline(always)]
+    fn lane(&self, k: usize) -> Plane {
+        Plane {
             x0: self.x0[k],
             y0: self.y0[k],
             v0: self.v0[k],
             dx: self.dx[k],
             dy: self.dy[k],
-        })
+        }
     }
 
     /// Each plane's [`Plane::eval`] at `(x, y)`, the three side by side.
@@ -300,8 +307,15 @@ impl PixelRect {
     }
 }
 
-/// The registers of an object processor holding one object.
+/// The registers of an object processor holding one object: 256 bytes, four cache lines
+/// exactly. The frame's objects are written by the geometry processor and read by binning,
+/// the scan and the visibility pass, each object in turn (18 MB of them for the bunny), so
+/// the lines an object takes are what those passes wait for: at 280 bytes, unaligned, an
+/// object lay across five or six. Four lines made the bunny's one-thread frames 8 % faster
+/// (geometry, object processor pipeline and filter columns all less; the fine teapot's
+/// frames 2 %).
 #[derive(Clone, Debug, PartialEq)]
+#[repr(align(64))]
 pub struct ObjectSetup {
     pub kind: PrimitiveKind,
     /// Bounding lines; `E ≥ 0` on all of them is inside.
@@ -309,15 +323,19 @@ pub struct ObjectSetup {
     /// Per edge, how far its value moves from the pixel centre to the farthest subpixel
     /// centre ([`Edge::subpixel_reach`]), kept because every classification needs it.
     pub reach: [i64; MAX_EDGES],
-    /// Fixed-point bounding box of the primitive (min and max corner).
-    pub bounds: (FixedPoint, FixedPoint),
+    /// Fixed-point bounding box of the primitive ([`ObjectSetup::bounds`]): `x` and `y` of
+    /// the min corner, then of the max corner. Within the grid and a vector's half width
+    /// of it, so 32 bits hold them.
+    bounds: [i32; 4],
     /// Pixels whose area meets the bounding box (not clipped to the screen).
     pub pixels: PixelRect,
-    /// `z/w` in `[0, 1]` over the screen.
-    pub depth: Plane,
-    /// The interpolated attribute: the normal (Phong) or the colour (Gouraud and the rest).
+    /// The interpolated attribute's planes, the normal (Phong) or the colour (Gouraud and
+    /// the rest), in lanes 1 to 3, and in lane 0 the depth's, `z/w` in `[0, 1]` over the
+    /// screen ([`ObjectSetup::depth`]).
     pub attr: AttrPlanes,
 }
+
+const _: () = assert!(std::mem::size_of::<ObjectSetup>() == 256);
 
 impl ObjectSetup {
     /// Registers holding no object (no edges, no area): a slot to set an object up in.
@@ -327,11 +345,34 @@ impl ObjectSetup {
             kind: PrimitiveKind::Triangle,
             edges: EdgeLanes::default(),
             reach: [0; MAX_EDGES],
-            bounds: (FixedPoint { x: 0, y: 0 }, FixedPoint { x: 0, y: 0 }),
+            bounds: [0; 4],
             pixels: PixelRect::default(),
-            depth: plane,
-            attr: AttrPlanes::new([plane; 3]),
+            attr: AttrPlanes::new(plane, [plane; 3]),
         }
+    }
+
+    /// The depth plane: `z/w` in `[0, 1]` over the screen.
+    #[inline(always)]
+    pub fn depth(&self) -> Plane {
+        self.attr.lane(0)
+    }
+
+    /// Fixed-point bounding box of the primitive (min and max corner).
+    #[inline]
+    pub fn bounds(&self) -> (FixedPoint, FixedPoint) {
+        let [x0, y0, x1, y1] = self.bounds.map(i64::from);
+        (FixedPoint { x: x0, y: y0 }, FixedPoint { x: x1, y: y1 })
+    }
+
+    /// Sets the bounding box, which must lie within 32 bits (every primitive's does: its
+    /// corners are snapped to the grid, a vector's sides reach at most 512 pixels past).
+    #[inline]
+    fn set_bounds(&mut self, (lo, hi): (FixedPoint, FixedPoint)) {
+        let narrow = |v: i64| {
+            debug_assert!(i32::try_from(v).is_ok(), "a bound beyond 32 bits: {v}");
+            v as i32
+        };
+        self.bounds = [lo.x, lo.y, hi.x, hi.y].map(narrow);
     }
 
     /// Asks the CPU to bring the registers into the cache, for a scan that will soon read
@@ -383,23 +424,23 @@ impl ObjectSetup {
     /// 1 unit², `|dx|, |dy| < 2^34` and the value stays below 2^51); only attribute
     /// values beyond ~2^77 (a Gouraud colour of an absurd light) can fail it.
     pub fn planes_representable(&self) -> bool {
-        surely_bounded(&self.depth, &self.attr, &self.pixels) || self.planes_bounded()
+        surely_bounded(&self.attr, &self.pixels) || self.planes_bounded()
     }
 
     /// [`ObjectSetup::planes_representable`] without its cheap sufficient test: each plane's
     /// bound computed.
     #[cold]
     fn planes_bounded(&self) -> bool {
-        let attr = self.attr.planes();
-        let planes = [&self.depth, &attr[0], &attr[1], &attr[2]];
-        let (x0, y0) = (self.depth.x0.to_bits(), self.depth.y0.to_bits());
+        let (depth, attr) = (self.depth(), self.attr.planes());
+        let planes = [&depth, &attr[0], &attr[1], &attr[2]];
+        let (x0, y0) = (depth.x0.to_bits(), depth.y0.to_bits());
         if planes
             .iter()
             .all(|p| p.x0.to_bits() == x0 && p.y0.to_bits() == y0)
         {
             // Planes set up through the same vertex (a triangle's, a vector's): their spans
             // are the same, so they are computed once.
-            let (sx, sy) = spans(&self.pixels, self.depth.x0, self.depth.y0);
+            let (sx, sy) = spans(&self.pixels, depth.x0, depth.y0);
             planes.iter().all(|p| p.bounded_by_spans(sx, sy))
         } else {
             planes.iter().all(|p| p.bounded_over(&self.pixels))
@@ -419,19 +460,13 @@ const SURE_REACH: i32 = 1 << 30;
 /// included). A NaN fails every comparison, so it is left to the full check. The usual
 /// triangle (depth in `[0, 1]`, unit normals, `|dx| < 2^34`) passes it.
 #[inline]
-fn surely_bounded(depth: &Plane, attr: &AttrPlanes, r: &PixelRect) -> bool {
+fn surely_bounded(planes: &AttrPlanes, r: &PixelRect) -> bool {
     // The magnitude's bits order as the magnitude, and a NaN's lie above every finite
-    // value's: a maximum of integers, which has no branch and cannot lose a NaN. The
-    // attribute's unused lane is zero, the least magnitude.
+    // value's: a maximum of integers, which has no branch and cannot lose a NaN.
     let magnitude = |v: f32| v.to_bits() & !(1 << 31);
     let most = |v: &[f32]| v.iter().fold(0, |m, &v| m.max(magnitude(v)));
-    let values = most(&[depth.v0, depth.dx, depth.dy])
-        .max(most(&attr.v0))
-        .max(most(&attr.dx))
-        .max(most(&attr.dy));
-    let points = most(&[depth.x0, depth.y0])
-        .max(most(&attr.x0))
-        .max(most(&attr.y0));
+    let values = most(&planes.v0).max(most(&planes.dx)).max(most(&planes.dy));
+    let points = most(&planes.x0).max(most(&planes.y0));
     let pixels = [r.x0, r.y0, r.x1, r.y1].map(i32::unsigned_abs);
     values <= SURE_VALUE.to_bits()
         && points <= (SURE_REACH as f32).to_bits()
@@ -509,7 +544,7 @@ fn px(v: &ScreenVertex) -> (f64, f64) {
 
 /// [`Plane::through`] a triangle's corners `xy` of its depth and of each attribute
 /// component, `values[k]` being corner `k`'s depth and attribute: the depth plane and the
-/// [`AttrPlanes`]. The four share the corners' positions, and so the determinant; where the
+/// [`AttrPlanes`] (the depth's again in lane 0). The four share the corners' positions, and so the determinant; where the
 /// build targets AVX2 they are formed side by side in four `f64` lanes, each lane the
 /// operations of [`Plane::through`] in its order, so the same bits. `None` where the
 /// corners are collinear.
@@ -540,7 +575,7 @@ fn triangle_planes_one_by_one(
     else {
         return None;
     };
-    Some((depth, AttrPlanes::new([a0, a1, a2])))
+    Some((depth, AttrPlanes::new(depth, [a0, a1, a2])))
 }
 
 /// [`triangle_planes`] in AVX2 lanes: lane `c` is plane `c` (the depth, then the
@@ -586,14 +621,13 @@ fn triangle_planes_avx2(xy: [(f64, f64); 3], values: [[f32; 4]; 3]) -> Option<(P
         dx: dx[0],
         dy: dy[0],
     };
-    // Lane 0 of the attribute's planes is the zero plane.
-    let attribute = |v: [f32; 4]| [0.0, v[1], v[2], v[3]];
+    // Lane 0 of the planes is the depth's.
     let attr = AttrPlanes {
-        x0: attribute([x0; 4]),
-        y0: attribute([y0; 4]),
-        v0: attribute(v0),
-        dx: attribute(dx),
-        dy: attribute(dy),
+        x0: [x0; 4],
+        y0: [y0; 4],
+        v0,
+        dx,
+        dy,
     };
     Some((depth, attr))
 }
@@ -620,20 +654,19 @@ impl TrianglePrimitive {
         // The corners in pixels, converted once for the four planes.
         let xy = v.map(|v| px(&v));
         let values = v.map(|v| [v.depth, v.attr[0], v.attr[1], v.attr[2]]);
-        let (depth, attr) = triangle_planes(xy, values)?;
+        let (_, attr) = triangle_planes(xy, values)?;
         let (edges, reach) = triangle_edges(p);
         let bounds = bounds_of(&p);
         let pixels = pixel_rect(bounds.0, bounds.1);
         // Asked of the values at hand: read back from `out`, the check's wide loads waited
         // for the narrower stores that had just written them (a failed store forwarding,
         // 5 % of a bunny frame's cycles, perf).
-        let surely = surely_bounded(&depth, &attr, &pixels);
+        let surely = surely_bounded(&attr, &pixels);
         out.kind = PrimitiveKind::Triangle;
         out.edges = edges;
         out.reach = reach;
-        out.bounds = bounds;
+        out.set_bounds(bounds);
         out.pixels = pixels;
-        out.depth = depth;
         out.attr = attr;
         Some(surely || out.planes_bounded())
     }
@@ -693,15 +726,19 @@ impl PrimitiveProcessor for VectorPrimitive {
         let (x0, y0) = px(&s);
         let (x1, y1) = px(&e);
         let along = |a: f32, b: f32| Plane::along(x0, y0, a as f64, x1 - x0, y1 - y0, b as f64);
-        Some(ObjectSetup {
+        let mut out = ObjectSetup {
             kind: PrimitiveKind::Vector,
             edges: EdgeLanes::new(edges),
             reach: edges.map(|e| e.subpixel_reach()),
-            bounds,
+            bounds: [0; 4],
             pixels: pixel_rect(bounds.0, bounds.1),
-            depth: along(s.depth, e.depth),
-            attr: AttrPlanes::new([0, 1, 2].map(|k| along(s.attr[k], e.attr[k]))),
-        })
+            attr: AttrPlanes::new(
+                along(s.depth, e.depth),
+                [0, 1, 2].map(|k| along(s.attr[k], e.attr[k])),
+            ),
+        };
+        out.set_bounds(bounds);
+        Some(out)
     }
 }
 
@@ -742,7 +779,7 @@ mod tests {
                 };
                 ([plane(), plane(), plane()], small(512.0), small(512.0))
             };
-            let lanes = AttrPlanes::new(planes);
+            let lanes = AttrPlanes::new(planes[1], planes);
             let bits = |v: f32| {
                 if v.is_nan() {
                     f32::NAN.to_bits()
@@ -752,6 +789,10 @@ mod tests {
             };
             let one_by_one = planes.map(|p| bits(p.eval(x, y)));
             assert_eq!(lanes.eval(x, y).map(bits), one_by_one, "{planes:?} {x} {y}");
+            assert_eq!(
+                lanes.lane(0).eval(x, y).to_bits(),
+                planes[1].eval(x, y).to_bits()
+            );
             assert_eq!(
                 lanes
                     .planes()
@@ -792,13 +833,13 @@ mod tests {
         for r in boxes {
             for sign in [1.0, -1.0] {
                 let p = at_limits(sign);
-                assert!(surely_bounded(&p, &AttrPlanes::new([p; 3]), &r));
+                assert!(surely_bounded(&AttrPlanes::new(p, [p; 3]), &r));
                 assert!(p.bounded_over(&r));
                 let past = |f: &dyn Fn(&mut Plane)| {
                     let mut q = p;
                     f(&mut q);
-                    !surely_bounded(&p, &AttrPlanes::new([p, q, p]), &r)
-                        && !surely_bounded(&q, &AttrPlanes::new([p; 3]), &r)
+                    !surely_bounded(&AttrPlanes::new(p, [p, q, p]), &r)
+                        && !surely_bounded(&AttrPlanes::new(q, [p; 3]), &r)
                 };
                 let above = |v: f32| v * (1.0 + f32::EPSILON);
                 assert!(past(&|q| q.v0 = above(q.v0)));
@@ -810,8 +851,40 @@ mod tests {
             let mut wide = r;
             wide.x1 = SURE_REACH + 1;
             let p = Plane::constant(0.5);
-            assert!(!surely_bounded(&p, &AttrPlanes::new([p; 3]), &wide));
+            assert!(!surely_bounded(&AttrPlanes::new(p, [p; 3]), &wide));
         }
+    }
+
+    /// An object's registers give back the box and the depth plane they were set with, at
+    /// the ends of the range of coordinates a primitive's box can have (the grid's, and a
+    /// vector's half width of 512 pixels past it).
+    #[test]
+    fn an_objects_bounds_and_depth_are_what_it_was_set_up_with() {
+        use crate::opp::fixed::{MAX_COORD, PIXEL};
+        let far = MAX_COORD + 512 * PIXEL + 1;
+        let mut o = ObjectSetup::vacant();
+        for (lo, hi) in [(-far, far), (far, -far), (0, 1), (-3, 5)] {
+            let bounds = (
+                FixedPoint { x: lo, y: hi },
+                FixedPoint {
+                    x: hi - 1,
+                    y: lo + 1,
+                },
+            );
+            o.set_bounds(bounds);
+            assert_eq!(o.bounds(), bounds);
+        }
+        let depth = Plane {
+            x0: 1.5,
+            y0: -2.0,
+            v0: 0.25,
+            dx: 1e-3,
+            dy: -4e-4,
+        };
+        let attr = [0.1, 0.2, 0.3].map(Plane::constant);
+        o.attr = AttrPlanes::new(depth, attr);
+        assert_eq!(o.depth(), depth);
+        assert_eq!(o.attr.planes(), attr);
     }
 
     /// A triangle's four planes side by side are [`Plane::through`] plane by plane, bit for
@@ -862,11 +935,9 @@ mod tests {
                     for (p, q) in attr.planes().iter().zip(&a.planes()) {
                         assert_eq!(bits(p), bits(q), "{xy:?} {values:?}");
                     }
-                    let lane0 = |a: &AttrPlanes| {
-                        [a.x0[0], a.y0[0], a.v0[0], a.dx[0], a.dy[0]].map(f32::to_bits)
-                    };
-                    assert_eq!(lane0(&attr), [0; 5]);
-                    assert_eq!(lane0(&a), [0; 5]);
+                    // Lane 0 holds the depth plane again.
+                    assert_eq!(bits(&attr.lane(0)), bits(&depth), "{xy:?} {values:?}");
+                    assert_eq!(bits(&a.lane(0)), bits(&d), "{xy:?} {values:?}");
                     planes += 1;
                 }
                 (got, expected) => panic!("{xy:?} {values:?}: {got:?} against {expected:?}"),
@@ -898,10 +969,7 @@ mod tests {
                     };
                 }
                 planes[k].dx = dx;
-                (o.depth, o.attr) = (
-                    planes[0],
-                    AttrPlanes::new([planes[1], planes[2], planes[3]]),
-                );
+                o.attr = AttrPlanes::new(planes[0], [planes[1], planes[2], planes[3]]);
                 let one_by_one = planes.iter().all(|p| p.bounded_over(&o.pixels));
                 assert_eq!(o.planes_representable(), one_by_one, "{shared} {k} {dx}");
             }

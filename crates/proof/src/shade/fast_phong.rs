@@ -545,7 +545,7 @@ pub fn setup(
     let n0 = DVec3::from(attr.map(|p| eval64(&p, x, y)));
     let nu = DVec3::from(attr.map(|p| p.dx as f64));
     let nv = DVec3::from(attr.map(|p| p.dy as f64));
-    let depth = eval64(&object.depth, x, y) as f32;
+    let depth = eval64(&object.depth(), x, y) as f32;
     let p = ctx.world_position(x as f32, y as f32, depth);
     let v = ctx.view_at(p);
     let normalize = ctx.settings.normalize;
@@ -621,7 +621,7 @@ fn facing_series(
         Some(v) => (v.as_dvec3(), DVec3::ZERO, DVec3::ZERO),
         None => {
             let m = ctx.screen_to_world;
-            let d = &object.depth;
+            let d = &object.depth();
             let p0 = m * DVec4::new(x, y, eval64(d, x, y), 1.0);
             let pu = m * DVec4::new(1.0, 0.0, d.dx as f64, 0.0);
             let pv = m * DVec4::new(0.0, 1.0, d.dy as f64, 0.0);
@@ -663,7 +663,7 @@ fn centroid(object: &ObjectSetup) -> (f64, f64) {
         let (p, q) = (e[(k + 2) % 3], e[k]);
         let det = p.a as i128 * q.b as i128 - q.a as i128 * p.b as i128;
         if det == 0 {
-            let (lo, hi) = object.bounds;
+            let (lo, hi) = object.bounds();
             let mid = |a: i64, b: i64| (a + b) as f64 * 0.5 / PIXEL as f64;
             return (mid(lo.x, hi.x), mid(lo.y, hi.y));
         }

@@ -875,7 +875,7 @@ impl<'a, const N: usize> Stage<'a, N> {
         let (x, y) = (i as f32 + cx, j as f32 + cy);
         let object = &setup.objects[entry.object.0 as usize];
         let at_centroid = ShadingEntry {
-            depth: object.depth.eval(x, y),
+            depth: object.depth().eval(x, y),
             attr: object.attr.eval(x, y),
             ..*entry
         };
