@@ -82,7 +82,7 @@ pub struct Candidate {
 }
 
 /// How many objects a frame may have for its ids to fit a [`Candidate`] (`2^31`): at the
-/// 256 bytes an object's setup takes, 550 GB of objects.
+/// 192 bytes an object's setup takes, 412 GB of objects.
 pub const MAX_OBJECTS: usize = 1 << 31;
 
 impl Candidate {

@@ -211,12 +211,16 @@ mod imp {
     /// [`super::distances`] for a centre `(x, y)` in grid units.
     #[inline(always)]
     pub fn distances(edges: &EdgeLanes, x: i32, y: i32) -> Lanes {
+        // The loads read whole arrays: 32 bytes of `[i64; 4]`, 16 of `[i32; 4]`.
         let load = |v: &[i64; MAX_EDGES]| unsafe { _mm256_loadu_si256(v.as_ptr().cast()) };
+        // The directions, 32 bits each, widened to a 64-bit lane each.
+        let widen = |v: &[i32; MAX_EDGES]| unsafe {
+            _mm256_cvtepi32_epi64(_mm_loadu_si128(v.as_ptr().cast()))
+        };
         unsafe {
-            // `vpmuldq` multiplies each lane's low 32 bits, signed: the directions' lanes
-            // hold values below 2^30 in magnitude, whose low halves are themselves.
-            let ax = _mm256_mul_epi32(load(&edges.a), _mm256_set1_epi64x(x as i64));
-            let by = _mm256_mul_epi32(load(&edges.b), _mm256_set1_epi64x(y as i64));
+            // `vpmuldq` multiplies each lane's low 32 bits, signed: the directions.
+            let ax = _mm256_mul_epi32(widen(&edges.a), _mm256_set1_epi64x(x as i64));
+            let by = _mm256_mul_epi32(widen(&edges.b), _mm256_set1_epi64x(y as i64));
             Lanes(_mm256_add_epi64(_mm256_add_epi64(ax, by), load(&edges.c)))
         }
     }
@@ -256,8 +260,9 @@ mod imp {
             let array = |v: __m256i| Lanes(v).to_array();
             (
                 EdgeLanes {
-                    a: array(a),
-                    b: array(b),
+                    // Below 2^30 in magnitude (the corners' bound).
+                    a: array(a).map(|v| v as i32),
+                    b: array(b).map(|v| v as i32),
                     c: array(c),
                 },
                 array(reach),

@@ -40,14 +40,14 @@ pub fn step_right(setup: &ObjectSetup, d: &mut [i64; MAX_EDGES]) {
 /// How much each distance changes one pixel to the right.
 #[inline]
 pub fn right_step(setup: &ObjectSetup) -> [i64; MAX_EDGES] {
-    setup.edges.a.map(|a| a * PIXEL)
+    setup.edges.a.map(|a| i64::from(a) * PIXEL)
 }
 
 /// How much each distance changes one pixel down: what a scan adds to go from a row's
 /// first pixel to the next row's.
 #[inline]
 pub fn down_step(setup: &ObjectSetup) -> [i64; MAX_EDGES] {
-    setup.edges.b.map(|b| b * PIXEL)
+    setup.edges.b.map(|b| i64::from(b) * PIXEL)
 }
 
 /// What the processor holding object `object` of `frame` emits for pixel `(i, j)`, whose

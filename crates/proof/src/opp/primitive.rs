@@ -136,8 +136,9 @@ impl Plane {
 /// 32-bit factors.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
 pub struct EdgeLanes {
-    pub(crate) a: [i64; MAX_EDGES],
-    pub(crate) b: [i64; MAX_EDGES],
+    /// The directions, below [`EdgeLanes::MAX_DIRECTION`] in magnitude: 32 bits hold them.
+    pub(crate) a: [i32; MAX_EDGES],
+    pub(crate) b: [i32; MAX_EDGES],
     pub(crate) c: [i64; MAX_EDGES],
 }
 
@@ -157,8 +158,8 @@ impl EdgeLanes {
             "edge directions beyond the snapped grid's: {edges:?}"
         );
         EdgeLanes {
-            a: edges.map(|e| e.a),
-            b: edges.map(|e| e.b),
+            a: edges.map(|e| e.a as i32),
+            b: edges.map(|e| e.b as i32),
             c: edges.map(|e| e.c),
         }
     }
@@ -167,8 +168,8 @@ impl EdgeLanes {
     #[inline(always)]
     pub fn get(&self, k: usize) -> Edge {
         Edge {
-            a: self.a[k],
-            b: self.b[k],
+            a: self.a[k].into(),
+            b: self.b[k].into(),
             c: self.c[k],
         }
     }
@@ -180,18 +181,21 @@ impl EdgeLanes {
     }
 }
 
-/// An object's three attribute planes side by side, in lanes 1 to 3 of four (lane 0 is the
-/// zero plane), so that the visibility pass interpolates an entry's attribute in one vector
+/// An object's planes side by side: the depth's in lane 0, the attribute's three in lanes 1
+/// to 3, so that the visibility pass interpolates an entry's attribute in one vector
 /// evaluation ([`AttrPlanes::eval`]) instead of three scalar ones. Each lane's operations
 /// are [`Plane::eval`]'s, so each value has the same bits. Callgrind, per frame, against
 /// three scalar planes: fine teapot 135.5 → 134.2 M instructions, bunny 311.4 → 309.4 M.
-/// The depth plane stays a plane of its own, which the scan reads alone: as lane 0 here,
-/// the scan ran 3.6 M more instructions a bunny frame; with the attribute in lanes 0 to 2,
-/// the walk gained a quarter as much (taking lanes 0 to 2 out into the entry costs more).
+/// The scan reads the depth plane alone ([`ObjectSetup::depth`]), as five scalars (it
+/// evaluated as a lane here, the scan ran 3.6 M more instructions a bunny frame).
+///
+/// All four planes have one reference point `(x0, y0)`: each object's are set up through
+/// the same vertex (a triangle's first corner, a vector's start), and keeping the point
+/// once is 24 bytes of the 192 an object's registers take.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct AttrPlanes {
-    x0: [f32; 4],
-    y0: [f32; 4],
+    x0: f32,
+    y0: f32,
     v0: [f32; 4],
     dx: [f32; 4],
     dy: [f32; 4],
@@ -199,12 +203,20 @@ pub struct AttrPlanes {
 
 impl AttrPlanes {
     /// The planes of an object's depth (lane 0) and attribute (lanes 1 to 3).
+    ///
+    /// # Panics
+    /// If the planes' reference points are not all the depth plane's (bit for bit).
     pub fn new(depth: Plane, planes: [Plane; 3]) -> AttrPlanes {
+        let point = |p: &Plane| (p.x0.to_bits(), p.y0.to_bits());
+        assert!(
+            planes.iter().all(|p| point(p) == point(&depth)),
+            "an object's planes share one reference point: {depth:?} {planes:?}"
+        );
         let [p0, p1, p2] = planes;
         let lanes = |f: fn(&Plane) -> f32| [f(&depth), f(&p0), f(&p1), f(&p2)];
         AttrPlanes {
-            x0: lanes(|p| p.x0),
-            y0: lanes(|p| p.y0),
+            x0: depth.x0,
+            y0: depth.y0,
             v0: lanes(|p| p.v0),
             dx: lanes(|p| p.dx),
             dy: lanes(|p| p.dy),
@@ -221,8 +233,8 @@ impl AttrPlanes {
     #[inline(always)]
     fn lane(&self, k: usize) -> Plane {
         Plane {
-            x0: self.x0[k],
-            y0: self.y0[k],
+            x0: self.x0,
+            y0: self.y0,
             v0: self.v0[k],
             dx: self.dx[k],
             dy: self.dy[k],
@@ -237,8 +249,8 @@ impl AttrPlanes {
         // unused lane 0 let the compiler load each in two pieces.
         let lanes = |v: &[f32; 4]| Vec4::from(vector_load(v));
         let value = lanes(&self.v0)
-            + lanes(&self.dx) * (Vec4::splat(x) - lanes(&self.x0))
-            + lanes(&self.dy) * (Vec4::splat(y) - lanes(&self.y0));
+            + lanes(&self.dx) * (Vec4::splat(x) - Vec4::splat(self.x0))
+            + lanes(&self.dy) * (Vec4::splat(y) - Vec4::splat(self.y0));
         let [_, a0, a1, a2] = value.to_array();
         [a0, a1, a2]
     }
@@ -307,13 +319,15 @@ impl PixelRect {
     }
 }
 
-/// The registers of an object processor holding one object: 256 bytes, four cache lines
+/// The registers of an object processor holding one object: 192 bytes, three cache lines
 /// exactly. The frame's objects are written by the geometry processor and read by binning,
-/// the scan and the visibility pass, each object in turn (18 MB of them for the bunny), so
+/// the scan and the visibility pass, each object in turn (13 MB of them for the bunny), so
 /// the lines an object takes are what those passes wait for: at 280 bytes, unaligned, an
-/// object lay across five or six. Four lines made the bunny's one-thread frames 8 % faster
-/// (geometry, object processor pipeline and filter columns all less; the fine teapot's
-/// frames 2 %).
+/// object lay across five or six. Four lines (256 bytes) made the bunny's one-thread frames
+/// 8 % faster (geometry, object processor pipeline and filter columns all less; the fine
+/// teapot's frames 2 %); three, with the directions in 32 bits and the planes' one
+/// reference point kept once, about 0.5 % more (within the noise), and a million triangles
+/// take 48 MiB less.
 #[derive(Clone, Debug, PartialEq)]
 #[repr(align(64))]
 pub struct ObjectSetup {
@@ -335,7 +349,7 @@ pub struct ObjectSetup {
     pub attr: AttrPlanes,
 }
 
-const _: () = assert!(std::mem::size_of::<ObjectSetup>() == 256);
+const _: () = assert!(std::mem::size_of::<ObjectSetup>() == 192);
 
 impl ObjectSetup {
     /// Registers holding no object (no edges, no area): a slot to set an object up in.
@@ -433,18 +447,10 @@ impl ObjectSetup {
     fn planes_bounded(&self) -> bool {
         let (depth, attr) = (self.depth(), self.attr.planes());
         let planes = [&depth, &attr[0], &attr[1], &attr[2]];
-        let (x0, y0) = (depth.x0.to_bits(), depth.y0.to_bits());
-        if planes
-            .iter()
-            .all(|p| p.x0.to_bits() == x0 && p.y0.to_bits() == y0)
-        {
-            // Planes set up through the same vertex (a triangle's, a vector's): their spans
-            // are the same, so they are computed once.
-            let (sx, sy) = spans(&self.pixels, depth.x0, depth.y0);
-            planes.iter().all(|p| p.bounded_by_spans(sx, sy))
-        } else {
-            planes.iter().all(|p| p.bounded_over(&self.pixels))
-        }
+        // The planes share their reference point, so their spans are the same: computed
+        // once.
+        let (sx, sy) = spans(&self.pixels, depth.x0, depth.y0);
+        planes.iter().all(|p| p.bounded_by_spans(sx, sy))
     }
 }
 
@@ -466,7 +472,7 @@ fn surely_bounded(planes: &AttrPlanes, r: &PixelRect) -> bool {
     let magnitude = |v: f32| v.to_bits() & !(1 << 31);
     let most = |v: &[f32]| v.iter().fold(0, |m, &v| m.max(magnitude(v)));
     let values = most(&planes.v0).max(most(&planes.dx)).max(most(&planes.dy));
-    let points = most(&planes.x0).max(most(&planes.y0));
+    let points = most(&[planes.x0, planes.y0]);
     let pixels = [r.x0, r.y0, r.x1, r.y1].map(i32::unsigned_abs);
     values <= SURE_VALUE.to_bits()
         && points <= (SURE_REACH as f32).to_bits()
@@ -622,13 +628,7 @@ fn triangle_planes_avx2(xy: [(f64, f64); 3], values: [[f32; 4]; 3]) -> Option<(P
         dy: dy[0],
     };
     // Lane 0 of the planes is the depth's.
-    let attr = AttrPlanes {
-        x0: [x0; 4],
-        y0: [y0; 4],
-        v0,
-        dx,
-        dy,
-    };
+    let attr = AttrPlanes { x0, y0, v0, dx, dy };
     Some((depth, attr))
 }
 
@@ -779,6 +779,12 @@ mod tests {
                 };
                 ([plane(), plane(), plane()], small(512.0), small(512.0))
             };
+            // An object's planes share their reference point.
+            let mut planes = planes;
+            let (x0, y0) = (planes[0].x0, planes[0].y0);
+            for p in &mut planes[1..] {
+                (p.x0, p.y0) = (x0, y0);
+            }
             let lanes = AttrPlanes::new(planes[1], planes);
             let bits = |v: f32| {
                 if v.is_nan() {
@@ -835,11 +841,18 @@ mod tests {
                 let p = at_limits(sign);
                 assert!(surely_bounded(&AttrPlanes::new(p, [p; 3]), &r));
                 assert!(p.bounded_over(&r));
+                // `q` past a limit, as the depth or one of the attribute's planes (the others
+                // `p` at `q`'s reference point, which the planes share).
                 let past = |f: &dyn Fn(&mut Plane)| {
                     let mut q = p;
                     f(&mut q);
-                    !surely_bounded(&AttrPlanes::new(p, [p, q, p]), &r)
-                        && !surely_bounded(&AttrPlanes::new(q, [p; 3]), &r)
+                    let other = Plane {
+                        x0: q.x0,
+                        y0: q.y0,
+                        ..p
+                    };
+                    !surely_bounded(&AttrPlanes::new(other, [other, q, other]), &r)
+                        && !surely_bounded(&AttrPlanes::new(q, [other; 3]), &r)
                 };
                 let above = |v: f32| v * (1.0 + f32::EPSILON);
                 assert!(past(&|q| q.v0 = above(q.v0)));
@@ -881,7 +894,11 @@ mod tests {
             dx: 1e-3,
             dy: -4e-4,
         };
-        let attr = [0.1, 0.2, 0.3].map(Plane::constant);
+        let attr = [0.1, 0.2, 0.3].map(|v| Plane {
+            v0: v,
+            dx: -v,
+            ..depth
+        });
         o.attr = AttrPlanes::new(depth, attr);
         assert_eq!(o.depth(), depth);
         assert_eq!(o.attr.planes(), attr);
@@ -958,21 +975,26 @@ mod tests {
             y1: 9,
         };
         let big = f32::MAX / 64.0;
-        for shared in [true, false] {
+        for (x0, y0) in [(7.5, 3.25), (-1e30, 2.0)] {
             for (k, dx) in [(0, 1.0), (2, big), (3, -big), (1, f32::NAN)] {
                 let mut planes = [Plane::constant(0.5); 4];
-                for (i, p) in planes.iter_mut().enumerate() {
-                    (p.x0, p.y0) = if shared {
-                        (7.5, 3.25)
-                    } else {
-                        (i as f32, -1.0)
-                    };
+                for p in &mut planes {
+                    (p.x0, p.y0) = (x0, y0);
                 }
                 planes[k].dx = dx;
                 o.attr = AttrPlanes::new(planes[0], [planes[1], planes[2], planes[3]]);
                 let one_by_one = planes.iter().all(|p| p.bounded_over(&o.pixels));
-                assert_eq!(o.planes_representable(), one_by_one, "{shared} {k} {dx}");
+                assert_eq!(o.planes_representable(), one_by_one, "{x0} {k} {dx}");
             }
         }
+    }
+
+    /// The planes of one object share one reference point: planes that do not are refused.
+    #[test]
+    #[should_panic(expected = "share one reference point")]
+    fn planes_of_different_reference_points_are_refused() {
+        let depth = Plane::constant(0.5);
+        let attr = Plane { y0: 1.0, ..depth };
+        AttrPlanes::new(depth, [depth, attr, depth]);
     }
 }

@@ -594,7 +594,7 @@ fn tile_lists(
 const NARROW_ROW: i32 = 16;
 
 /// How many objects ahead of the one it scans a tile asks for an object's registers. With
-/// 272-byte objects (now 256), bunny, one thread, 3 alternating rounds: the object processor
+/// 272-byte objects (now 192), bunny, one thread, 3 alternating rounds: the object processor
 /// pipeline 11.9–12.8 ms a frame with 2, 9.9–10.3 with 4, 9.7–10.6 with 8 (earlier, with
 /// 304-byte objects, 2, 4 and 8 had been alike within the noise). Once most objects were
 /// scanned as one small box ([`SmallBox`]), each takes less time, and on the Zen 5 the
@@ -686,7 +686,7 @@ impl Scan<'_> {
             let margin = next_margin;
             next_margin = margin_of_object(k + 1);
             if let Some(&ahead) = bin.get(k + PREFETCH_AHEAD) {
-                // A tile's objects are in id order but, at 256 bytes each (18 MB for the
+                // A tile's objects are in id order but, at 192 bytes each (13 MB for the
                 // bunny's), rarely still cached. Without it, the first loads of each
                 // object's registers were 45 % of the scan's cycles on the bunny (perf);
                 // with it the object processor pipeline takes 28 % less time there on one
