@@ -306,21 +306,38 @@ fn model_objects(
     // Vertices are shared by several triangles: transform, light and project each once.
     // Beside them, each one's screen vertex where a triangle of such corners needs nothing
     // else (see `ready`): the common case reads these 40 bytes, not the whole vertex.
-    let (mut vertices, mut screen): (Vec<Vertex>, Vec<Option<ScreenVertex>>) = mesh
-        .positions
-        .par_iter()
-        .zip(model_normals.par_iter())
-        .map(|(p, n)| {
-            let v = Vertex::new(scene, model, t, *p, *n);
-            let ready = v.ready();
-            (v, ready)
-        })
-        .unzip();
+    let vertex_of = |i: u32| {
+        let i = i as usize;
+        Vertex::new(scene, model, t, mesh.positions[i], model_normals[i])
+    };
+    // Gouraud colours are lit per vertex and flat colours per triangle from its corners, so
+    // those models keep every vertex. The others need a whole vertex only for a triangle
+    // that is clipped or skipped, and set up its corners again (the same function of the
+    // same inputs): the vertices are not written at all, 120 bytes each, which nearly every
+    // triangle would never read (4 MB a bunny frame).
+    let flat = scene.shading.model == ShadingModel::Flat;
+    let keep_vertices = flat || scene.shading.model == ShadingModel::Gouraud;
+    let (mut vertices, mut screen): (Vec<Vertex>, Vec<Option<ScreenVertex>>) = if keep_vertices {
+        mesh.positions
+            .par_iter()
+            .zip(model_normals.par_iter())
+            .map(|(p, n)| {
+                let v = Vertex::new(scene, model, t, *p, *n);
+                let ready = v.ready();
+                (v, ready)
+            })
+            .unzip()
+    } else {
+        let screen = (0..mesh.positions.len() as u32)
+            .into_par_iter()
+            .map(|i| vertex_of(i).ready())
+            .collect();
+        (Vec::new(), screen)
+    };
     if scene.shading.model == ShadingModel::Gouraud {
         light_vertices(ctx, &model.material, power, &mut vertices, &mut screen);
     }
-    // Flat colours are lit per triangle, from the corners' world positions and normals.
-    let flat = scene.shading.model == ShadingModel::Flat;
+    let kept = keep_vertices.then_some(&vertices[..]);
     let kind = if scene.shading.model == ShadingModel::Phong {
         AttrKind::Normal
     } else {
@@ -364,7 +381,8 @@ fn model_objects(
                         continue;
                     }
                 }
-                let corners = tri.map(|i| &vertices[i as usize]);
+                let mut again = None;
+                let corners = corners(kept, *tri, vertex_of, &mut again);
                 let Some(attrs) = triangle_attrs(corners, flat_colours.get(n).copied()) else {
                     stats.non_finite += 1;
                     continue;
@@ -404,7 +422,10 @@ fn model_objects(
     let kd = model.material.kd.as_dvec3().to_array();
     for seg in &mesh.lines {
         stats.primitives += 1;
-        let ends = seg.map(|i| vertices[i as usize].world);
+        let ends = seg.map(|i| match kept {
+            Some(kept) => kept[i as usize].world,
+            None => vertex_of(i).world,
+        });
         if !ends.iter().all(|p| p.is_finite()) {
             stats.non_finite += 1;
             continue;
@@ -604,6 +625,21 @@ impl Vertex {
             attr,
             screen,
         }
+    }
+}
+
+/// The vertices of a triangle's corners: the `kept` ones, or when there are none kept, set
+/// up again by `vertex_of` into `again`.
+#[inline]
+fn corners<'a>(
+    kept: Option<&'a [Vertex]>,
+    tri: [u32; 3],
+    vertex_of: impl Fn(u32) -> Vertex,
+    again: &'a mut Option<[Vertex; 3]>,
+) -> [&'a Vertex; 3] {
+    match kept {
+        Some(kept) => tri.map(|i| &kept[i as usize]),
+        None => again.insert(tri.map(vertex_of)).each_ref(),
     }
 }
 
