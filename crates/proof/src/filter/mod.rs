@@ -347,13 +347,24 @@ const TENT_FULL_SUMS: [u64; 3] = [
 /// four lanes wide.
 #[inline]
 pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
+    let mut out = [Vec3A::ZERO; 9];
+    tent_contributions_into(fragments, &mut out);
+    out
+}
+
+/// [`tent_contributions`] into `out`. The tent grid's slot is written directly: a result
+/// handed back through the stack was copied in with wide loads that straddled the narrower
+/// stores that had just written it (a failed store forwarding at every mixed pixel, a
+/// quarter of `push_mixed`'s time on the bunny, perf).
+#[inline]
+pub fn tent_contributions_into(fragments: &[Fragment], out: &mut [Vec3A; 9]) {
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     {
-        avx2::tent_contributions(fragments)
+        avx2::tent_contributions_into(fragments, out)
     }
     #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
     {
-        tent_contributions_portable(fragments)
+        *out = tent_contributions_portable(fragments);
     }
 }
 
@@ -436,10 +447,11 @@ mod avx2 {
     };
 
     #[inline]
-    pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
+    pub fn tent_contributions_into(fragments: &[Fragment], out: &mut [Vec3A; 9]) {
         // SAFETY: this module is compiled only for targets with AVX2 (its `cfg`), the one
-        // thing `contributions` requires; it reads nothing but its argument and statics.
-        unsafe { contributions(fragments) }
+        // thing `contributions` requires; it reads nothing but its argument and statics,
+        // and writes only `out`.
+        unsafe { contributions(fragments, out) }
     }
 
     /// The nine tent weights of `mask`: `(upper, lower)`, `upper` holding the weights
@@ -550,27 +562,19 @@ mod avx2 {
             self.eighth = _mm_add_ps(self.eighth, _mm_and_ps(keep, _mm_mul_ps(c, w.eighth)));
         }
 
-        /// The nine sums, indexed as [`contributions`] returns them.
+        /// The nine sums into `out`, indexed as [`contributions`] writes them: each pair
+        /// of slots from its register whole.
         #[target_feature(enable = "avx2")]
         #[inline]
-        unsafe fn finish(&self) -> [Vec3A; 9] {
-            let [p0, p1, p2, p3] = self.pairs.map(|p| {
-                [
-                    Vec3A::from(_mm256_castps256_ps128(p)),
-                    Vec3A::from(_mm256_extractf128_ps::<1>(p)),
-                ]
-            });
-            [
-                p0[0],
-                p0[1],
-                p1[0],
-                p1[1],
-                p2[0],
-                p2[1],
-                p3[0],
-                p3[1],
-                Vec3A::from(self.eighth),
-            ]
+        unsafe fn finish(&self, out: &mut [Vec3A; 9]) {
+            // `Vec3A` is four `f32`, 16 bytes, so a pair of slots is 32 bytes of `out`.
+            const _: () = assert!(std::mem::size_of::<Vec3A>() == 16);
+            let slots = out.as_mut_ptr().cast::<f32>();
+            for (k, p) in self.pairs.iter().enumerate() {
+                // SAFETY: slots `2k` and `2k + 1` (k < 4) are 32 bytes inside `out`.
+                unsafe { _mm256_storeu_ps(slots.add(8 * k), *p) };
+            }
+            out[8] = Vec3A::from(self.eighth);
         }
     }
 
@@ -578,19 +582,19 @@ mod avx2 {
     /// from the table. Out of line, so that the common path stays as it was.
     #[target_feature(enable = "avx2")]
     #[inline(never)]
-    unsafe fn subpixel_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
+    unsafe fn subpixel_contributions(fragments: &[Fragment], out: &mut [Vec3A; 9]) {
         let mut sums = Sums::zero();
         for (f, w) in fragments.iter().zip(subpixel_slots()) {
             sums.add(f.colour, w);
         }
-        sums.finish()
+        sums.finish(out)
     }
 
     #[target_feature(enable = "avx2")]
     #[inline]
-    unsafe fn contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
+    unsafe fn contributions(fragments: &[Fragment], out: &mut [Vec3A; 9]) {
         if fragments.len() == 64 && (0..64).zip(fragments).all(|(bit, f)| f.mask.0 == 1 << bit) {
-            return subpixel_contributions(fragments);
+            return subpixel_contributions(fragments, out);
         }
         let mut sums = Sums::zero();
         // When the fragments partition the pixel, the last one's weights are the whole
@@ -608,7 +612,7 @@ mod avx2 {
             rest_lower = _mm256_sub_ps(rest_lower, lower);
             sums.add(f.colour, &slots(upper, lower));
         }
-        sums.finish()
+        sums.finish(out)
     }
 }
 
@@ -708,8 +712,9 @@ impl TentGrid {
     fn push_mixed(&mut self, fragments: &[Fragment]) {
         self.colours.push(Vec3A::ZERO);
         self.index.push(self.mixed.len() as u32);
-        let contributions = tent_contributions(fragments);
-        self.mixed.push(contributions);
+        self.mixed.push([Vec3A::ZERO; 9]);
+        let slot = self.mixed.last_mut().expect("just pushed");
+        tent_contributions_into(fragments, slot);
     }
 
     /// The filtered colour of pixel `(i, j)`. Neighbours are visited in a fixed order and
