@@ -326,8 +326,8 @@ impl PixelRect {
 /// object lay across five or six. Four lines (256 bytes) made the bunny's one-thread frames
 /// 8 % faster (geometry, object processor pipeline and filter columns all less; the fine
 /// teapot's frames 2 %); three, with the directions in 32 bits and the planes' one
-/// reference point kept once, about 0.5 % more (within the noise), and a million triangles
-/// take 48 MiB less.
+/// reference point kept once, about 0.5 % more (within the noise), and 64 MB less to write
+/// and read for a million triangles.
 #[derive(Clone, Debug, PartialEq)]
 #[repr(align(64))]
 pub struct ObjectSetup {
