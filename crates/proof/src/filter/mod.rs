@@ -571,7 +571,9 @@ mod avx2 {
             const _: () = assert!(std::mem::size_of::<Vec3A>() == 16);
             let slots = out.as_mut_ptr().cast::<f32>();
             for (k, p) in self.pairs.iter().enumerate() {
-                // SAFETY: slots `2k` and `2k + 1` (k < 4) are 32 bytes inside `out`.
+                // SAFETY: the pointer is the whole of `out`, borrowed mutably, and slots
+                // `2k` and `2k + 1` (k < 4) are its bytes `32k..32k + 32`; the function's
+                // `target_feature` is the AVX the store needs.
                 unsafe { _mm256_storeu_ps(slots.add(8 * k), *p) };
             }
             out[8] = Vec3A::from(self.eighth);

@@ -174,7 +174,7 @@ pub fn geometry_processor(scene: &Scene) -> FrameSetup {
 
 /// [`geometry_processor`], with `objects` (the previous frame's, or empty) as the storage
 /// for the frame's objects: a renderer hands back the previous frame's, so a big scene's
-/// setup (270 MB for a million triangles, beyond what the allocator keeps between frames)
+/// setup (190 MB for a million triangles, beyond what the allocator keeps between frames)
 /// is not mapped afresh and paid in page faults every frame. Each parallel chunk of
 /// triangles writes its objects straight into its own slots of it, so in the common case
 /// (every triangle one object) no object is moved after it is set up.
@@ -202,13 +202,17 @@ pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> 
     // The objects so far, in model and primitive order; the slots past `count` hold the
     // previous frame's objects (or vacant ones), each to be overwritten or dropped.
     let mut count = 0;
-    // Room for a slot per triangle of every model at once: objects are aligned to their
+    // Room for a slot per primitive of every model at once: objects are aligned to their
     // cache lines, and a buffer of over-aligned values cannot grow in place, so growing it
     // model by model copied it each time and held the old copy beside the new (the
     // million-triangle field's peak memory was 257 MiB with unaligned objects, 277 MiB
     // with aligned ones growing model by model, 194 MiB reserved at once).
-    let triangles: usize = scene.models.iter().map(|m| m.mesh.triangles.len()).sum();
-    objects.reserve(triangles.saturating_sub(objects.len()));
+    let primitives: usize = scene
+        .models
+        .iter()
+        .map(|m| m.mesh.triangles.len() + m.mesh.lines.len())
+        .sum();
+    objects.reserve(primitives.saturating_sub(objects.len()));
     for (index, model) in scene.models.iter().enumerate() {
         let material = model.material.clone();
         luts.powers.push(match scene.shading.power {
@@ -335,9 +339,11 @@ fn model_objects(
             })
             .unzip()
     } else {
-        let screen = (0..mesh.positions.len() as u32)
-            .into_par_iter()
-            .map(|i| vertex_of(i).ready())
+        let screen = mesh
+            .positions
+            .par_iter()
+            .zip(model_normals.par_iter())
+            .map(|(p, n)| Vertex::new(scene, model, t, *p, *n).ready())
             .collect();
         (Vec::new(), screen)
     };
@@ -429,10 +435,7 @@ fn model_objects(
     let kd = model.material.kd.as_dvec3().to_array();
     for seg in &mesh.lines {
         stats.primitives += 1;
-        let ends = seg.map(|i| match kept {
-            Some(kept) => kept[i as usize].world,
-            None => vertex_of(i).world,
-        });
+        let ends = seg.map(|i| world_position(t, mesh.positions[i as usize]));
         if !ends.iter().all(|p| p.is_finite()) {
             stats.non_finite += 1;
             continue;
@@ -609,7 +612,7 @@ impl Vertex {
     // Inlined into the vertex pass, for the same reason as `emit_screen_triangle`.
     #[inline(always)]
     fn new(scene: &Scene, model: &Model, t: &ModelTransform, p: Vec3, n: Vec3) -> Vertex {
-        let world = t.model.transform_point3(p.as_dvec3());
+        let world = world_position(t, p);
         let normal = (t.normal * n.as_dvec3()).normalize_or_zero();
         let attr = match scene.shading.model {
             ShadingModel::Phong | ShadingModel::FastPhong => normal.to_array(),
@@ -633,6 +636,12 @@ impl Vertex {
             screen,
         }
     }
+}
+
+/// A model position in the world.
+#[inline(always)]
+fn world_position(t: &ModelTransform, p: Vec3) -> DVec3 {
+    t.model.transform_point3(p.as_dvec3())
 }
 
 /// The vertices of a triangle's corners: the `kept` ones, or when there are none kept, set

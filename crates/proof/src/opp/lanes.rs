@@ -81,8 +81,8 @@ impl Lanes {
     }
 }
 
-// SAFETY (every `unsafe` block below): the blocks call AVX2 intrinsics that only compute on
-// registers (no pointers). They are compiled only when the whole build targets AVX2
+// SAFETY (every `unsafe` block below): the blocks call AVX2 intrinsics that compute on
+// registers (the few that load from memory say what they read). They are compiled only when the whole build targets AVX2
 // (`cfg(target_feature = "avx2")`), in which case the compiler emits AVX2 instructions in
 // all of this crate's code anyway: a CPU without AVX2 could not run the crate at all, so
 // these blocks add no requirement (the `proof` binary checks the CPU before it starts).
@@ -211,7 +211,8 @@ mod imp {
     /// [`super::distances`] for a centre `(x, y)` in grid units.
     #[inline(always)]
     pub fn distances(edges: &EdgeLanes, x: i32, y: i32) -> Lanes {
-        // The loads read whole arrays: 32 bytes of `[i64; 4]`, 16 of `[i32; 4]`.
+        // SAFETY: the loads read whole arrays they are given by reference: the 32 bytes of
+        // an `[i64; 4]`, the 16 of an `[i32; 4]`.
         let load = |v: &[i64; MAX_EDGES]| unsafe { _mm256_loadu_si256(v.as_ptr().cast()) };
         // The directions, 32 bits each, widened to a 64-bit lane each.
         let widen = |v: &[i32; MAX_EDGES]| unsafe {
@@ -260,7 +261,8 @@ mod imp {
             let array = |v: __m256i| Lanes(v).to_array();
             (
                 EdgeLanes {
-                    // Below 2^30 in magnitude (the corners' bound).
+                    // Below 2^30 in magnitude: differences of corners within
+                    // `SIDE_BY_SIDE_CORNER` (2^29).
                     a: array(a).map(|v| v as i32),
                     b: array(b).map(|v| v as i32),
                     c: array(c),

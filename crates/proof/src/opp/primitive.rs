@@ -190,8 +190,8 @@ impl EdgeLanes {
 /// evaluated as a lane here, the scan ran 3.6 M more instructions a bunny frame).
 ///
 /// All four planes have one reference point `(x0, y0)`: each object's are set up through
-/// the same vertex (a triangle's first corner, a vector's start), and keeping the point
-/// once is 24 bytes of the 192 an object's registers take.
+/// the same vertex (a triangle's first corner, a vector's start). Kept once, not per lane,
+/// it saves 24 bytes, without which an object's registers would not fit 192.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct AttrPlanes {
     x0: f32,
@@ -245,8 +245,8 @@ impl AttrPlanes {
     #[inline(always)]
     pub fn eval(&self, x: f32, y: f32) -> [f32; 3] {
         use glam::Vec4;
-        // Each field whole, as one load: built from its four values (`from_array`), the
-        // unused lane 0 let the compiler load each in two pieces.
+        // Each field whole, as one load: built from its four values (`from_array`), when
+        // lane 0 was unused, the compiler loaded each in two pieces.
         let lanes = |v: &[f32; 4]| Vec4::from(vector_load(v));
         let value = lanes(&self.v0)
             + lanes(&self.dx) * (Vec4::splat(x) - Vec4::splat(self.x0))
@@ -338,8 +338,9 @@ pub struct ObjectSetup {
     /// centre ([`Edge::subpixel_reach`]), kept because every classification needs it.
     pub reach: [i64; MAX_EDGES],
     /// Fixed-point bounding box of the primitive ([`ObjectSetup::bounds`]): `x` and `y` of
-    /// the min corner, then of the max corner. Within the grid and a vector's half width
-    /// of it, so 32 bits hold them.
+    /// the min corner, then of the max corner. Within the grid (±2^23) and a vector's half
+    /// width (at most half of `MAX_VECTOR_WIDTH_PX`, 2^22 units) past it, so 32 bits hold
+    /// them.
     bounds: [i32; 4],
     /// Pixels whose area meets the bounding box (not clipped to the screen).
     pub pixels: PixelRect,
@@ -378,14 +379,17 @@ impl ObjectSetup {
         (FixedPoint { x: x0, y: y0 }, FixedPoint { x: x1, y: y1 })
     }
 
-    /// Sets the bounding box, which must lie within 32 bits (every primitive's does: its
-    /// corners are snapped to the grid, a vector's sides reach at most 512 pixels past).
+    /// Sets the bounding box.
+    ///
+    /// # Panics
+    /// If a coordinate is beyond 32 bits, which none of a primitive set up by the geometry
+    /// processor is (its corners are snapped to the grid, a vector's sides reach at most
+    /// half of `MAX_VECTOR_WIDTH_PX` past it): only a primitive built by hand far off the
+    /// grid.
     #[inline]
     fn set_bounds(&mut self, (lo, hi): (FixedPoint, FixedPoint)) {
-        let narrow = |v: i64| {
-            debug_assert!(i32::try_from(v).is_ok(), "a bound beyond 32 bits: {v}");
-            v as i32
-        };
+        let narrow =
+            |v: i64| i32::try_from(v).unwrap_or_else(|_| panic!("a bound beyond 32 bits: {v}"));
         self.bounds = [lo.x, lo.y, hi.x, hi.y].map(narrow);
     }
 
@@ -549,13 +553,13 @@ fn px(v: &ScreenVertex) -> (f64, f64) {
 }
 
 /// [`Plane::through`] a triangle's corners `xy` of its depth and of each attribute
-/// component, `values[k]` being corner `k`'s depth and attribute: the depth plane and the
-/// [`AttrPlanes`] (the depth's again in lane 0). The four share the corners' positions, and so the determinant; where the
-/// build targets AVX2 they are formed side by side in four `f64` lanes, each lane the
-/// operations of [`Plane::through`] in its order, so the same bits. `None` where the
-/// corners are collinear.
+/// component, `values[k]` being corner `k`'s depth and attribute: the [`AttrPlanes`], the
+/// depth's in lane 0. The four share the corners' positions, and so the determinant;
+/// where the build targets AVX2 they are formed side by side in four `f64` lanes, each
+/// lane the operations of [`Plane::through`] in its order, so the same bits. `None` where
+/// the corners are collinear.
 #[inline(always)]
-fn triangle_planes(xy: [(f64, f64); 3], values: [[f32; 4]; 3]) -> Option<(Plane, AttrPlanes)> {
+fn triangle_planes(xy: [(f64, f64); 3], values: [[f32; 4]; 3]) -> Option<AttrPlanes> {
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     {
         triangle_planes_avx2(xy, values)
@@ -571,24 +575,21 @@ fn triangle_planes(xy: [(f64, f64); 3], values: [[f32; 4]; 3]) -> Option<(Plane,
     all(target_arch = "x86_64", target_feature = "avx2", not(test)),
     allow(dead_code)
 )]
-fn triangle_planes_one_by_one(
-    xy: [(f64, f64); 3],
-    values: [[f32; 4]; 3],
-) -> Option<(Plane, AttrPlanes)> {
+fn triangle_planes_one_by_one(xy: [(f64, f64); 3], values: [[f32; 4]; 3]) -> Option<AttrPlanes> {
     let plane =
         |c: usize| Plane::through([0, 1, 2].map(|k| (xy[k].0, xy[k].1, values[k][c] as f64)));
     let (Some(depth), Some(a0), Some(a1), Some(a2)) = (plane(0), plane(1), plane(2), plane(3))
     else {
         return None;
     };
-    Some((depth, AttrPlanes::new(depth, [a0, a1, a2])))
+    Some(AttrPlanes::new(depth, [a0, a1, a2]))
 }
 
 /// [`triangle_planes`] in AVX2 lanes: lane `c` is plane `c` (the depth, then the
 /// attribute's components), the corners' differences and the determinant formed once.
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 #[inline(always)]
-fn triangle_planes_avx2(xy: [(f64, f64); 3], values: [[f32; 4]; 3]) -> Option<(Plane, AttrPlanes)> {
+fn triangle_planes_avx2(xy: [(f64, f64); 3], values: [[f32; 4]; 3]) -> Option<AttrPlanes> {
     use std::arch::x86_64::*;
     let (x0, y0) = xy[0];
     let (ux, uy) = (xy[1].0 - x0, xy[1].1 - y0);
@@ -620,16 +621,8 @@ fn triangle_planes_avx2(xy: [(f64, f64); 3], values: [[f32; 4]; 3]) -> Option<(P
     // compiler pleases either way).
     let v0 = values[0];
     let (x0, y0) = (x0 as f32, y0 as f32);
-    let depth = Plane {
-        x0,
-        y0,
-        v0: v0[0],
-        dx: dx[0],
-        dy: dy[0],
-    };
     // Lane 0 of the planes is the depth's.
-    let attr = AttrPlanes { x0, y0, v0, dx, dy };
-    Some((depth, attr))
+    Some(AttrPlanes { x0, y0, v0, dx, dy })
 }
 
 impl TrianglePrimitive {
@@ -654,7 +647,7 @@ impl TrianglePrimitive {
         // The corners in pixels, converted once for the four planes.
         let xy = v.map(|v| px(&v));
         let values = v.map(|v| [v.depth, v.attr[0], v.attr[1], v.attr[2]]);
-        let (_, attr) = triangle_planes(xy, values)?;
+        let attr = triangle_planes(xy, values)?;
         let (edges, reach) = triangle_edges(p);
         let bounds = bounds_of(&p);
         let pixels = pixel_rect(bounds.0, bounds.1);
@@ -869,12 +862,13 @@ mod tests {
     }
 
     /// An object's registers give back the box and the depth plane they were set with, at
-    /// the ends of the range of coordinates a primitive's box can have (the grid's, and a
-    /// vector's half width of 512 pixels past it).
+    /// the ends of the range of coordinates a primitive's box can have (the grid's, and the
+    /// widest vector's half width past it).
     #[test]
     fn an_objects_bounds_and_depth_are_what_it_was_set_up_with() {
+        use crate::geometry::MAX_VECTOR_WIDTH_PX;
         use crate::opp::fixed::{MAX_COORD, PIXEL};
-        let far = MAX_COORD + 512 * PIXEL + 1;
+        let far = MAX_COORD + (MAX_VECTOR_WIDTH_PX as i64 / 2) * PIXEL + 2;
         let mut o = ObjectSetup::vacant();
         for (lo, hi) in [(-far, far), (far, -far), (0, 1), (-3, 5)] {
             let bounds = (
@@ -947,14 +941,12 @@ mod tests {
             let got = triangle_planes(xy, values);
             match (got, expected) {
                 (None, None) => collinear += 1,
-                (Some((depth, attr)), Some((d, a))) => {
-                    assert_eq!(bits(&depth), bits(&d), "{xy:?} {values:?}");
+                (Some(attr), Some(a)) => {
+                    // The depth's plane in lane 0, the attribute's in lanes 1 to 3.
+                    assert_eq!(bits(&attr.lane(0)), bits(&a.lane(0)), "{xy:?} {values:?}");
                     for (p, q) in attr.planes().iter().zip(&a.planes()) {
                         assert_eq!(bits(p), bits(q), "{xy:?} {values:?}");
                     }
-                    // Lane 0 holds the depth plane again.
-                    assert_eq!(bits(&attr.lane(0)), bits(&depth), "{xy:?} {values:?}");
-                    assert_eq!(bits(&a.lane(0)), bits(&d), "{xy:?} {values:?}");
                     planes += 1;
                 }
                 (got, expected) => panic!("{xy:?} {values:?}: {got:?} against {expected:?}"),
@@ -987,6 +979,15 @@ mod tests {
                 assert_eq!(o.planes_representable(), one_by_one, "{x0} {k} {dx}");
             }
         }
+    }
+
+    /// A box beyond 32 bits, which no primitive the geometry processor sets up has, is
+    /// refused rather than wrapped.
+    #[test]
+    #[should_panic(expected = "a bound beyond 32 bits")]
+    fn a_box_beyond_32_bits_is_refused() {
+        let far = FixedPoint { x: 1 << 31, y: 0 };
+        ObjectSetup::vacant().set_bounds((FixedPoint { x: 0, y: 0 }, far));
     }
 
     /// The planes of one object share one reference point: planes that do not are refused.

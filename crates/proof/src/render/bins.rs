@@ -53,9 +53,9 @@ const MAX_RUNS: usize = 16;
 /// counts them with the setup).
 pub(super) const SPAN_BYTES: u64 = std::mem::size_of::<[i32; 4]>() as u64;
 
-/// How many objects ahead the spans ask for an object's box: the walk over the 192-byte
-/// setups otherwise misses the cache at every object (bunny, 1 thread: 2.5–2.8 ms a frame
-/// without, 1.5–1.7 ms with).
+/// How many objects ahead the spans ask for an object's box: the walk over the setups
+/// otherwise misses the cache at every object (bunny, 1 thread, with the 272-byte setups of
+/// the time: 2.5–2.8 ms a frame without, 1.5–1.7 ms with).
 const SPANS_AHEAD: usize = 16;
 
 impl Bins {

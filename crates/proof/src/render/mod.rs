@@ -196,6 +196,10 @@ impl Renderer {
 
     /// [`Renderer::render_setup`], on a thread of the renderer's pool.
     fn pixel_stages(&self, setup: &FrameSetup) -> Rendered {
+        debug_assert!(
+            self.pool.current_thread_index().is_some(),
+            "the pixel stages run on the renderer's pool"
+        );
         let start = Instant::now();
         // No memory holds this many (`check_budget` refuses them long before).
         assert!(
@@ -687,10 +691,11 @@ impl Scan<'_> {
             next_margin = margin_of_object(k + 1);
             if let Some(&ahead) = bin.get(k + PREFETCH_AHEAD) {
                 // A tile's objects are in id order but, at 192 bytes each (13 MB for the
-                // bunny's), rarely still cached. Without it, the first loads of each
-                // object's registers were 45 % of the scan's cycles on the bunny (perf);
-                // with it the object processor pipeline takes 28 % less time there on one
-                // thread, and frames on two threads are 2–11 % faster on both peer scenes.
+                // bunny's), rarely still cached. With 272-byte objects, the first loads of
+                // each object's registers were 45 % of the scan's cycles on the bunny
+                // without it (perf); with it the object processor pipeline took 28 % less
+                // time there on one thread, and frames on two threads were 2–11 % faster
+                // on both peer scenes.
                 setup.objects[ahead as usize].prefetch();
             }
             let object = &setup.objects[id as usize];
