@@ -328,24 +328,19 @@ fn model_objects(
     // triangle would never read (4 MB a bunny frame).
     let flat = scene.shading.model == ShadingModel::Flat;
     let keep_vertices = flat || scene.shading.model == ShadingModel::Gouraud;
+    let pass = mesh
+        .positions
+        .par_iter()
+        .zip(model_normals.par_iter())
+        .map(|(p, n)| Vertex::new(scene, model, t, *p, *n));
     let (mut vertices, mut screen): (Vec<Vertex>, Vec<Option<ScreenVertex>>) = if keep_vertices {
-        mesh.positions
-            .par_iter()
-            .zip(model_normals.par_iter())
-            .map(|(p, n)| {
-                let v = Vertex::new(scene, model, t, *p, *n);
-                let ready = v.ready();
-                (v, ready)
-            })
-            .unzip()
+        pass.map(|v| {
+            let ready = v.ready();
+            (v, ready)
+        })
+        .unzip()
     } else {
-        let screen = mesh
-            .positions
-            .par_iter()
-            .zip(model_normals.par_iter())
-            .map(|(p, n)| Vertex::new(scene, model, t, *p, *n).ready())
-            .collect();
-        (Vec::new(), screen)
+        (Vec::new(), pass.map(|v| v.ready()).collect())
     };
     if scene.shading.model == ShadingModel::Gouraud {
         light_vertices(ctx, &model.material, power, &mut vertices, &mut screen);

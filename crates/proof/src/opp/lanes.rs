@@ -82,10 +82,11 @@ impl Lanes {
 }
 
 // SAFETY (every `unsafe` block below): the blocks call AVX2 intrinsics that compute on
-// registers (the few that load from memory say what they read). They are compiled only when the whole build targets AVX2
-// (`cfg(target_feature = "avx2")`), in which case the compiler emits AVX2 instructions in
-// all of this crate's code anyway: a CPU without AVX2 could not run the crate at all, so
-// these blocks add no requirement (the `proof` binary checks the CPU before it starts).
+// registers (the few that load from memory say what they read). They are compiled only
+// when the whole build targets AVX2 (`cfg(target_feature = "avx2")`), in which case the
+// compiler emits AVX2 instructions in all of this crate's code anyway: a CPU without AVX2
+// could not run the crate at all, so these blocks add no requirement (the `proof` binary
+// checks the CPU before it starts).
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod imp {
     use super::{box_fits, Coverage, EdgeLanes, FixedPoint, NarrowBox, LANES_MAGNITUDE, MAX_EDGES};

@@ -449,12 +449,10 @@ impl ObjectSetup {
     /// bound computed.
     #[cold]
     fn planes_bounded(&self) -> bool {
-        let (depth, attr) = (self.depth(), self.attr.planes());
-        let planes = [&depth, &attr[0], &attr[1], &attr[2]];
         // The planes share their reference point, so their spans are the same: computed
         // once.
-        let (sx, sy) = spans(&self.pixels, depth.x0, depth.y0);
-        planes.iter().all(|p| p.bounded_by_spans(sx, sy))
+        let (sx, sy) = spans(&self.pixels, self.attr.x0, self.attr.y0);
+        (0..4).all(|k| self.attr.lane(k).bounded_by_spans(sx, sy))
     }
 }
 
