@@ -13,13 +13,14 @@
 //! shading stage on the entries that are still visible, and the filter, writing its pixels
 //! straight into the frame buffer. A tile no object meets goes straight to the filter; under
 //! the tent filter, if it is inside the image, every pixel of it gathers nine background
-//! pixels, so it is filled with their value and its grid is left empty. The
-//! threads take the busiest tiles first, one tile per task. The tent filter reaches one
-//! pixel into the neighbours: each tile keeps its tent grid and gathers the pixels whose
-//! neighbours are all its own; once the frame's tiles are done, the pixels along the tiles'
-//! borders are gathered from the grids around them, a tile per task (the same gather,
-//! neighbours in the same order). Where the budget cannot keep the grids ([`budget`]), a
-//! tile instead resolves a one-pixel apron around itself and gathers all its pixels. Every
+//! pixels, so it is filled with their value and its grid is left empty. The tent filter
+//! reaches one pixel into the neighbours: each tile keeps its tent grid and gathers the
+//! pixels whose neighbours are all its own, and the pixels along its borders are gathered
+//! from the grids around them by the last tile of its neighbourhood to finish, the threads
+//! taking the tiles in row-major order ([`borders`]: the same gather, neighbours in the
+//! same order). Where the budget cannot keep the grids ([`budget`]), a tile instead
+//! resolves a one-pixel apron around itself and gathers all its pixels; then, and under
+//! the other filters, the threads take the busiest tiles first, one tile per task. Every
 //! pixel's list, colour and statistics are functions of that pixel alone (lists are built
 //! by an order-independent rule, sums run in a fixed order), so the frame is bit-identical
 //! for any thread count, tile size and either way of filtering.
@@ -34,6 +35,7 @@
 //! longest lists are dropped, and counted (`budget.entries_dropped`).
 
 mod bins;
+mod borders;
 pub mod budget;
 
 use std::time::Instant;
@@ -42,8 +44,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::filter::{
-    box_filter, gather_across, needs_neighbours, tent_flat_value, visible_entries, Fragment,
-    Resolver, TentGrid,
+    box_filter, needs_neighbours, tent_flat_value, visible_entries, Fragment, Resolver, TentGrid,
 };
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor_into, FrameSetup};
@@ -85,10 +86,10 @@ pub struct Renderer {
     /// The last frame's object setups, for the next frame to overwrite
     /// ([`geometry_processor_into`]).
     recycled: std::sync::Mutex<Vec<ObjectSetup>>,
-    /// The last frame's tent grids, one per tile, for the next frame to refill: without the
-    /// apron the tiles keep their grids until the frame's borders are gathered, so a
-    /// thread's scratch cannot lend them (with it they stay empty; the budget counts the
-    /// kept grids only without it).
+    /// The last frame's tent grids, for the next frame's tiles to refill: without the apron
+    /// a tile's grid is kept until the tiles around it have gathered their borders, so a
+    /// thread's scratch cannot lend them ([`borders`]; the budget counts a kept grid per
+    /// tile, at most what is kept, and only without the apron).
     grids: std::sync::Mutex<Vec<TentGrid>>,
     /// A frame buffer handed back ([`Renderer::recycle`]) for the next frame to draw into.
     spare_frame: std::sync::Mutex<Option<FrameBuffer>>,
@@ -234,57 +235,62 @@ impl Renderer {
             ..FrameStats::default()
         };
         let mut grids = std::mem::take(&mut *self.grids.lock().unwrap_or_else(|e| e.into_inner()));
-        grids.resize_with(tiles.len(), TentGrid::default);
+        if needs_neighbours(setup.filter) && !plan.apron {
+            // One pass holds every tile (the plan keeps grids only then).
+            bins.fill(0..tiles.len());
+            let rows = tile_rows(&mut frame, &tiles, 0..tiles.len());
+            let counts = borders::render_tiles(
+                setup,
+                plan,
+                &tiles,
+                tile_grid(setup),
+                &bins,
+                rows,
+                &mut grids,
+                self.threads,
+            );
+            stats.add_counts(&counts);
+        }
         let per_pass = tiles.len().div_ceil(plan.passes).max(1);
-        for first in (0..tiles.len()).step_by(per_pass) {
+        let passes = if needs_neighbours(setup.filter) && !plan.apron {
+            0..0
+        } else {
+            0..tiles.len()
+        };
+        for first in passes.step_by(per_pass) {
             let pass = first..(first + per_pass).min(tiles.len());
-            let results: Vec<TileOut> = {
-                bins.fill(pass.clone());
-                let bins = &bins;
-                // Busiest tiles first (by objects binned), so that the last tiles the
-                // threads take are light ones and none is left alone with a heavy one.
-                let mut order: Vec<usize> = (0..pass.len()).collect();
-                order.sort_by_key(|&k| std::cmp::Reverse(bins.len(pass.start + k)));
-                let mut rows: Vec<Option<TileRows>> = tile_rows(&mut frame, &tiles, pass.clone())
-                    .into_iter()
-                    .map(Some)
-                    .collect();
-                let jobs: Vec<(usize, TileRows, TentGrid)> = order
-                    .iter()
-                    .map(|&k| {
-                        let rows = rows[k].take().expect("each tile once");
-                        (k, rows, std::mem::take(&mut grids[pass.start + k]))
+            bins.fill(pass.clone());
+            let bins = &bins;
+            // Busiest tiles first (by objects binned), so that the last tiles the threads
+            // take are light ones and none is left alone with a heavy one.
+            let mut order: Vec<usize> = (0..pass.len()).collect();
+            order.sort_by_key(|&k| std::cmp::Reverse(bins.len(pass.start + k)));
+            let mut rows: Vec<Option<TileRows>> = tile_rows(&mut frame, &tiles, pass.clone())
+                .into_iter()
+                .map(Some)
+                .collect();
+            let jobs: Vec<(usize, TileRows)> = order
+                .iter()
+                .map(|&k| (k, rows[k].take().expect("each tile once")))
+                .collect();
+            let counts: Vec<FrameStats> = jobs
+                .into_par_iter()
+                .with_max_len(1)
+                .map(|(k, mut out)| {
+                    let tile = tiles[pass.start + k];
+                    SCRATCH.with_borrow_mut(|s| {
+                        let mut gathered = std::mem::take(&mut s.bin);
+                        let bin = bins.bin(pass.start + k, &mut gathered);
+                        // Every pixel is filtered in the tile: the grid is the thread's own
+                        // (with the apron) or none is needed, and this one stays empty.
+                        let grid = TentGrid::default();
+                        let result = render_tile(setup, plan, tile, bin, s, grid, &mut out);
+                        s.bin = gathered;
+                        result.stats
                     })
-                    .collect();
-                let mut done: Vec<(usize, TileOut)> = jobs
-                    .into_par_iter()
-                    .with_max_len(1)
-                    .map(|(k, mut out, grid)| {
-                        let tile = tiles[pass.start + k];
-                        let result = SCRATCH.with_borrow_mut(|s| {
-                            let mut gathered = std::mem::take(&mut s.bin);
-                            let bin = bins.bin(pass.start + k, &mut gathered);
-                            let result = render_tile(setup, plan, tile, bin, s, grid, &mut out);
-                            s.bin = gathered;
-                            result
-                        });
-                        (k, result)
-                    })
-                    .collect();
-                done.sort_unstable_by_key(|(k, _)| *k);
-                let results: Vec<TileOut> = done.into_iter().map(|(_, out)| out).collect();
-                if needs_neighbours(setup.filter) && !plan.apron {
-                    // One pass holds every tile (the plan keeps grids only then).
-                    let t = Instant::now();
-                    gather_borders(setup, &tiles, &results, &mut frame);
-                    stats.time_ms.filter += ms(t);
-                }
-                results
-            };
-            for (k, tile) in results.into_iter().enumerate() {
-                stats.add_counts(&tile.stats);
-                grids[pass.start + k] = tile.grid;
-            }
+                })
+                .collect();
+            counts.iter().for_each(|c| stats.add_counts(c));
         }
         *self.grids.lock().unwrap_or_else(|e| e.into_inner()) = grids;
         *self.bins.lock().unwrap_or_else(|e| e.into_inner()) = bins;
@@ -382,126 +388,11 @@ enum TentLeft {
     /// Nothing: every pixel is filtered (with the apron, or another filter).
     Nothing,
     /// The pixels along the tile's borders: its grid holds its pixels, and
-    /// [`gather_borders`] gathers them from it and its neighbours' grids.
+    /// [`borders`] gathers them from it and its neighbours' grids.
     Borders,
     /// Nothing, and the grid is not filled: no object meets the tile or the pixels around
     /// it, so each of its pixels shows the flat colour, and so does its neighbourhood.
     Flat,
-}
-
-/// Where [`gather_borders`] finds the pixels of one of the tiles around a pixel: pixel
-/// `(x, y)` is cell `origin + x·dx + y·dy` of `grid`. A [`TentLeft::Flat`] tile's pixels
-/// are all the one flat pixel of a grid of one pixel.
-#[derive(Clone, Copy)]
-struct Cells<'a> {
-    grid: &'a TentGrid,
-    origin: isize,
-    dx: isize,
-    dy: isize,
-}
-
-impl<'a> Cells<'a> {
-    /// The cells of `tile`'s own grid (a rectangle of just the tile).
-    fn of_tile(grid: &'a TentGrid, tile: &PixelRect) -> Cells<'a> {
-        let dy = (tile.x1 - tile.x0) as isize;
-        Cells {
-            grid,
-            origin: grid.cell(tile.x0, tile.y0) as isize - tile.x0 as isize - tile.y0 as isize * dy,
-            dx: 1,
-            dy,
-        }
-    }
-
-    /// Every pixel the one pixel of `grid`.
-    fn all_one(grid: &'a TentGrid) -> Cells<'a> {
-        Cells {
-            grid,
-            origin: 0,
-            dx: 0,
-            dy: 0,
-        }
-    }
-
-    #[inline]
-    fn at(&self, x: i32, y: i32) -> (&'a TentGrid, usize) {
-        let cell = self.origin + x as isize * self.dx + y as isize * self.dy;
-        (self.grid, cell as usize)
-    }
-}
-
-/// The tent filter for the pixels along the borders of the tiles (every tile of the frame,
-/// in `results`) that left them ([`TentLeft::Borders`]): each from the grids of the tiles
-/// its neighbours are in, a tile per task on the pool it runs in.
-fn gather_borders(
-    setup: &FrameSetup,
-    tiles: &[PixelRect],
-    results: &[TileOut],
-    frame: &mut FrameBuffer,
-) {
-    // What a flat tile's pixels read as: a grid of one flat pixel.
-    let mut flat = TentGrid::default();
-    flat.reset(
-        PixelRect {
-            x0: 0,
-            y0: 0,
-            x1: 1,
-            y1: 1,
-        },
-        Vec3::ZERO + setup.background * 1.0,
-    );
-    flat.push_flat();
-    let (columns, rows) = tile_grid(setup);
-    tile_rows(frame, tiles, 0..tiles.len())
-        .into_par_iter()
-        .zip(tiles)
-        .enumerate()
-        .filter(|(t, _)| results[*t].tent == TentLeft::Borders)
-        .for_each(|(t, (mut out, tile))| {
-            let (tx, ty) = (t as i32 % columns, t as i32 / columns);
-            // The cells of the tiles around this one, `(dy + 1)·3 + (dx + 1)`.
-            let around: [Option<Cells>; 9] = std::array::from_fn(|n| {
-                let (x, y) = (tx + n as i32 % 3 - 1, ty + n as i32 / 3 - 1);
-                (x >= 0 && x < columns && y >= 0 && y < rows).then(|| {
-                    let k = (y * columns + x) as usize;
-                    match results[k].tent {
-                        TentLeft::Flat => Cells::all_one(&flat),
-                        _ => Cells::of_tile(&results[k].grid, &tiles[k]),
-                    }
-                })
-            });
-            let cells_of = |x: i32, y: i32| {
-                let dx = i32::from(x >= tile.x1) - i32::from(x < tile.x0);
-                let dy = i32::from(y >= tile.y1) - i32::from(y < tile.y0);
-                around[((dy + 1) * 3 + dx + 1) as usize]
-            };
-            let mut put = |i: i32, j: i32, c: Vec3| {
-                out[(j - tile.y0) as usize][(i - tile.x0) as usize] = c;
-            };
-            // Along a top or bottom edge, each of the three rows around a pixel lies in one
-            // tile's cells, and so does each of the three columns along a left or right edge.
-            let (x0, x1, y0, y1) = (tile.x0, tile.x1, tile.y0, tile.y1);
-            for j in [y0, y1 - 1].into_iter().take(1 + usize::from(y1 - 1 > y0)) {
-                let rows: [Option<Cells>; 3] =
-                    std::array::from_fn(|d| cells_of(x0, j + d as i32 - 1));
-                for i in x0 + 1..x1 - 1 {
-                    let cell = |x, y: i32| rows[(y - j + 1) as usize].map(|c| c.at(x, y));
-                    put(i, j, gather_across(i, j, cell));
-                }
-            }
-            for i in [x0, x1 - 1].into_iter().take(1 + usize::from(x1 - 1 > x0)) {
-                let columns: [Option<Cells>; 3] =
-                    std::array::from_fn(|d| cells_of(i + d as i32 - 1, y0));
-                for j in y0 + 1..y1 - 1 {
-                    let cell = |x: i32, y| columns[(x - i + 1) as usize].map(|c| c.at(x, y));
-                    put(i, j, gather_across(i, j, cell));
-                }
-            }
-            // The corners (each of a tile less than two pixels wide or tall, too).
-            let cell = |x: i32, y: i32| cells_of(x, y).map(|c| c.at(x, y));
-            for (i, j) in [(x0, y0), (x1 - 1, y0), (x0, y1 - 1), (x1 - 1, y1 - 1)] {
-                put(i, j, gather_across(i, j, cell));
-            }
-        });
 }
 
 /// The object processor pipeline over one tile: fills `s.lists` (row-major over `ext`, the
@@ -1200,7 +1091,7 @@ fn filter_tile(
         }
         TentLeft::Nothing
     } else if tent {
-        // The pixels whose neighbours are all in the tile; [`gather_borders`] does the rest
+        // The pixels whose neighbours are all in the tile; [`borders`] does the rest
         // once the tiles around are done, from this grid and theirs.
         if tw > 2 {
             for (j, row) in (tile.y0 + 1..tile.y1 - 1).zip(out.iter_mut().skip(1)) {

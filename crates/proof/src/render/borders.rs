@@ -1,0 +1,335 @@
+//! The tiles of a frame under the tent filter with kept grids, and their borders.
+//!
+//! In: the frame's tiles, their bins and their rows of the frame buffer. Out: every pixel
+//! filtered, and the tiles' counts. The tent filter (the filter stage's 2×2-pixel filter,
+//! §3.4) reaches one pixel into the neighbouring tiles: each tile gathers the pixels whose
+//! neighbours are all its own ([`super::render_tile`]) and keeps its grid; the pixels along
+//! its borders are gathered from its grid and its neighbours' once all nine tiles of its
+//! neighbourhood are done, by whichever of them finishes last. The threads take the tiles
+//! in row-major order, so that a tile's neighbours are done soon after it and their grids
+//! are still in the cache, and a grid goes back to the pool (for the next tile) as soon as
+//! every tile around it has gathered its borders: the grids in use are about two rows of
+//! tiles', which the core's cache holds, where one grid per tile kept to the frame's end
+//! would be written to memory last touched a frame before. The same gather on the same
+//! cells as one grid of the whole frame holding them all, so the same bits.
+
+use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
+use std::sync::{Mutex, MutexGuard, OnceLock, RwLock, RwLockReadGuard};
+use std::time::Instant;
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::bins::Bins;
+use super::budget::Plan;
+use super::{ms, render_tile, TentLeft, TileRows, SCRATCH};
+use crate::filter::{gather_across, TentGrid};
+use crate::geometry::FrameSetup;
+use crate::opp::PixelRect;
+use crate::stats::FrameStats;
+
+/// Where a border gather finds the pixels of one of the tiles around a pixel: pixel
+/// `(x, y)` is cell `origin + x·dx + y·dy` of `grid`. A [`TentLeft::Flat`] tile's pixels
+/// are all the one flat pixel of a grid of one pixel.
+#[derive(Clone, Copy)]
+struct Cells<'a> {
+    grid: &'a TentGrid,
+    origin: isize,
+    dx: isize,
+    dy: isize,
+}
+
+impl<'a> Cells<'a> {
+    /// The cells of `tile`'s own grid (a rectangle of just the tile).
+    fn of_tile(grid: &'a TentGrid, tile: &PixelRect) -> Cells<'a> {
+        let dy = (tile.x1 - tile.x0) as isize;
+        Cells {
+            grid,
+            origin: grid.cell(tile.x0, tile.y0) as isize - tile.x0 as isize - tile.y0 as isize * dy,
+            dx: 1,
+            dy,
+        }
+    }
+
+    /// Every pixel the one pixel of `grid`.
+    fn all_one(grid: &'a TentGrid) -> Cells<'a> {
+        Cells {
+            grid,
+            origin: 0,
+            dx: 0,
+            dy: 0,
+        }
+    }
+
+    #[inline]
+    fn at(&self, x: i32, y: i32) -> (&'a TentGrid, usize) {
+        let cell = self.origin + x as isize * self.dx + y as isize * self.dy;
+        (self.grid, cell as usize)
+    }
+}
+
+/// One tile's place in the frame while the tiles are rendered.
+struct Slot<'a> {
+    /// The tile's rows of the frame: taken by the tile, put back for its border gather.
+    rows: Mutex<Option<TileRows<'a>>>,
+    /// What is left of the tile's filter, once it is done.
+    left: OnceLock<TentLeft>,
+    /// Its grid, from when it is done until every tile around it has gathered its borders.
+    grid: RwLock<Option<TentGrid>>,
+    /// Tiles of its neighbourhood (itself among them) not done yet: the last one to finish
+    /// gathers this tile's borders.
+    waiting: AtomicU32,
+    /// Border gathers of the tiles of its neighbourhood still to come: the last one hands
+    /// the grid back to the pool.
+    readers: AtomicU32,
+}
+
+/// The frame's tiles and their borders, on the threads of the pool this runs on (`threads`
+/// of them), with `pool` the grids to fill (any number, any content; all of them back in
+/// it after, with those it had to make): the tiles' counts.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn render_tiles(
+    setup: &FrameSetup,
+    plan: Plan,
+    tiles: &[PixelRect],
+    (columns, rows): (i32, i32),
+    bins: &Bins,
+    tile_rows: Vec<TileRows>,
+    pool: &mut Vec<TentGrid>,
+    threads: usize,
+) -> FrameStats {
+    debug_assert_eq!(tiles.len(), (columns * rows) as usize);
+    let around = |t: usize| neighbourhood(t, columns, rows);
+    let slots: Vec<Slot> = tile_rows
+        .into_iter()
+        .enumerate()
+        .map(|(t, r)| {
+            let n = around(t).count() as u32;
+            Slot {
+                rows: Mutex::new(Some(r)),
+                left: OnceLock::new(),
+                grid: RwLock::new(None),
+                waiting: AtomicU32::new(n),
+                readers: AtomicU32::new(n),
+            }
+        })
+        .collect();
+    let spare = Mutex::new(std::mem::take(pool));
+    // What a flat tile's pixels read as: a grid of one flat pixel.
+    let mut flat = TentGrid::default();
+    flat.reset(
+        PixelRect {
+            x0: 0,
+            y0: 0,
+            x1: 1,
+            y1: 1,
+        },
+        Vec3::ZERO + setup.background * 1.0,
+    );
+    flat.push_flat();
+    let next = AtomicUsize::new(0);
+    let totals = Mutex::new(FrameStats::default());
+    (0..threads.max(1))
+        .into_par_iter()
+        .with_max_len(1)
+        .for_each(|_| {
+            let mut stats = FrameStats::default();
+            loop {
+                let t = next.fetch_add(1, Ordering::Relaxed);
+                if t >= tiles.len() {
+                    break;
+                }
+                let grid = lock(&spare).pop().unwrap_or_default();
+                let slot = &slots[t];
+                let mut out = lock(&slot.rows).take().expect("each tile once");
+                let tile = SCRATCH.with_borrow_mut(|s| {
+                    let mut gathered = std::mem::take(&mut s.bin);
+                    let bin = bins.bin(t, &mut gathered);
+                    let tile = render_tile(setup, plan, tiles[t], bin, s, grid, &mut out);
+                    s.bin = gathered;
+                    tile
+                });
+                stats.add_counts(&tile.stats);
+                *lock(&slot.rows) = Some(out);
+                let _ = slot.left.set(tile.tent);
+                match tile.tent {
+                    // Its pixels read as `flat`'s: the grid was not filled.
+                    TentLeft::Flat => lock(&spare).push(tile.grid),
+                    _ => *slot.grid.write().unwrap_or_else(|e| e.into_inner()) = Some(tile.grid),
+                }
+                for m in around(t) {
+                    if slots[m].waiting.fetch_sub(1, Ordering::AcqRel) > 1 {
+                        continue;
+                    }
+                    // Every tile around `m` is done: its borders, then the grids it read.
+                    let start = Instant::now();
+                    gather_tile_borders(&slots, m, tiles, (columns, rows), &flat);
+                    stats.time_ms.filter += ms(start);
+                    for q in around(m) {
+                        if slots[q].readers.fetch_sub(1, Ordering::AcqRel) == 1 {
+                            let grid = slots[q].grid.write().unwrap_or_else(|e| e.into_inner());
+                            if let Some(grid) = { grid }.take() {
+                                lock(&spare).push(grid);
+                            }
+                        }
+                    }
+                }
+            }
+            lock(&totals).add_counts(&stats);
+        });
+    *pool = spare.into_inner().unwrap_or_else(|e| e.into_inner());
+    totals.into_inner().unwrap_or_else(|e| e.into_inner())
+}
+
+/// The tiles of the 3×3 tiles around tile `t` (itself too) that are in the frame of
+/// `columns × rows` tiles.
+fn neighbourhood(t: usize, columns: i32, rows: i32) -> impl Iterator<Item = usize> {
+    let (tx, ty) = (t as i32 % columns, t as i32 / columns);
+    (0..9).filter_map(move |n| {
+        let (x, y) = (tx + n % 3 - 1, ty + n / 3 - 1);
+        (x >= 0 && x < columns && y >= 0 && y < rows).then_some((y * columns + x) as usize)
+    })
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// The tent filter for the pixels along the borders of tile `t`, if it left them
+/// ([`TentLeft::Borders`]), from its grid and those of the tiles around it, all of which
+/// are done; into its rows.
+fn gather_tile_borders(
+    slots: &[Slot],
+    t: usize,
+    tiles: &[PixelRect],
+    (columns, rows): (i32, i32),
+    flat: &TentGrid,
+) {
+    if slots[t].left.get() != Some(&TentLeft::Borders) {
+        return;
+    }
+    let (tx, ty) = (t as i32 % columns, t as i32 / columns);
+    // The grids of the tiles around this one, `(dy + 1)·3 + (dx + 1)`: read, not taken (the
+    // tiles around may be gathering theirs from the same grids).
+    let guards: [Option<(usize, RwLockReadGuard<Option<TentGrid>>)>; 9] =
+        std::array::from_fn(|n| {
+            let (x, y) = (tx + n as i32 % 3 - 1, ty + n as i32 / 3 - 1);
+            (x >= 0 && x < columns && y >= 0 && y < rows).then(|| {
+                let k = (y * columns + x) as usize;
+                (k, slots[k].grid.read().unwrap_or_else(|e| e.into_inner()))
+            })
+        });
+    let around: [Option<Cells>; 9] = std::array::from_fn(|n| {
+        guards[n]
+            .as_ref()
+            .map(|(k, grid)| match slots[*k].left.get() {
+                Some(TentLeft::Flat) => Cells::all_one(flat),
+                _ => Cells::of_tile(
+                    grid.as_ref()
+                        .expect("a grid is kept until the tiles around it are done"),
+                    &tiles[*k],
+                ),
+            })
+    });
+    let mut out = lock(&slots[t].rows).take().expect("a tile's borders once");
+    let tile = tiles[t];
+    let cells_of = |x: i32, y: i32| {
+        let dx = i32::from(x >= tile.x1) - i32::from(x < tile.x0);
+        let dy = i32::from(y >= tile.y1) - i32::from(y < tile.y0);
+        around[((dy + 1) * 3 + dx + 1) as usize]
+    };
+    let mut put = |i: i32, j: i32, c: Vec3| {
+        out[(j - tile.y0) as usize][(i - tile.x0) as usize] = c;
+    };
+    // Along a top or bottom edge, each of the three rows around a pixel lies in one tile's
+    // cells, and so does each of the three columns along a left or right edge.
+    let (x0, x1, y0, y1) = (tile.x0, tile.x1, tile.y0, tile.y1);
+    for j in [y0, y1 - 1].into_iter().take(1 + usize::from(y1 - 1 > y0)) {
+        let rows: [Option<Cells>; 3] = std::array::from_fn(|d| cells_of(x0, j + d as i32 - 1));
+        for i in x0 + 1..x1 - 1 {
+            let cell = |x, y: i32| rows[(y - j + 1) as usize].map(|c| c.at(x, y));
+            put(i, j, gather_across(i, j, cell));
+        }
+    }
+    for i in [x0, x1 - 1].into_iter().take(1 + usize::from(x1 - 1 > x0)) {
+        let columns: [Option<Cells>; 3] = std::array::from_fn(|d| cells_of(i + d as i32 - 1, y0));
+        for j in y0 + 1..y1 - 1 {
+            let cell = |x: i32, y| columns[(x - i + 1) as usize].map(|c| c.at(x, y));
+            put(i, j, gather_across(i, j, cell));
+        }
+    }
+    // The corners (each of a tile less than two pixels wide or tall, too).
+    let cell = |x: i32, y: i32| cells_of(x, y).map(|c| c.at(x, y));
+    for (i, j) in [(x0, y0), (x1 - 1, y0), (x0, y1 - 1), (x1 - 1, y1 - 1)] {
+        put(i, j, gather_across(i, j, cell));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::{frame_from_lists, opp_lists, Renderer, TILE};
+    use crate::test_rng::XorShift;
+    use crate::test_scene::pixel_setup;
+
+    /// A tile's neighbourhood is the tiles around it that exist, itself among them.
+    #[test]
+    fn neighbourhoods_are_the_tiles_around_in_the_frame() {
+        let of = |t| neighbourhood(t, 3, 2).collect::<Vec<_>>();
+        assert_eq!(of(0), [0, 1, 3, 4]);
+        assert_eq!(of(1), [0, 1, 2, 3, 4, 5]);
+        assert_eq!(of(5), [1, 2, 4, 5]);
+        assert_eq!(neighbourhood(0, 1, 1).collect::<Vec<_>>(), [0]);
+    }
+
+    /// Over a frame of 6×4 tiles (the last column and row narrower), with small triangles,
+    /// opaque and transparent, strewn across the tiles' borders and corners and a band of
+    /// tiles left empty (flat), the borders gathered as the tiles finish give the
+    /// whole-frame grid's frame bit for bit on one to three threads, frame after frame
+    /// with the grids handed back; and on one thread the renderer never holds more than
+    /// two rows of tiles' grids and three more.
+    #[test]
+    fn borders_gathered_as_tiles_finish_are_the_whole_frame() {
+        let (width, height) = (5 * TILE as u32 + 17, 3 * TILE as u32 + 9);
+        let mut rng = XorShift(0x05ee_db0d_e0f7_e1e5);
+        let mut unit = move || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        let mut objects = String::new();
+        for k in 0..300 {
+            let (x, y) = (unit() * width as f64, unit() * height as f64);
+            // Leave the third column of tiles to the background.
+            if (2.0 * TILE as f64 - 2.0..3.0 * TILE as f64 + 2.0).contains(&x) {
+                continue;
+            }
+            let size = 1.0 + 6.0 * unit();
+            let (u, v, z) = (size * unit(), size * unit(), [unit(), unit(), unit()]);
+            let corners = [
+                (x, y, z[0]),
+                (x + u, y + size, z[1]),
+                (x + size, y + v, z[2]),
+            ]
+            .map(|(x, y, z)| format!("[{x:.3}, {y:.3}, {z:.3}]"));
+            objects += &format!(
+                "[[objects]]\ntriangles = [[{}]]\n\
+                 material = {{ kd = [0.9, 0.4, 0.2], opacity = {} }}\n",
+                corners.join(", "),
+                if k % 3 == 0 { 0.5 } else { 1.0 },
+            );
+        }
+        let setup = pixel_setup(width, height, [0.1, 0.2, 0.3], "tent", &objects);
+        let (reference, _) = frame_from_lists(&setup, &opp_lists(&setup));
+        for threads in 1..=3 {
+            let renderer = Renderer::new(threads);
+            for frame in 0..2 {
+                let drawn = renderer.render_setup(&setup).frame;
+                assert!(
+                    drawn.bits() == reference.bits(),
+                    "{threads} threads, frame {frame}"
+                );
+                if threads == 1 {
+                    let kept = renderer.grids.lock().expect("not poisoned").len();
+                    assert!(kept > 0 && kept <= 2 * 6 + 3, "{kept} grids");
+                }
+            }
+        }
+    }
+}
