@@ -12,8 +12,9 @@
 //! filter stage's visibility pass (which emits the whole entry of each entry it walks), the
 //! shading stage on the entries that are still visible, and the filter, writing its pixels
 //! straight into the frame buffer. A tile no object meets goes straight to the filter; under
-//! the tent filter, if it is inside the image, every pixel of it gathers nine background
-//! pixels, so it is filled with their value and its grid is left empty. The tent filter
+//! the tent filter every pixel of it gathers background pixels only, so it is filled with
+//! the value of nine (its pixels along the image's edges with that of the ones inside the
+//! image) and its grid is left empty. The tent filter
 //! reaches one pixel into the neighbours: each tile keeps its tent grid and gathers the
 //! pixels whose neighbours are all its own, and the pixels along its borders are gathered
 //! from the grids around them by the last tile of its neighbourhood to finish, the threads
@@ -44,7 +45,8 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::filter::{
-    box_filter, needs_neighbours, tent_flat_value, visible_entries, Fragment, Resolver, TentGrid,
+    box_filter, gather_across, needs_neighbours, tent_flat_value, visible_entries, Fragment,
+    Resolver, TentGrid,
 };
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor_into, FrameSetup};
@@ -903,6 +905,8 @@ struct TileScratch {
     /// The tent grid of the tile being filtered: the thread's own with the apron, else the
     /// tile's (see [`Renderer`]'s `grids`).
     tent: TentGrid,
+    /// A grid of one background pixel, for the image's edges in tiles no object meets.
+    flat: TentGrid,
     resolver: Resolver,
 }
 
@@ -918,13 +922,17 @@ fn render_tile(
     out: &mut [&mut [Vec3]],
 ) -> TileOut {
     let mut stats = FrameStats::default();
-    if bin.is_empty() && needs_neighbours(setup.filter) && inside_the_image(setup, tile) {
+    if bin.is_empty() && needs_neighbours(setup.filter) {
         // No object meets the tile or the pixels around it (the bins reach one pixel out
-        // for the tent), and the image goes on past each side: every pixel's neighbourhood
-        // is nine pixels of background, whose filtered value is `tent_flat_value`'s.
+        // for the tent): every pixel's neighbourhood is background, and so is every
+        // pixel's, and the filtered value of nine is `tent_flat_value`'s.
         stats.count_lists(0, tile.area());
-        let value = tent_flat_value(Vec3::ZERO + setup.background * 1.0);
-        out.iter_mut().for_each(|row| row.fill(value));
+        let flat = Vec3::ZERO + setup.background * 1.0;
+        out.iter_mut()
+            .for_each(|row| row.fill(tent_flat_value(flat)));
+        if !inside_the_image(setup, tile) {
+            image_edges_of_flat_tile(setup, tile, &mut s.flat, out);
+        }
         return TileOut {
             stats,
             grid,
@@ -962,6 +970,42 @@ fn render_tile(
         std::mem::swap(&mut s.tent, &mut grid);
     }
     TileOut { stats, grid, tent }
+}
+
+/// The pixels of a tile no object meets (nor the pixels around it) that lie along the
+/// image's edges, into its rows: each gathers only its neighbours inside the image, all of
+/// them background, as [`gather_across`] gathers them from the tiles' grids (`flat` is
+/// made a grid of one such pixel), so the same bits as filtering the tile.
+fn image_edges_of_flat_tile(
+    setup: &FrameSetup,
+    tile: PixelRect,
+    flat: &mut TentGrid,
+    out: &mut [&mut [Vec3]],
+) {
+    let one = PixelRect {
+        x0: 0,
+        y0: 0,
+        x1: 1,
+        y1: 1,
+    };
+    flat.reset(one, Vec3::ZERO + setup.background * 1.0);
+    flat.push_flat();
+    let screen = setup.screen();
+    let flat = &*flat;
+    let cell = |x: i32, y: i32| screen.contains(x, y).then_some((flat, 0));
+    let (w, h) = (setup.width as i32, setup.height as i32);
+    for j in tile.y0..tile.y1 {
+        let row = &mut out[(j - tile.y0) as usize];
+        let mut put = |i: i32| row[(i - tile.x0) as usize] = gather_across(i, j, cell);
+        if j == 0 || j == h - 1 {
+            (tile.x0..tile.x1).for_each(&mut put);
+        } else {
+            [0, w - 1]
+                .into_iter()
+                .filter(|i| (tile.x0..tile.x1).contains(i))
+                .for_each(put);
+        }
+    }
 }
 
 /// Whether the image has pixels beyond each side of `tile`.
