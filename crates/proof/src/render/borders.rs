@@ -177,6 +177,12 @@ pub(super) fn render_tiles(
             }
             lock(&totals).add_counts(&stats);
         });
+    debug_assert!(
+        slots.iter().all(|s| s.waiting.load(Ordering::Relaxed) == 0
+            && s.readers.load(Ordering::Relaxed) == 0
+            && s.grid.read().is_ok_and(|g| g.is_none())),
+        "every tile's borders gathered, every grid back in the pool"
+    );
     *pool = spare.into_inner().unwrap_or_else(|e| e.into_inner());
     totals.into_inner().unwrap_or_else(|e| e.into_inner())
 }
@@ -296,11 +302,13 @@ mod tests {
         let mut objects = String::new();
         for k in 0..300 {
             let (x, y) = (unit() * width as f64, unit() * height as f64);
-            // Leave the third column of tiles to the background.
-            if (2.0 * TILE as f64 - 2.0..3.0 * TILE as f64 + 2.0).contains(&x) {
+            let size = 1.0 + 6.0 * unit();
+            // Leave the third column of tiles to the background (a triangle reaches from
+            // `x` to `x + size`, the bins one pixel further).
+            let band = 2.0 * TILE as f64 - 2.0..3.0 * TILE as f64 + 2.0;
+            if x + size >= band.start && x < band.end {
                 continue;
             }
-            let size = 1.0 + 6.0 * unit();
             let (u, v, z) = (size * unit(), size * unit(), [unit(), unit(), unit()]);
             let corners = [
                 (x, y, z[0]),
@@ -317,6 +325,8 @@ mod tests {
         }
         let setup = pixel_setup(width, height, [0.1, 0.2, 0.3], "tent", &objects);
         let (reference, _) = frame_from_lists(&setup, &opp_lists(&setup));
+        let flat = (0..4).filter(|&y| bins_of(&setup, 2, y) == 0).count();
+        assert_eq!(flat, 4, "the third column's tiles are flat");
         for threads in 1..=3 {
             let renderer = Renderer::new(threads);
             for frame in 0..2 {
@@ -329,6 +339,51 @@ mod tests {
                     let kept = renderer.grids.lock().expect("not poisoned").len();
                     assert!(kept > 0 && kept <= 2 * 6 + 3, "{kept} grids");
                 }
+            }
+        }
+    }
+
+    /// How many objects tile `(x, y)` of `setup` holds, with the tent's apron.
+    fn bins_of(setup: &FrameSetup, x: i32, y: i32) -> usize {
+        let mut bins = Bins::default();
+        bins.count(setup, 1);
+        let (columns, _) = crate::render::tile_grid(setup);
+        bins.len((y * columns + x) as usize)
+    }
+
+    /// Frames of one pixel, of a few, of one column or row of tiles, and with tiles one
+    /// pixel wide or tall, drawn one after another by the same renderers (their pools of
+    /// grids carried from size to size) on one to four threads: each the whole-frame
+    /// grid's, bit for bit.
+    #[test]
+    fn borders_of_frames_of_every_shape_are_the_whole_frame() {
+        let objects = r#"
+            [[objects]]
+            triangles = [[[-3.0, 0.4, 0.5], [300.0, 60.7, 0.5], [0.6, 140.0, 0.5]]]
+            material = { kd = [0.9, 0.4, 0.2] }
+            [[objects]]
+            triangles = [[[0.2, 0.3, 0.3], [2.6, 1.1, 0.3], [1.0, 2.9, 0.3]]]
+            material = { kd = [0.2, 0.7, 0.9], opacity = 0.4 }
+        "#;
+        let t = TILE as u32;
+        let sizes = [
+            (1, 1),
+            (3, 2),
+            (1, 3 * t + 1),
+            (3 * t + 1, 1),
+            (t + 1, t + 2),
+            (217, 129),
+        ];
+        let renderers: Vec<Renderer> = (1..=4).map(Renderer::new).collect();
+        for (width, height) in sizes {
+            let setup = pixel_setup(width, height, [0.1, 0.2, 0.3], "tent", objects);
+            let (reference, _) = frame_from_lists(&setup, &opp_lists(&setup));
+            for (threads, renderer) in (1..).zip(&renderers) {
+                let drawn = renderer.render_setup(&setup).frame;
+                assert!(
+                    drawn.bits() == reference.bits(),
+                    "{width}x{height}, {threads} threads"
+                );
             }
         }
     }

@@ -7,9 +7,9 @@
 //! such that the pixel stages' buffers fit in what the setup leaves over.
 //!
 //! The tent filter reaches one pixel into the neighbouring tiles. Without an apron each tile
-//! keeps its tent grid until the tiles around it are done, and the pixels along the tiles'
-//! borders are gathered from the grids around them; with one, each tile also resolves the
-//! pixels around it (10 % more pixels at 40×40) and keeps nothing. The plan keeps the grids
+//! keeps its tent grid until every tile around it has gathered its borders, and the pixels
+//! along the tiles' borders are gathered from the grids around them; with one, each tile
+//! also resolves the pixels around it (10 % more pixels at 40×40) and keeps nothing. The plan keeps the grids
 //! only when they fit beside the rest in one pass without lowering the list cap the apron's
 //! plan would give, so the choice never changes a frame.
 //!
@@ -60,8 +60,8 @@ pub struct Plan {
     /// the renderer goes on with those, over budget (the caller should warn).
     pub over_budget: bool,
     /// Whether each tile resolves a one-pixel apron around itself for the tent filter
-    /// (else the tiles' tent grids are kept until their neighbours are done and the tiles'
-    /// border pixels gathered across them). Always `false` for the other filters.
+    /// (else each tile's tent grid is kept until every tile around it has gathered its
+    /// borders, the tiles' border pixels gathered across the grids). Always `false` for the other filters.
     pub apron: bool,
 }
 
@@ -97,8 +97,8 @@ const TILE_PIXELS: usize = (TILE * TILE) as usize;
 /// Bytes per frame pixel of the tent grids kept when there is no apron, at most: a colour
 /// and an index per pixel, a bit, and every pixel mixed (nine sums), in a `Vec` that grew
 /// by doubling (twice that). Counted for every tile of the frame, though a tile's grid is
-/// kept only until the tiles around it are done (`borders`: about two rows of tiles'
-/// grids are in use at once).
+/// kept only until every tile around it has gathered its borders (`borders`: about two
+/// rows of tiles' grids are in use at once).
 const KEPT_GRID_BYTES_PER_PIXEL: u64 =
     (size_of::<Vec3A>() + size_of::<u32>() + 1 + 2 * size_of::<[Vec3A; 9]>()) as u64;
 

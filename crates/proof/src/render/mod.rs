@@ -88,7 +88,8 @@ pub struct Renderer {
     /// The last frame's object setups, for the next frame to overwrite
     /// ([`geometry_processor_into`]).
     recycled: std::sync::Mutex<Vec<ObjectSetup>>,
-    /// The last frame's tent grids, for the next frame's tiles to refill: without the apron
+    /// The tent grids made so far (at most one per tile of the last frame), for the next
+    /// frame's tiles to refill: without the apron
     /// a tile's grid is kept until the tiles around it have gathered their borders, so a
     /// thread's scratch cannot lend them ([`borders`]; the budget counts a kept grid per
     /// tile, at most what is kept, and only without the apron).
@@ -252,47 +253,46 @@ impl Renderer {
                 self.threads,
             );
             stats.add_counts(&counts);
-        }
-        let per_pass = tiles.len().div_ceil(plan.passes).max(1);
-        let passes = if needs_neighbours(setup.filter) && !plan.apron {
-            0..0
+            // At most a grid per tile is kept for the next frame (a bigger frame's, or one
+            // on more threads, may have made more).
+            grids.truncate(tiles.len());
         } else {
-            0..tiles.len()
-        };
-        for first in passes.step_by(per_pass) {
-            let pass = first..(first + per_pass).min(tiles.len());
-            bins.fill(pass.clone());
-            let bins = &bins;
-            // Busiest tiles first (by objects binned), so that the last tiles the threads
-            // take are light ones and none is left alone with a heavy one.
-            let mut order: Vec<usize> = (0..pass.len()).collect();
-            order.sort_by_key(|&k| std::cmp::Reverse(bins.len(pass.start + k)));
-            let mut rows: Vec<Option<TileRows>> = tile_rows(&mut frame, &tiles, pass.clone())
-                .into_iter()
-                .map(Some)
-                .collect();
-            let jobs: Vec<(usize, TileRows)> = order
-                .iter()
-                .map(|&k| (k, rows[k].take().expect("each tile once")))
-                .collect();
-            let counts: Vec<FrameStats> = jobs
-                .into_par_iter()
-                .with_max_len(1)
-                .map(|(k, mut out)| {
-                    let tile = tiles[pass.start + k];
-                    SCRATCH.with_borrow_mut(|s| {
-                        let mut gathered = std::mem::take(&mut s.bin);
-                        let bin = bins.bin(pass.start + k, &mut gathered);
-                        // Every pixel is filtered in the tile: the grid is the thread's own
-                        // (with the apron) or none is needed, and this one stays empty.
-                        let grid = TentGrid::default();
-                        let result = render_tile(setup, plan, tile, bin, s, grid, &mut out);
-                        s.bin = gathered;
-                        result.stats
+            let per_pass = tiles.len().div_ceil(plan.passes).max(1);
+            for first in (0..tiles.len()).step_by(per_pass) {
+                let pass = first..(first + per_pass).min(tiles.len());
+                bins.fill(pass.clone());
+                let bins = &bins;
+                // Busiest tiles first (by objects binned), so that the last tiles the threads
+                // take are light ones and none is left alone with a heavy one.
+                let mut order: Vec<usize> = (0..pass.len()).collect();
+                order.sort_by_key(|&k| std::cmp::Reverse(bins.len(pass.start + k)));
+                let mut rows: Vec<Option<TileRows>> = tile_rows(&mut frame, &tiles, pass.clone())
+                    .into_iter()
+                    .map(Some)
+                    .collect();
+                let jobs: Vec<(usize, TileRows)> = order
+                    .iter()
+                    .map(|&k| (k, rows[k].take().expect("each tile once")))
+                    .collect();
+                let counts: Vec<FrameStats> = jobs
+                    .into_par_iter()
+                    .with_max_len(1)
+                    .map(|(k, mut out)| {
+                        let tile = tiles[pass.start + k];
+                        SCRATCH.with_borrow_mut(|s| {
+                            let mut gathered = std::mem::take(&mut s.bin);
+                            let bin = bins.bin(pass.start + k, &mut gathered);
+                            // Every pixel is filtered in the tile: the grid is the thread's own
+                            // (with the apron) or none is needed, and this one stays empty.
+                            let grid = TentGrid::default();
+                            let result = render_tile(setup, plan, tile, bin, s, grid, &mut out);
+                            s.bin = gathered;
+                            result.stats
+                        })
                     })
-                })
-                .collect();
-            counts.iter().for_each(|c| stats.add_counts(c));
+                    .collect();
+                counts.iter().for_each(|c| stats.add_counts(c));
+            }
         }
         *self.grids.lock().unwrap_or_else(|e| e.into_inner()) = grids;
         *self.bins.lock().unwrap_or_else(|e| e.into_inner()) = bins;
@@ -924,8 +924,8 @@ fn render_tile(
     let mut stats = FrameStats::default();
     if bin.is_empty() && needs_neighbours(setup.filter) {
         // No object meets the tile or the pixels around it (the bins reach one pixel out
-        // for the tent): every pixel's neighbourhood is background, and so is every
-        // pixel's, and the filtered value of nine is `tent_flat_value`'s.
+        // for the tent): every pixel's neighbourhood (its pixels inside the image) is
+        // background, and the filtered value of nine such is `tent_flat_value`'s.
         stats.count_lists(0, tile.area());
         let flat = Vec3::ZERO + setup.background * 1.0;
         out.iter_mut()
@@ -1395,7 +1395,8 @@ mod tests {
         }
     }
 
-    /// Tiles that no object meets, inside the image, take the flat shortcut: with objects
+    /// Tiles that no object meets, inside the image and along its edges, take the flat
+    /// shortcut: with objects
     /// inside, beside and one pixel off such tiles, the frame is the whole-frame grid's, bit
     /// for bit, with and without the apron, and again when the renderer's grids are reused
     /// for another scene and then for the first.
@@ -1499,7 +1500,7 @@ mod tests {
         }
     }
 
-    /// With and without the apron, for tiles 32, 1 and 2 pixels wide and tall, opaque,
+    /// With and without the apron, for tiles 40, 1 and 2 pixels wide and tall, opaque,
     /// transparent and background pixels on the tiles' borders: the same frame as the
     /// whole-frame grid of `frame_from_lists`, bit for bit, on 1 to 3 threads.
     #[test]
@@ -1515,7 +1516,14 @@ mod tests {
             triangles = [[[0.0, 0.0, 0.7], [65.0, 0.0, 0.7], [0.0, 34.0, 0.7]]]
             material = { kd = [0.5, 0.5, 0.1] }
         "#;
-        let setup = pixel_setup(65, 34, [0.1, 0.2, 0.3], "tent", objects);
+        // Tiles 40 and 1 pixels wide, 40, 40 and 2 tall.
+        let setup = pixel_setup(
+            TILE as u32 + 1,
+            2 * TILE as u32 + 2,
+            [0.1, 0.2, 0.3],
+            "tent",
+            objects,
+        );
         let (reference, _) = frame_from_lists(&setup, &opp_lists(&setup));
         for threads in 1..=3 {
             for apron in [false, true] {
