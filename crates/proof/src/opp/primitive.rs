@@ -48,7 +48,20 @@ impl PlaneRow {
     /// The value at `x` on the row.
     #[inline(always)]
     pub fn eval(&self, x: f32) -> f32 {
-        self.v0 + self.dx * (x - self.x0) + self.y_term
+        self.column_term(x) + self.y_term
+    }
+
+    /// `v0 + dx (x − x0)`: the part of [`PlaneRow::eval`] that every row of the plane
+    /// shares at `x`, to which it adds its `y` term.
+    #[inline(always)]
+    pub fn column_term(&self, x: f32) -> f32 {
+        self.v0 + self.dx * (x - self.x0)
+    }
+
+    /// The row's `y` term, the last addend of [`PlaneRow::eval`].
+    #[inline(always)]
+    pub fn y_term(&self) -> f32 {
+        self.y_term
     }
 }
 

@@ -58,7 +58,7 @@ use crate::opp::{
     depth_row, distances_at, down_step, entry_depth, entry_depth_on, object_processor, right_step,
     Coverage, Entry, ObjectId, PixelRect, ShadingEntry, SubpixelMask,
 };
-use crate::opp::{ObjectSetup, PlaneRow, MAX_EDGES};
+use crate::opp::{ObjectSetup, MAX_EDGES};
 use crate::scene::{ClassifierKind, Scene};
 use crate::shade::{shade_pixels, shade_visible};
 use crate::stats::{BudgetStats, FrameStats};
@@ -757,10 +757,15 @@ impl SmallBox {
         let ew = (ext.x1 - ext.x0) as usize;
         let height = (r.y1 - r.y0) as usize;
         let (row0, column0) = ((r.y0 - ext.y0) as usize, (r.x0 - ext.x0) as usize);
-        let mut depths = [PlaneRow::default(); SMALL_BOX as usize];
-        for (y, depth) in depths.iter_mut().enumerate().take(height) {
+        // A pixel's depth is its column's term plus its row's (`PlaneRow::eval`), the
+        // columns' shared by the box's rows: formed once per column and row, not per pixel.
+        let first_row = depth_row(offer.object, r.y0);
+        let columns: [f32; 8] =
+            std::array::from_fn(|x| first_row.column_term((r.x0 + x as i32) as f32 + 0.5));
+        let mut rows = [0.0f32; SMALL_BOX as usize];
+        for (y, row) in rows.iter_mut().enumerate().take(height) {
             offered[row0 + y] |= (hit >> (8 * y) & 0xff) << column0;
-            *depth = depth_row(offer.object, r.y0 + y as i32);
+            *row = depth_row(offer.object, r.y0 + y as i32).y_term();
         }
         let own = if apron {
             let own_rows = bit_span(tile.y0 - r.y0, tile.y1 - r.y0, height);
@@ -777,7 +782,7 @@ impl SmallBox {
             let b = rest.trailing_zeros() as usize;
             rest &= rest - 1;
             let (x, y) = (b % 8, b / 8);
-            let depth = entry_depth_on(&depths[y], r.x0 + x as i32);
+            let depth = columns[x] + rows[y];
             let list = &mut lists[(row0 + y) * ew + column0 + x];
             offer.gather(setup, cap, list, class_of(whole, b), depth);
         }
