@@ -14,12 +14,11 @@
 //! straight into the frame buffer. A tile no object meets goes straight to the filter; under
 //! the tent filter every pixel of it gathers background pixels only, so it is filled with
 //! the value of nine (its pixels along the image's edges with that of the ones inside the
-//! image) and its grid is left empty. The tent filter
-//! reaches one pixel into the neighbours: each tile keeps its tent grid and gathers the
-//! pixels whose neighbours are all its own, and the pixels along its borders are gathered
-//! from the grids around them by the last tile of its neighbourhood to finish, the threads
-//! taking the tiles in row-major order ([`borders`]: the same gather, neighbours in the
-//! same order). Where the budget cannot keep the grids ([`budget`]), a tile instead
+//! image) and its grid is left empty. The tent filter reaches one pixel into the
+//! neighbours: each tile keeps its tent grid and gathers the pixels whose neighbours are
+//! all its own, and the pixels along its borders are gathered from the grids around them
+//! by the last tile of its neighbourhood to finish, the threads taking the tiles in
+//! row-major order ([`borders`]: the same gather, neighbours in the same order). Where the budget cannot keep the grids ([`budget`]), a tile instead
 //! resolves a one-pixel apron around itself and gathers all its pixels; then, and under
 //! the other filters, the threads take the busiest tiles first, one tile per task. Every
 //! pixel's list, colour and statistics are functions of that pixel alone (lists are built
@@ -89,10 +88,10 @@ pub struct Renderer {
     /// ([`geometry_processor_into`]).
     recycled: std::sync::Mutex<Vec<ObjectSetup>>,
     /// The tent grids made so far (at most one per tile of the last frame), for the next
-    /// frame's tiles to refill: without the apron
-    /// a tile's grid is kept until the tiles around it have gathered their borders, so a
-    /// thread's scratch cannot lend them ([`borders`]; the budget counts a kept grid per
-    /// tile, at most what is kept, and only without the apron).
+    /// frame's tiles to refill: without the apron a tile's grid is kept until the tiles
+    /// around it have gathered their borders, so a thread's scratch cannot lend them
+    /// ([`borders`]; the budget counts a kept grid per tile, at most what is kept, and only
+    /// without the apron).
     grids: std::sync::Mutex<Vec<TentGrid>>,
     /// A frame buffer handed back ([`Renderer::recycle`]) for the next frame to draw into.
     spare_frame: std::sync::Mutex<Option<FrameBuffer>>,
