@@ -931,9 +931,8 @@ fn render_tile(
         // for the tent): every pixel's neighbourhood (its pixels inside the image) is
         // background, and the filtered value of nine such is `tent_flat_value`'s.
         stats.count_lists(0, tile.area());
-        let flat = Vec3::ZERO + setup.background * 1.0;
-        out.iter_mut()
-            .for_each(|row| row.fill(tent_flat_value(flat)));
+        let value = tent_flat_value(Vec3::ZERO + setup.background * 1.0);
+        out.iter_mut().for_each(|row| row.fill(value));
         if !inside_the_image(setup, tile) {
             image_edges_of_flat_tile(setup, tile, &mut s.flat, out);
         }
@@ -1400,10 +1399,9 @@ mod tests {
     }
 
     /// Tiles that no object meets, inside the image and along its edges, take the flat
-    /// shortcut: with objects
-    /// inside, beside and one pixel off such tiles, the frame is the whole-frame grid's, bit
-    /// for bit, with and without the apron, and again when the renderer's grids are reused
-    /// for another scene and then for the first.
+    /// shortcut: with objects inside, beside and one pixel off such tiles, the frame is the
+    /// whole-frame grid's, bit for bit, with and without the apron, and again when the
+    /// renderer's grids are reused for another scene and then for the first.
     #[test]
     fn tiles_no_object_meets_filter_as_the_whole_frame() {
         let scene = |second: &str| {
