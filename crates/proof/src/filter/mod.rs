@@ -672,6 +672,19 @@ impl TentGrid {
         self.flat_bits.resize(area / 64 + 2, 0);
     }
 
+    /// Makes the grid one pixel that shows `flat` everywhere (what a tile no object meets
+    /// reads as from its neighbours and along the image's edges).
+    pub fn reset_to_one_flat_pixel(&mut self, flat: Vec3) {
+        let one = PixelRect {
+            x0: 0,
+            y0: 0,
+            x1: 1,
+            y1: 1,
+        };
+        self.reset(one, flat);
+        self.push_flat();
+    }
+
     /// The next pixel's fragments.
     #[inline]
     pub fn push(&mut self, fragments: &[Fragment]) {

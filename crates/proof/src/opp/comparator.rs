@@ -253,7 +253,8 @@ pub fn insert(list: &mut Vec<Entry>, entry: Entry, is_opaque: impl Fn(ObjectId) 
 /// generously for the `f32` evaluation of the plane.
 #[inline]
 pub fn depth_reach(setup: &ObjectSetup) -> f32 {
-    (setup.depth().dx.abs() + setup.depth().dy.abs()) * (7.0 / 16.0) * (1.0 + 1e-4) + 1e-6
+    let depth = setup.depth();
+    (depth.dx.abs() + depth.dy.abs()) * (7.0 / 16.0) * (1.0 + 1e-4) + 1e-6
 }
 
 /// Whether an entry with centre depth `depth` and [`depth_reach`] `reach` lies behind the

@@ -22,7 +22,7 @@ use rayon::prelude::*;
 
 use super::bins::Bins;
 use super::budget::Plan;
-use super::{ms, render_tile, TentLeft, TileRows, SCRATCH};
+use super::{ms, render_binned_tile, TentLeft, TileRows};
 use crate::filter::{gather_across, TentGrid};
 use crate::geometry::FrameSetup;
 use crate::opp::PixelRect;
@@ -117,16 +117,7 @@ pub(super) fn render_tiles(
     let spare = Mutex::new(std::mem::take(pool));
     // What a flat tile's pixels read as: a grid of one flat pixel.
     let mut flat = TentGrid::default();
-    flat.reset(
-        PixelRect {
-            x0: 0,
-            y0: 0,
-            x1: 1,
-            y1: 1,
-        },
-        Vec3::ZERO + setup.background * 1.0,
-    );
-    flat.push_flat();
+    flat.reset_to_one_flat_pixel(Vec3::ZERO + setup.background * 1.0);
     let next = AtomicUsize::new(0);
     let totals = Mutex::new(FrameStats::default());
     (0..threads.max(1))
@@ -142,13 +133,7 @@ pub(super) fn render_tiles(
                 let grid = lock(&spare).pop().unwrap_or_default();
                 let slot = &slots[t];
                 let mut out = lock(&slot.rows).take().expect("each tile once");
-                let tile = SCRATCH.with_borrow_mut(|s| {
-                    let mut gathered = std::mem::take(&mut s.bin);
-                    let bin = bins.bin(t, &mut gathered);
-                    let tile = render_tile(setup, plan, tiles[t], bin, s, grid, &mut out);
-                    s.bin = gathered;
-                    tile
-                });
+                let tile = render_binned_tile(setup, plan, bins, t, tiles[t], grid, &mut out);
                 stats.add_counts(&tile.stats);
                 *lock(&slot.rows) = Some(out);
                 let _ = slot.left.set(tile.tent);

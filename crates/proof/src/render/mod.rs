@@ -277,17 +277,11 @@ impl Renderer {
                     .into_par_iter()
                     .with_max_len(1)
                     .map(|(k, mut out)| {
-                        let tile = tiles[pass.start + k];
-                        SCRATCH.with_borrow_mut(|s| {
-                            let mut gathered = std::mem::take(&mut s.bin);
-                            let bin = bins.bin(pass.start + k, &mut gathered);
-                            // Every pixel is filtered in the tile: the grid is the thread's own
-                            // (with the apron) or none is needed, and this one stays empty.
-                            let grid = TentGrid::default();
-                            let result = render_tile(setup, plan, tile, bin, s, grid, &mut out);
-                            s.bin = gathered;
-                            result.stats
-                        })
+                        let t = pass.start + k;
+                        // Every pixel is filtered in the tile: the grid is the thread's own
+                        // (with the apron) or none is needed, and this one stays empty.
+                        let grid = TentGrid::default();
+                        render_binned_tile(setup, plan, bins, t, tiles[t], grid, &mut out).stats
                     })
                     .collect();
                 counts.iter().for_each(|c| stats.add_counts(c));
@@ -914,6 +908,25 @@ struct TileScratch {
     resolver: Resolver,
 }
 
+/// [`render_tile`] of tile `t` (`tile`) with its bin of `bins`, on this thread's scratch.
+fn render_binned_tile(
+    setup: &FrameSetup,
+    plan: Plan,
+    bins: &Bins,
+    t: usize,
+    tile: PixelRect,
+    grid: TentGrid,
+    out: &mut [&mut [Vec3]],
+) -> TileOut {
+    SCRATCH.with_borrow_mut(|s| {
+        let mut gathered = std::mem::take(&mut s.bin);
+        let bin = bins.bin(t, &mut gathered);
+        let result = render_tile(setup, plan, tile, bin, s, grid, out);
+        s.bin = gathered;
+        result
+    })
+}
+
 /// One tile, start to end: its lists, what is visible, shading and the filter, with `grid`
 /// for the tent filter's grid.
 fn render_tile(
@@ -985,14 +998,7 @@ fn image_edges_of_flat_tile(
     flat: &mut TentGrid,
     out: &mut [&mut [Vec3]],
 ) {
-    let one = PixelRect {
-        x0: 0,
-        y0: 0,
-        x1: 1,
-        y1: 1,
-    };
-    flat.reset(one, Vec3::ZERO + setup.background * 1.0);
-    flat.push_flat();
+    flat.reset_to_one_flat_pixel(Vec3::ZERO + setup.background * 1.0);
     let screen = setup.screen();
     let flat = &*flat;
     let cell = |x: i32, y: i32| screen.contains(x, y).then_some((flat, 0));

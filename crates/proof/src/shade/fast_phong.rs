@@ -621,8 +621,8 @@ fn facing_series(
         Some(v) => (v.as_dvec3(), DVec3::ZERO, DVec3::ZERO),
         None => {
             let m = ctx.screen_to_world;
-            let d = &object.depth();
-            let p0 = m * DVec4::new(x, y, eval64(d, x, y), 1.0);
+            let d = object.depth();
+            let p0 = m * DVec4::new(x, y, eval64(&d, x, y), 1.0);
             let pu = m * DVec4::new(1.0, 0.0, d.dx as f64, 0.0);
             let pv = m * DVec4::new(0.0, 1.0, d.dy as f64, 0.0);
             let eye = ctx.eye.as_dvec3();
