@@ -31,6 +31,7 @@ use crate::scene::{ClassifierKind, FilterKind, Material, Model, PowerMode, Scene
 use crate::shade::fast_phong::{FastPhongSetup, FastPhongSetups};
 use crate::shade::power::Power;
 use crate::shade::{illuminate_all, ShadingContext};
+use crate::vector_unit::VectorUnit;
 use clip::ClipVertex;
 use lut::{AttrKind, Luts, ObjectLut};
 
@@ -143,6 +144,36 @@ struct ModelTransform {
     cull_back_faces: bool,
 }
 
+impl ModelTransform {
+    /// The transforms and clipping of `model` in a frame of `scene`.
+    fn new(scene: &Scene, model: &Model) -> ModelTransform {
+        let (w, h) = (scene.image.width, scene.image.height);
+        let guard = guard_band(w, h);
+        let (near_w, far_w) = camera::clip_w_near_far(&scene.camera);
+        ModelTransform {
+            world_to_clip: camera::world_to_clip(&scene.camera, w, h),
+            clip_to_screen: camera::viewport(w, h),
+            model: model.transform.as_dmat4(),
+            normal: DMat3::from_mat4(model.transform.as_dmat4())
+                .inverse()
+                .transpose(),
+            guard,
+            planes: clip::ClipPlanes {
+                guard,
+                near_w,
+                far_w,
+            },
+            screen: PixelRect {
+                x0: 0,
+                y0: 0,
+                x1: w as i32,
+                y1: h as i32,
+            },
+            cull_back_faces: model.cull_back_faces,
+        }
+    }
+}
+
 /// The widest vector the grid holds: its side lines' offsets `width/2 · |D|` (with
 /// `|D| < 2^24.5` units) stay below 2^47, and its corners within ±(`MAX_COORD` + 2^22) units,
 /// so its edge arithmetic has the triangle's headroom. The scene format allows 1024.
@@ -183,19 +214,6 @@ pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> 
     let world_to_clip = camera::world_to_clip(&scene.camera, w, h);
     let clip_to_screen = camera::viewport(w, h);
     let shading = ShadingContext::new(scene, clip_to_screen * world_to_clip);
-    let guard = guard_band(w, h);
-    let (near_w, far_w) = camera::clip_w_near_far(&scene.camera);
-    let planes = clip::ClipPlanes {
-        guard,
-        near_w,
-        far_w,
-    };
-    let screen = PixelRect {
-        x0: 0,
-        y0: 0,
-        x1: w as i32,
-        y1: h as i32,
-    };
 
     let mut luts = Luts::default();
     let mut stats = GeometryStats::default();
@@ -220,18 +238,7 @@ pub fn geometry_processor_into(scene: &Scene, mut objects: Vec<ObjectSetup>) -> 
             PowerMode::Table(n) => Power::table(material.m, n),
         });
         luts.materials.push(material);
-        let transform = ModelTransform {
-            world_to_clip,
-            clip_to_screen,
-            model: model.transform.as_dmat4(),
-            normal: DMat3::from_mat4(model.transform.as_dmat4())
-                .inverse()
-                .transpose(),
-            guard,
-            planes,
-            screen,
-            cull_back_faces: model.cull_back_faces,
-        };
+        let transform = ModelTransform::new(scene, model);
         let ids = ModelIds {
             material: index as u32,
             model: index as u32,
@@ -328,19 +335,25 @@ fn model_objects(
     // triangle would never read (4 MB a bunny frame).
     let flat = scene.shading.model == ShadingModel::Flat;
     let keep_vertices = flat || scene.shading.model == ShadingModel::Gouraud;
-    let pass = mesh
-        .positions
-        .par_iter()
-        .zip(model_normals.par_iter())
-        .map(|(p, n)| Vertex::new(scene, model, t, *p, *n));
-    let (mut vertices, mut screen): (Vec<Vertex>, Vec<Option<ScreenVertex>>) = if keep_vertices {
-        pass.map(|v| {
-            let ready = v.ready();
-            (v, ready)
-        })
-        .unzip()
+    let (mut vertices, mut screen) = if keep_vertices {
+        mesh.positions
+            .par_iter()
+            .zip(model_normals.par_iter())
+            .map(|(p, n)| {
+                let v = Vertex::new(scene, model, t, *p, *n);
+                let ready = v.ready();
+                (v, ready)
+            })
+            .unzip()
     } else {
-        (Vec::new(), pass.map(|v| v.ready()).collect())
+        let unit = VectorUnit::best();
+        let mut screen = vec![None; mesh.positions.len()];
+        screen
+            .par_chunks_mut(VERTEX_RUN)
+            .zip(mesh.positions.par_chunks(VERTEX_RUN))
+            .zip(model_normals.par_chunks(VERTEX_RUN))
+            .for_each(|((out, p), n)| screen_vertices_on(unit, scene, model, t, p, n, out));
+        (Vec::new(), screen)
     };
     if scene.shading.model == ShadingModel::Gouraud {
         light_vertices(ctx, &model.material, power, &mut vertices, &mut screen);
@@ -608,16 +621,10 @@ impl Vertex {
     #[inline(always)]
     fn new(scene: &Scene, model: &Model, t: &ModelTransform, p: Vec3, n: Vec3) -> Vertex {
         let world = world_position(t, p);
-        let normal = (t.normal * n.as_dvec3()).normalize_or_zero();
-        let attr = match scene.shading.model {
-            ShadingModel::Phong | ShadingModel::FastPhong => normal.to_array(),
-            ShadingModel::Unlit => model.material.kd.as_dvec3().to_array(),
-            // Flat colours are per triangle; a non-finite vertex is never used.
-            _ => [0.0; 3],
-        };
+        let normal = world_normal(t, n);
+        let attr = vertex_attr(scene, model, normal);
         let clip = to_clip(t, world, attr);
-        let screen = if world.is_finite() && clip::all_inside(std::slice::from_ref(&clip), t.guard)
-        {
+        let screen = if on_grid_side(t, world, &clip) {
             to_screen(t, &clip)
         } else {
             None
@@ -637,6 +644,169 @@ impl Vertex {
 #[inline(always)]
 fn world_position(t: &ModelTransform, p: Vec3) -> DVec3 {
     t.model.transform_point3(p.as_dvec3())
+}
+
+/// A model normal in the world, of unit length (zero where it has no direction).
+#[inline(always)]
+fn world_normal(t: &ModelTransform, n: Vec3) -> DVec3 {
+    (t.normal * n.as_dvec3()).normalize_or_zero()
+}
+
+/// The attribute a vertex of unit normal `normal` carries into the primitive's planes.
+#[inline(always)]
+fn vertex_attr(scene: &Scene, model: &Model, normal: DVec3) -> [f64; 3] {
+    match scene.shading.model {
+        ShadingModel::Phong | ShadingModel::FastPhong => normal.to_array(),
+        ShadingModel::Unlit => model.material.kd.as_dvec3().to_array(),
+        // Flat colours are per triangle; a non-finite vertex is never used.
+        _ => [0.0; 3],
+    }
+}
+
+/// Whether a vertex at `world` (clip-space `clip`) is inside every clipping plane.
+#[inline(always)]
+fn on_grid_side(t: &ModelTransform, world: DVec3, clip: &ClipVertex) -> bool {
+    world.is_finite() && clip::all_inside(std::slice::from_ref(clip), t.guard)
+}
+
+/// Vertices per block of [`screen_vertices_on`]: a 512-bit register of `f64`s per
+/// coordinate.
+const VERTEX_LANES: usize = 8;
+
+/// Vertices per parallel task of the vertex pass.
+const VERTEX_RUN: usize = 1024;
+
+/// The vertex pass where no vertex is kept (every shading algorithm but Gouraud's and flat
+/// shading): each vertex's [`Vertex::ready`] screen vertex into `out`, [`VERTEX_LANES`]
+/// vertices at a time on `unit` (one the CPU has). Each step is a loop over the lanes of
+/// a function [`Vertex::new`] calls, which the compiler vectorises; every lane takes that
+/// function's operations in its order (Rust fuses no multiply and add), so the same bits.
+/// The fine teapot's 8 258 vertices, one thread: 0.17 ms a frame one by one, 0.13 in AVX2
+/// lanes, 0.11 in AVX-512 ones (medians of 25 frames); the geometry column of `proof
+/// bench` 0.88× on the teapot and 0.87× on the bunny (alternated rounds).
+fn screen_vertices_on(
+    unit: VectorUnit,
+    scene: &Scene,
+    model: &Model,
+    t: &ModelTransform,
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out: &mut [Option<ScreenVertex>],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if unit == VectorUnit::Avx512 && unit.is_available() {
+        // SAFETY: `screen_vertices_avx512` requires AVX-512F alone, which the CPU has (just
+        // asked).
+        return unsafe { screen_vertices_avx512(scene, model, t, positions, normals, out) };
+    }
+    screen_vertices(scene, model, t, positions, normals, out)
+}
+
+/// [`screen_vertices_on`] compiled for 512-bit vectors: the same operations, in the same
+/// order.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn screen_vertices_avx512(
+    scene: &Scene,
+    model: &Model,
+    t: &ModelTransform,
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out: &mut [Option<ScreenVertex>],
+) {
+    screen_vertices(scene, model, t, positions, normals, out)
+}
+
+/// [`screen_vertices_on`] for the unit the build targets (inlined into each unit's copy).
+#[inline(always)]
+fn screen_vertices(
+    scene: &Scene,
+    model: &Model,
+    t: &ModelTransform,
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out: &mut [Option<ScreenVertex>],
+) {
+    for ((p, n), out) in positions
+        .chunks(VERTEX_LANES)
+        .zip(normals.chunks(VERTEX_LANES))
+        .zip(out.chunks_mut(VERTEX_LANES))
+    {
+        screen_block(scene, model, t, p, n, out);
+    }
+}
+
+/// [`screen_vertices`] of up to [`VERTEX_LANES`] vertices (the last one stands in for
+/// the missing ones).
+// Each loop indexes several arrays by lane, the shape the compiler vectorises.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn screen_block(
+    scene: &Scene,
+    model: &Model,
+    t: &ModelTransform,
+    p: &[Vec3],
+    n: &[Vec3],
+    out: &mut [Option<ScreenVertex>],
+) {
+    const L: usize = VERTEX_LANES;
+    let last = p.len() - 1;
+    let lanes3 = |v: &[Vec3]| {
+        let mut a = [[0f32; L]; 3];
+        for k in 0..L {
+            let v = v[k.min(last)];
+            (a[0][k], a[1][k], a[2][k]) = (v.x, v.y, v.z);
+        }
+        a
+    };
+    let (p, n) = (lanes3(p), lanes3(n));
+    let at = |a: &[[f32; L]; 3], k: usize| Vec3::new(a[0][k], a[1][k], a[2][k]);
+    let at64 = |a: &[[f64; L]; 3], k: usize| DVec3::new(a[0][k], a[1][k], a[2][k]);
+    let mut world = [[0f64; L]; 3];
+    for k in 0..L {
+        let w = world_position(t, at(&p, k));
+        (world[0][k], world[1][k], world[2][k]) = (w.x, w.y, w.z);
+    }
+    let mut normal = [[0f64; L]; 3];
+    for k in 0..L {
+        let v = world_normal(t, at(&n, k));
+        (normal[0][k], normal[1][k], normal[2][k]) = (v.x, v.y, v.z);
+    }
+    let mut attr = [[0f64; L]; 3];
+    for k in 0..L {
+        let a = vertex_attr(scene, model, at64(&normal, k));
+        (attr[0][k], attr[1][k], attr[2][k]) = (a[0], a[1], a[2]);
+    }
+    let at_attr = |k: usize| [attr[0][k], attr[1][k], attr[2][k]];
+    let mut clip = [[0f64; L]; 4];
+    for k in 0..L {
+        let c = to_clip(t, at64(&world, k), at_attr(k)).clip;
+        (clip[0][k], clip[1][k], clip[2][k], clip[3][k]) = (c.x, c.y, c.z, c.w);
+    }
+    let clip_at = |k: usize| ClipVertex {
+        clip: DVec4::new(clip[0][k], clip[1][k], clip[2][k], clip[3][k]),
+        attr: at_attr(k),
+    };
+    let mut ready = [false; L];
+    for k in 0..L {
+        let world = at64(&world, k);
+        ready[k] = on_grid_side(t, world, &clip_at(k))
+            & world.is_finite()
+            & at64(&normal, k).is_finite()
+            & f32_finite(&at_attr(k));
+    }
+    let (mut fx, mut fy, mut depth) = ([0f64; L], [0f64; L], [0f32; L]);
+    for k in 0..L {
+        (fx[k], fy[k], depth[k]) = screen_point(t, &clip_at(k));
+        ready[k] &= FixedPoint::fits(fx[k], fy[k]);
+    }
+    for (k, out) in out.iter_mut().enumerate() {
+        *out = ready[k].then(|| ScreenVertex {
+            pos: FixedPoint::from_grid_units(fx[k], fy[k]),
+            depth: depth[k],
+            attr: at_attr(k).map(|a| a as f32),
+        });
+    }
 }
 
 /// The vertices of a triangle's corners: the `kept` ones, or when there are none kept, set
@@ -739,14 +909,22 @@ fn to_clip(t: &ModelTransform, p: DVec3, attr: [f64; 3]) -> ClipVertex {
 
 /// Clip-space vertex to a snapped screen vertex.
 fn to_screen(t: &ModelTransform, v: &ClipVertex) -> Option<ScreenVertex> {
-    let ndc = v.clip.truncate() / v.clip.w;
-    let s = t.clip_to_screen.transform_point3(ndc);
-    let pos = FixedPoint::snap(s.x, s.y)?;
-    Some(ScreenVertex {
-        pos,
-        depth: s.z.clamp(0.0, 1.0) as f32,
+    let (fx, fy, depth) = screen_point(t, v);
+    FixedPoint::fits(fx, fy).then(|| ScreenVertex {
+        pos: FixedPoint::from_grid_units(fx, fy),
+        depth,
         attr: v.attr.map(|a| a as f32),
     })
+}
+
+/// [`to_screen`]'s arithmetic: the position in rounded grid units (to be checked with
+/// [`FixedPoint::fits`]) and the depth.
+#[inline(always)]
+fn screen_point(t: &ModelTransform, v: &ClipVertex) -> (f64, f64, f32) {
+    let ndc = v.clip.truncate() / v.clip.w;
+    let s = t.clip_to_screen.transform_point3(ndc);
+    let (fx, fy) = FixedPoint::grid_units(s.x, s.y);
+    (fx, fy, s.z.clamp(0.0, 1.0) as f32)
 }
 
 /// Clips, projects and sets up one triangle, each resulting object in `sink`.
@@ -997,6 +1175,85 @@ mod tests {
                 assert!(setup.objects == fresh[b].objects, "{a} -> {b}");
                 assert_eq!(setup.luts.objects, fresh[b].luts.objects, "{a} -> {b}");
                 assert_eq!(setup.stats, fresh[b].stats, "{a} -> {b}");
+            }
+        }
+    }
+
+    /// The vertex pass in lanes gives each vertex the screen vertex that [`Vertex::new`]
+    /// gives it alone, bit for bit, on every vector unit the CPU has: runs of every length
+    /// around a block's, for each shading algorithm that keeps no vertex, under a model
+    /// transform that rotates and scales, with vertices in view, far out of it, huge, NaN
+    /// and infinite, and normals tiny and of no direction.
+    #[test]
+    fn vertices_in_lanes_are_vertices_one_by_one() {
+        let mut rng = crate::test_rng::XorShift(0x0ddb_a11c_afe5_eed5);
+        let mut unit = move || (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32;
+        let base = crate::scene::file::default_scene();
+        let inside = base.models[0].mesh.positions.clone();
+        let special = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 1e38, -3e30, 0.0];
+        let mut positions = Vec::new();
+        let mut normals = Vec::new();
+        for k in 0..600 {
+            let p = inside[k * 7 % inside.len()];
+            let n = Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5);
+            let (p, n) = match k % 9 {
+                0 => (p * 40.0, n),
+                1 => (p, Vec3::ZERO),
+                2 => (Vec3::new(special[k / 9 % 6], p.y, p.z), n),
+                3 => (p, Vec3::new(n.x, special[k / 9 % 6], n.z)),
+                4 => (p + Vec3::splat(unit() * 0.01), n * 1e-30),
+                _ => (p + Vec3::splat(unit() - 0.5), n),
+            };
+            positions.push(p);
+            normals.push(n);
+        }
+        for model in [
+            ShadingModel::Phong,
+            ShadingModel::FastPhong,
+            ShadingModel::Unlit,
+        ] {
+            let mut scene = base.clone();
+            scene.shading.model = model;
+            scene.models[0].transform = glam::Mat4::from_scale_rotation_translation(
+                Vec3::new(1.5, 0.75, 1.0),
+                glam::Quat::from_rotation_z(0.4),
+                Vec3::new(0.1, -0.2, 0.05),
+            );
+            let m = &scene.models[0];
+            let t = ModelTransform::new(&scene, m);
+            let alone: Vec<Option<ScreenVertex>> = positions
+                .iter()
+                .zip(&normals)
+                .map(|(&p, &n)| Vertex::new(&scene, m, &t, p, n).ready())
+                .collect();
+            let ready = alone.iter().filter(|v| v.is_some()).count();
+            assert!(
+                ready > 200 && ready < 500,
+                "{model:?}: {ready} of 600 ready"
+            );
+            let bits = |v: &Option<ScreenVertex>| {
+                v.map(|v| (v.pos, v.depth.to_bits(), v.attr.map(f32::to_bits)))
+            };
+            for unit in VectorUnit::available() {
+                for len in [1, 7, 8, 9, 16, 61, 600] {
+                    let mut out = vec![None; len];
+                    screen_vertices_on(
+                        unit,
+                        &scene,
+                        m,
+                        &t,
+                        &positions[..len],
+                        &normals[..len],
+                        &mut out,
+                    );
+                    for (k, (lanes, alone)) in out.iter().zip(&alone).enumerate() {
+                        assert_eq!(
+                            bits(lanes),
+                            bits(alone),
+                            "{model:?} on {unit:?}, {len}: vertex {k}"
+                        );
+                    }
+                }
             }
         }
     }

@@ -35,13 +35,31 @@ impl FixedPoint {
     /// Snaps a screen position (in pixels) to the grid; `None` if it is not finite or lies
     /// outside `±MAX_COORD`.
     pub fn snap(x: f64, y: f64) -> Option<FixedPoint> {
-        let fx = (x * PIXEL as f64).round();
-        let fy = (y * PIXEL as f64).round();
+        let (fx, fy) = FixedPoint::grid_units(x, y);
+        FixedPoint::fits(fx, fy).then(|| FixedPoint::from_grid_units(fx, fy))
+    }
+
+    /// [`FixedPoint::snap`]'s first step: the position in grid units, rounded (half away
+    /// from zero), still as floats.
+    #[inline(always)]
+    pub fn grid_units(x: f64, y: f64) -> (f64, f64) {
+        ((x * PIXEL as f64).round(), (y * PIXEL as f64).round())
+    }
+
+    /// Whether rounded grid units lie on the grid (within `±MAX_COORD`; NaN does not).
+    #[inline(always)]
+    pub fn fits(fx: f64, fy: f64) -> bool {
         let limit = MAX_COORD as f64;
-        (fx.abs() <= limit && fy.abs() <= limit).then_some(FixedPoint {
+        fx.abs() <= limit && fy.abs() <= limit
+    }
+
+    /// The point of grid units that [`FixedPoint::fits`].
+    #[inline(always)]
+    pub fn from_grid_units(fx: f64, fy: f64) -> FixedPoint {
+        FixedPoint {
             x: fx as i64,
             y: fy as i64,
-        })
+        }
     }
 
     /// The position in pixels.
