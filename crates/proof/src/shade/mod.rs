@@ -738,10 +738,17 @@ pub fn shade_pixels_on(
             *mark += 1;
         }
     }
-    let mut pixel = 0;
-    for (slot, ((entry, mask), mark)) in visible.iter().zip(&marks).enumerate() {
-        pixel += mark;
-        let (i, j) = (rect.x0 + (pixel % w) as i32, rect.y0 + (pixel / w) as i32);
+    // The pixel's column and row, carried along: a division per entry (its quotient and
+    // remainder) stood between each entry and its shading (perf: the samples of
+    // `shade_pixels_on` gathered behind it). A row's end divides once.
+    let (mut column, mut row) = (0, 0);
+    for (slot, ((entry, mask), &mark)) in visible.iter().zip(&marks).enumerate() {
+        column += mark;
+        if column >= w {
+            row += column / w;
+            column %= w;
+        }
+        let (i, j) = (rect.x0 + column as i32, rect.y0 + row as i32);
         stage.shade_visible(setup, entry, *mask, i, j, slot, colours);
     }
     MARKS.set(marks);
