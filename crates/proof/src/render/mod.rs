@@ -49,7 +49,7 @@ use crate::filter::{
     Resolver, TentGrid,
 };
 use crate::frame::FrameBuffer;
-use crate::geometry::{geometry_processor_into, FrameSetup};
+use crate::geometry::{geometry_processor_into, FrameSetup, GeometryBuffers};
 use crate::opp::comparator::{apply_list_rule, depth_reach, Listed, Offer, PixelList, MAX_OBJECTS};
 use crate::opp::coverage::{classify, exact, refined_box};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
@@ -85,9 +85,9 @@ pub struct Renderer {
     budget: u64,
     /// For tests: the tent apron on or off whatever the plan says (off only in one pass).
     force_apron: Option<bool>,
-    /// The last frame's object setups, for the next frame to overwrite
+    /// The buffers the last frame was set up in, for the next frame to overwrite
     /// ([`geometry_processor_into`]).
-    recycled: std::sync::Mutex<Vec<ObjectSetup>>,
+    recycled: std::sync::Mutex<GeometryBuffers>,
     /// The tent grids made so far (at most one per tile of the last frame), for the next
     /// frame's tiles to refill: without the apron a tile's grid is kept until the tiles
     /// around it have gathered their borders, so a thread's scratch cannot lend them
@@ -163,24 +163,30 @@ impl Renderer {
     /// for the next frame's geometry processor to set its objects up in (as
     /// [`Renderer::render`] does by itself).
     pub fn recycle_setup(&self, setup: FrameSetup) {
-        *self.recycled.lock().unwrap_or_else(|e| e.into_inner()) = setup.objects;
+        self.recycled
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .recycle(setup);
     }
 
     /// [`Renderer::render`], also handing back the frame's setup (for picking, statistics);
     /// hand it back with [`Renderer::recycle_setup`] when done.
     pub fn render_with_setup(&self, scene: &Scene) -> (Rendered, FrameSetup) {
         let start = Instant::now();
-        let objects = std::mem::take(&mut *self.recycled.lock().unwrap_or_else(|e| e.into_inner()));
+        let mut buffers =
+            std::mem::take(&mut *self.recycled.lock().unwrap_or_else(|e| e.into_inner()));
         // The whole frame is one task on the pool: each `install` from outside it hands
         // the work to a worker and waits to be woken, where the pool's own tasks start at
         // once (binning the fine teapot, one thread: 0.14 ms a frame as its own `install`,
         // 0.10 ms inside the frame's).
         let (setup, geometry_ms, mut out) = self.pool.install(|| {
-            let setup = geometry_processor_into(scene, objects);
+            let setup = geometry_processor_into(scene, &mut buffers);
             let geometry_ms = ms(start);
             let out = self.pixel_stages(&setup);
             (setup, geometry_ms, out)
         });
+        // Its vertex buffer, until the setup comes back with the rest.
+        *self.recycled.lock().unwrap_or_else(|e| e.into_inner()) = buffers;
         out.stats.time_ms.geometry = geometry_ms;
         out.stats.time_ms.total = ms(start);
         (out, setup)
