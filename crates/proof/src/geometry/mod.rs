@@ -1,7 +1,8 @@
 //! The geometry processor (§3.1; outside the paper's scope, but every frame needs one).
 //!
-//! In: a [`Scene`]. Out: a [`FrameSetup`] — the registers of one object processor per
-//! object (primitive), the LUTs, and the shading context. Steps, per primitive: model and
+//! In: a [`Scene`], and the buffers an earlier frame was set up in ([`GeometryBuffers`]).
+//! Out: a [`FrameSetup`] — the registers of one object processor per object (primitive),
+//! the LUTs, and the shading context. Steps, per primitive: model and
 //! view-projection transform, clipping against the near and far planes and a guard band,
 //! the divide by `w` and the viewport, snapping to the fixed-point grid, vertex shading
 //! for the Gouraud and flat algorithms, and the primitive processor's setup. Primitives
@@ -145,18 +146,16 @@ struct ModelTransform {
 }
 
 impl ModelTransform {
-    /// The transforms and clipping of `model` in a frame of `scene`.
-    fn new(scene: &Scene, model: &Model) -> ModelTransform {
+    /// The frame's transforms and clipping, for a model placed as the world is.
+    fn of_frame(scene: &Scene) -> ModelTransform {
         let (w, h) = (scene.image.width, scene.image.height);
         let guard = guard_band(w, h);
         let (near_w, far_w) = camera::clip_w_near_far(&scene.camera);
         ModelTransform {
             world_to_clip: camera::world_to_clip(&scene.camera, w, h),
             clip_to_screen: camera::viewport(w, h),
-            model: model.transform.as_dmat4(),
-            normal: DMat3::from_mat4(model.transform.as_dmat4())
-                .inverse()
-                .transpose(),
+            model: DMat4::IDENTITY,
+            normal: DMat3::IDENTITY,
             guard,
             planes: clip::ClipPlanes {
                 guard,
@@ -169,7 +168,18 @@ impl ModelTransform {
                 x1: w as i32,
                 y1: h as i32,
             },
+            cull_back_faces: false,
+        }
+    }
+
+    /// The frame's transforms and clipping for `model`.
+    fn of_model(&self, model: &Model) -> ModelTransform {
+        let transform = model.transform.as_dmat4();
+        ModelTransform {
+            model: transform,
+            normal: DMat3::from_mat4(transform).inverse().transpose(),
             cull_back_faces: model.cull_back_faces,
+            ..*self
         }
     }
 }
@@ -234,11 +244,9 @@ impl GeometryBuffers {
 /// of triangles writes its objects straight into its own slots of the objects, so in the
 /// common case (every triangle one object) no object is moved after it is set up.
 pub fn geometry_processor_into(scene: &Scene, buffers: &mut GeometryBuffers) -> FrameSetup {
-    let mut objects = std::mem::take(&mut buffers.objects);
     let (w, h) = (scene.image.width, scene.image.height);
-    let world_to_clip = camera::world_to_clip(&scene.camera, w, h);
-    let clip_to_screen = camera::viewport(w, h);
-    let shading = ShadingContext::new(scene, clip_to_screen * world_to_clip);
+    let frame = ModelTransform::of_frame(scene);
+    let shading = ShadingContext::new(scene, frame.clip_to_screen * frame.world_to_clip);
 
     let mut luts = Luts {
         objects: std::mem::take(&mut buffers.lut_rows),
@@ -259,6 +267,7 @@ pub fn geometry_processor_into(scene: &Scene, buffers: &mut GeometryBuffers) -> 
         .iter()
         .map(|m| m.mesh.triangles.len() + m.mesh.lines.len())
         .sum();
+    let objects = &mut buffers.objects;
     objects.reserve(primitives.saturating_sub(objects.len()));
     for (index, model) in scene.models.iter().enumerate() {
         let material = model.material.clone();
@@ -267,23 +276,14 @@ pub fn geometry_processor_into(scene: &Scene, buffers: &mut GeometryBuffers) -> 
             PowerMode::Table(n) => Power::table(material.m, n),
         });
         luts.materials.push(material);
-        let transform = ModelTransform::new(scene, model);
+        let transform = frame.of_model(model);
         let ids = ModelIds {
             material: index as u32,
             model: index as u32,
             opaque: model.material.opacity >= 1.0,
         };
         let power = &luts.powers[index];
-        let placed = model_objects(
-            scene,
-            model,
-            &shading,
-            power,
-            &transform,
-            &mut objects,
-            count,
-            &mut buffers.screen,
-        );
+        let placed = model_objects(scene, model, &shading, power, &transform, buffers, count);
         stats.add(&placed.stats);
         let row = |attr| ObjectLut {
             material: ids.material,
@@ -296,6 +296,7 @@ pub fn geometry_processor_into(scene: &Scene, buffers: &mut GeometryBuffers) -> 
         count += placed.vectors;
         luts.objects.resize(count, row(AttrKind::Colour));
     }
+    let mut objects = std::mem::take(&mut buffers.objects);
     objects.truncate(count);
     stats.objects = count as u64;
     let fast_phong = if scene.shading.model == ShadingModel::FastPhong {
@@ -334,20 +335,18 @@ struct Placed {
     stats: GeometryStats,
 }
 
-/// All objects of one model, in primitive order, written into `objects` from index `base`:
-/// the triangles' as parallel chunks (see [`ChunkSlots`]), then the vectors'; `screen` is
-/// the vertex pass's buffer.
-#[allow(clippy::too_many_arguments)]
+/// All objects of one model, in primitive order, written into the buffers' objects from
+/// index `base`: the triangles' as parallel chunks (see [`ChunkSlots`]), then the vectors'.
 fn model_objects(
     scene: &Scene,
     model: &Model,
     ctx: &ShadingContext,
     power: &Power,
     t: &ModelTransform,
-    objects: &mut Vec<ObjectSetup>,
+    buffers: &mut GeometryBuffers,
     base: usize,
-    screen: &mut Vec<Option<ScreenVertex>>,
 ) -> Placed {
+    let (objects, screen) = (&mut buffers.objects, &mut buffers.screen);
     let mesh = &model.mesh;
     // Scene files fill in smooth normals when they load a mesh without them.
     let model_normals: std::borrow::Cow<[Vec3]> = match &mesh.normals {
@@ -382,7 +381,6 @@ fn model_objects(
     } else {
         // Every vertex is written below: what the buffer held stays only until then.
         screen.resize(mesh.positions.len(), None);
-        screen.truncate(mesh.positions.len());
         let unit = VectorUnit::best();
         screen
             .par_chunks_mut(VERTEX_RUN)
@@ -664,11 +662,12 @@ impl Vertex {
         } else {
             None
         };
+        let (finite, attr_finite) = finiteness(world, normal, &attr);
         Vertex {
             world,
             normal,
-            finite: world.is_finite() && normal.is_finite(),
-            attr_finite: f32_finite(&attr),
+            finite,
+            attr_finite,
             attr,
             screen,
         }
@@ -698,6 +697,13 @@ fn vertex_attr(scene: &Scene, model: &Model, normal: DVec3) -> [f64; 3] {
     }
 }
 
+/// What [`Vertex::ready`] asks of a vertex besides being on the grid: whether its position
+/// and normal are finite, and whether its attribute is finite in `f32`.
+#[inline(always)]
+fn finiteness(world: DVec3, normal: DVec3, attr: &[f64; 3]) -> (bool, bool) {
+    (world.is_finite() && normal.is_finite(), f32_finite(attr))
+}
+
 /// Whether a vertex at `world` (clip-space `clip`) is inside every clipping plane.
 #[inline(always)]
 fn on_grid_side(t: &ModelTransform, world: DVec3, clip: &ClipVertex) -> bool {
@@ -712,7 +718,8 @@ const VERTEX_LANES: usize = 8;
 const VERTEX_RUN: usize = 1024;
 
 /// The vertex pass where no vertex is kept (every shading algorithm but Gouraud's and flat
-/// shading): each vertex's [`Vertex::ready`] screen vertex into `out`, [`VERTEX_LANES`]
+/// shading): each vertex's [`Vertex::ready`] screen vertex into `out` (as long as
+/// `positions` and `normals`), [`VERTEX_LANES`]
 /// vertices at a time on `unit` (one the CPU has). Each step is a loop over the lanes of
 /// a function [`Vertex::new`] calls, which the compiler vectorises; every lane takes that
 /// function's operations in its order (Rust fuses no multiply and add), so the same bits.
@@ -728,6 +735,9 @@ fn screen_vertices_on(
     normals: &[Vec3],
     out: &mut [Option<ScreenVertex>],
 ) {
+    debug_assert!(positions.len() == normals.len() && normals.len() == out.len());
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = unit;
     #[cfg(target_arch = "x86_64")]
     if unit == VectorUnit::Avx512 && unit.is_available() {
         // SAFETY: `screen_vertices_avx512` requires AVX-512F alone, which the CPU has (just
@@ -822,13 +832,13 @@ fn screen_block(
         clip: DVec4::new(clip[0][k], clip[1][k], clip[2][k], clip[3][k]),
         attr: at_attr(k),
     };
+    // What `Vertex::ready` asks, in its terms. (Here a unit normal and `k_d` are always
+    // finite, but the block asks the same questions as the vertex alone.)
     let mut ready = [false; L];
     for k in 0..L {
         let world = at64(&world, k);
-        ready[k] = on_grid_side(t, world, &clip_at(k))
-            & world.is_finite()
-            & at64(&normal, k).is_finite()
-            & f32_finite(&at_attr(k));
+        let (finite, attr_finite) = finiteness(world, at64(&normal, k), &at_attr(k));
+        ready[k] = on_grid_side(t, world, &clip_at(k)) & finite & attr_finite;
     }
     let (mut fx, mut fy, mut depth) = ([0f64; L], [0f64; L], [0f32; L]);
     for k in 0..L {
@@ -836,11 +846,7 @@ fn screen_block(
         ready[k] &= FixedPoint::fits(fx[k], fy[k]);
     }
     for (k, out) in out.iter_mut().enumerate() {
-        *out = ready[k].then(|| ScreenVertex {
-            pos: FixedPoint::from_grid_units(fx[k], fy[k]),
-            depth: depth[k],
-            attr: at_attr(k).map(|a| a as f32),
-        });
+        *out = ready[k].then(|| screen_vertex((fx[k], fy[k], depth[k]), &at_attr(k)));
     }
 }
 
@@ -944,12 +950,18 @@ fn to_clip(t: &ModelTransform, p: DVec3, attr: [f64; 3]) -> ClipVertex {
 
 /// Clip-space vertex to a snapped screen vertex.
 fn to_screen(t: &ModelTransform, v: &ClipVertex) -> Option<ScreenVertex> {
-    let (fx, fy, depth) = screen_point(t, v);
-    FixedPoint::fits(fx, fy).then(|| ScreenVertex {
+    let point = screen_point(t, v);
+    FixedPoint::fits(point.0, point.1).then(|| screen_vertex(point, &v.attr))
+}
+
+/// The screen vertex of a [`screen_point`] that [`FixedPoint::fits`], and its attribute.
+#[inline(always)]
+fn screen_vertex((fx, fy, depth): (f64, f64, f32), attr: &[f64; 3]) -> ScreenVertex {
+    ScreenVertex {
         pos: FixedPoint::from_grid_units(fx, fy),
         depth,
-        attr: v.attr.map(|a| a as f32),
-    })
+        attr: attr.map(|a| a as f32),
+    }
 }
 
 /// [`to_screen`]'s arithmetic: the position in rounded grid units (to be checked with
@@ -1190,8 +1202,9 @@ mod tests {
     }
 
     /// A frame set up in the buffers of another frame (its objects, more or fewer, with or
-    /// without Fast Phong boxes, clipped or not; its LUT rows; its vertex buffer, longer or
-    /// shorter, holding that frame's vertices) is the frame set up afresh.
+    /// without Fast Phong boxes, clipped or not, Gouraud and flat shading's too; its LUT
+    /// rows; its vertex buffer, longer or as long, holding that frame's vertices) is the
+    /// frame set up afresh.
     #[test]
     fn recycled_objects_give_the_same_frame() {
         let plain = crate::scene::file::default_scene();
@@ -1201,7 +1214,11 @@ mod tests {
         clipped.camera.near = 15.5;
         let mut culled = plain.clone();
         culled.camera.projection = crate::scene::Projection::Perspective { fov_y_deg: 2.0 };
-        let scenes = [plain, fast_phong, clipped, culled];
+        let mut gouraud = plain.clone();
+        gouraud.shading.model = ShadingModel::Gouraud;
+        let mut flat = plain.clone();
+        flat.shading.model = ShadingModel::Flat;
+        let scenes = [plain, fast_phong, clipped, culled, gouraud, flat];
         let fresh: Vec<FrameSetup> = scenes.iter().map(geometry_processor).collect();
         assert!(fresh[2].stats.clipped > 0 && fresh[2].stats.culled > 0);
         assert!(fresh[3].stats.culled > 0);
@@ -1251,12 +1268,17 @@ mod tests {
             positions.push(p);
             normals.push(n);
         }
-        for model in [
+        // An image wider than 32 768 pixels has the narrowest guard band, and vertices in
+        // view that the grid cannot hold (`guard_band`): only there can `fits` fail.
+        let wide = [(512, false), (40_000, true)];
+        let models = [
             ShadingModel::Phong,
             ShadingModel::FastPhong,
             ShadingModel::Unlit,
-        ] {
+        ];
+        for ((size, off_grid), model) in wide.into_iter().flat_map(|w| models.map(|m| (w, m))) {
             let mut scene = base.clone();
+            (scene.image.width, scene.image.height) = (size, size);
             scene.shading.model = model;
             scene.models[0].transform = glam::Mat4::from_scale_rotation_translation(
                 Vec3::new(1.5, 0.75, 1.0),
@@ -1264,7 +1286,7 @@ mod tests {
                 Vec3::new(0.1, -0.2, 0.05),
             );
             let m = &scene.models[0];
-            let t = ModelTransform::new(&scene, m);
+            let t = ModelTransform::of_frame(&scene).of_model(m);
             let alone: Vec<Option<ScreenVertex>> = positions
                 .iter()
                 .zip(&normals)
@@ -1272,15 +1294,31 @@ mod tests {
                 .collect();
             let ready = alone.iter().filter(|v| v.is_some()).count();
             assert!(
-                ready > 200 && ready < 500,
-                "{model:?}: {ready} of 600 ready"
+                ready > 150 && ready < 500,
+                "{model:?}, {size} pixels: {ready} of 600 ready"
             );
+            let beyond_the_grid = positions
+                .iter()
+                .filter(|&&p| {
+                    let world = world_position(&t, p);
+                    let clip = to_clip(&t, world, [0.0; 3]);
+                    let (fx, fy, _) = screen_point(&t, &clip);
+                    on_grid_side(&t, world, &clip) && !FixedPoint::fits(fx, fy)
+                })
+                .count();
+            assert_eq!(beyond_the_grid > 0, off_grid, "{size} pixels");
             let bits = |v: &Option<ScreenVertex>| {
                 v.map(|v| (v.pos, v.depth.to_bits(), v.attr.map(f32::to_bits)))
             };
             for unit in VectorUnit::available() {
                 for len in [1, 7, 8, 9, 16, 61, 600] {
-                    let mut out = vec![None; len];
+                    // A lane left unwritten would show as this.
+                    let stale = ScreenVertex {
+                        pos: FixedPoint { x: 1, y: 2 },
+                        depth: 0.25,
+                        attr: [7.0; 3],
+                    };
+                    let mut out = vec![Some(stale); len];
                     screen_vertices_on(
                         unit,
                         &scene,

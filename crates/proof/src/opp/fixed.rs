@@ -42,20 +42,21 @@ impl FixedPoint {
     /// [`FixedPoint::snap`]'s first step: the position in grid units, rounded (half away
     /// from zero), still as floats.
     #[inline(always)]
-    pub fn grid_units(x: f64, y: f64) -> (f64, f64) {
+    pub(crate) fn grid_units(x: f64, y: f64) -> (f64, f64) {
         ((x * PIXEL as f64).round(), (y * PIXEL as f64).round())
     }
 
     /// Whether rounded grid units lie on the grid (within `±MAX_COORD`; NaN does not).
     #[inline(always)]
-    pub fn fits(fx: f64, fy: f64) -> bool {
+    pub(crate) fn fits(fx: f64, fy: f64) -> bool {
         let limit = MAX_COORD as f64;
         fx.abs() <= limit && fy.abs() <= limit
     }
 
     /// The point of grid units that [`FixedPoint::fits`].
     #[inline(always)]
-    pub fn from_grid_units(fx: f64, fy: f64) -> FixedPoint {
+    pub(crate) fn from_grid_units(fx: f64, fy: f64) -> FixedPoint {
+        debug_assert!(FixedPoint::fits(fx, fy));
         FixedPoint {
             x: fx as i64,
             y: fy as i64,
