@@ -386,7 +386,16 @@ fn model_objects(
             .par_chunks_mut(VERTEX_RUN)
             .zip(mesh.positions.par_chunks(VERTEX_RUN))
             .zip(model_normals.par_chunks(VERTEX_RUN))
-            .for_each(|((out, p), n)| screen_vertices_on(unit, scene, model, t, p, n, out));
+            .for_each(|((out, positions), normals)| {
+                let run = VertexRun {
+                    scene,
+                    model,
+                    t,
+                    positions,
+                    normals,
+                };
+                screen_vertices_on(unit, run, out)
+            });
     }
     if scene.shading.model == ShadingModel::Gouraud {
         light_vertices(ctx, &model.material, power, &mut vertices, screen);
@@ -717,83 +726,78 @@ const VERTEX_LANES: usize = 8;
 /// Vertices per parallel task of the vertex pass.
 const VERTEX_RUN: usize = 1024;
 
+/// A run of a model's vertices, and what the vertex pass needs to set them up.
+#[derive(Clone, Copy)]
+struct VertexRun<'a> {
+    scene: &'a Scene,
+    model: &'a Model,
+    t: &'a ModelTransform,
+    positions: &'a [Vec3],
+    /// As many as `positions`.
+    normals: &'a [Vec3],
+}
+
 /// The vertex pass where no vertex is kept (every shading algorithm but Gouraud's and flat
-/// shading): each vertex's [`Vertex::ready`] screen vertex into `out` (as long as
-/// `positions` and `normals`), [`VERTEX_LANES`]
-/// vertices at a time on `unit` (one the CPU has). Each step is a loop over the lanes of
-/// a function [`Vertex::new`] calls, which the compiler vectorises; every lane takes that
-/// function's operations in its order (Rust fuses no multiply and add), so the same bits.
-/// The fine teapot's 8 258 vertices, one thread: 0.17 ms a frame one by one, 0.13 in AVX2
-/// lanes, 0.11 in AVX-512 ones (medians of 25 frames); the geometry column of `proof
-/// bench` 0.88× on the teapot and 0.87× on the bunny (alternated rounds).
-fn screen_vertices_on(
-    unit: VectorUnit,
-    scene: &Scene,
-    model: &Model,
-    t: &ModelTransform,
-    positions: &[Vec3],
-    normals: &[Vec3],
-    out: &mut [Option<ScreenVertex>],
-) {
-    debug_assert!(positions.len() == normals.len() && normals.len() == out.len());
+/// shading): each vertex's [`Vertex::ready`] screen vertex into `out` (as long as the
+/// run), [`VERTEX_LANES`] vertices at a time on `unit` (one the CPU has). Each step is a
+/// loop over the lanes of a function [`Vertex::new`] calls, which the compiler vectorises;
+/// every lane takes that function's operations in its order (Rust fuses no multiply and
+/// add), so the same bits. The fine teapot's 8 258 vertices, one thread: 0.17 ms a frame
+/// one by one, 0.13 in AVX2 lanes, 0.11 in AVX-512 ones (medians of 25 frames); the
+/// geometry column of `proof bench` 0.88× on the teapot and 0.87× on the bunny
+/// (alternated rounds).
+fn screen_vertices_on(unit: VectorUnit, run: VertexRun, out: &mut [Option<ScreenVertex>]) {
+    debug_assert!(run.positions.len() == run.normals.len() && run.normals.len() == out.len());
     #[cfg(not(target_arch = "x86_64"))]
     let _ = unit;
     #[cfg(target_arch = "x86_64")]
     if unit == VectorUnit::Avx512 && unit.is_available() {
         // SAFETY: `screen_vertices_avx512` requires AVX-512F alone, which the CPU has (just
         // asked).
-        return unsafe { screen_vertices_avx512(scene, model, t, positions, normals, out) };
+        return unsafe { screen_vertices_avx512(run, out) };
     }
-    screen_vertices(scene, model, t, positions, normals, out)
+    screen_vertices(run, out)
 }
 
 /// [`screen_vertices_on`] compiled for 512-bit vectors: the same operations, in the same
 /// order.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn screen_vertices_avx512(
-    scene: &Scene,
-    model: &Model,
-    t: &ModelTransform,
-    positions: &[Vec3],
-    normals: &[Vec3],
-    out: &mut [Option<ScreenVertex>],
-) {
-    screen_vertices(scene, model, t, positions, normals, out)
+unsafe fn screen_vertices_avx512(run: VertexRun, out: &mut [Option<ScreenVertex>]) {
+    screen_vertices(run, out)
 }
 
 /// [`screen_vertices_on`] for the unit the build targets (inlined into each unit's copy).
 #[inline(always)]
-fn screen_vertices(
-    scene: &Scene,
-    model: &Model,
-    t: &ModelTransform,
-    positions: &[Vec3],
-    normals: &[Vec3],
-    out: &mut [Option<ScreenVertex>],
-) {
-    for ((p, n), out) in positions
+fn screen_vertices(run: VertexRun, out: &mut [Option<ScreenVertex>]) {
+    for ((positions, normals), out) in run
+        .positions
         .chunks(VERTEX_LANES)
-        .zip(normals.chunks(VERTEX_LANES))
+        .zip(run.normals.chunks(VERTEX_LANES))
         .zip(out.chunks_mut(VERTEX_LANES))
     {
-        screen_block(scene, model, t, p, n, out);
+        let block = VertexRun {
+            positions,
+            normals,
+            ..run
+        };
+        screen_block(block, out);
     }
 }
 
-/// [`screen_vertices`] of up to [`VERTEX_LANES`] vertices (the last one stands in for
-/// the missing ones).
+/// [`screen_vertices`] of a run of up to [`VERTEX_LANES`] vertices (the last one stands in
+/// for the missing ones).
 // Each loop indexes several arrays by lane, the shape the compiler vectorises.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn screen_block(
-    scene: &Scene,
-    model: &Model,
-    t: &ModelTransform,
-    p: &[Vec3],
-    n: &[Vec3],
-    out: &mut [Option<ScreenVertex>],
-) {
+fn screen_block(run: VertexRun, out: &mut [Option<ScreenVertex>]) {
+    let VertexRun {
+        scene,
+        model,
+        t,
+        positions: p,
+        normals: n,
+    } = run;
     const L: usize = VERTEX_LANES;
     let last = p.len() - 1;
     let lanes3 = |v: &[Vec3]| {
@@ -1319,15 +1323,14 @@ mod tests {
                         attr: [7.0; 3],
                     };
                     let mut out = vec![Some(stale); len];
-                    screen_vertices_on(
-                        unit,
-                        &scene,
-                        m,
-                        &t,
-                        &positions[..len],
-                        &normals[..len],
-                        &mut out,
-                    );
+                    let run = VertexRun {
+                        scene: &scene,
+                        model: m,
+                        t: &t,
+                        positions: &positions[..len],
+                        normals: &normals[..len],
+                    };
+                    screen_vertices_on(unit, run, &mut out);
                     for (k, (lanes, alone)) in out.iter().zip(&alone).enumerate() {
                         assert_eq!(
                             bits(lanes),
