@@ -267,8 +267,8 @@ pub fn geometry_processor_into(scene: &Scene, buffers: &mut GeometryBuffers) -> 
         .iter()
         .map(|m| m.mesh.triangles.len() + m.mesh.lines.len())
         .sum();
-    let objects = &mut buffers.objects;
-    objects.reserve(primitives.saturating_sub(objects.len()));
+    let slots = buffers.objects.len();
+    buffers.objects.reserve(primitives.saturating_sub(slots));
     for (index, model) in scene.models.iter().enumerate() {
         let material = model.material.clone();
         luts.powers.push(match scene.shading.power {
