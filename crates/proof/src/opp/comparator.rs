@@ -385,15 +385,12 @@ impl PixelList {
             // offered, so the rule's cut is known. The OPs offer no `None` entries, so the
             // rule is "sort, then drop what lies behind the cut" (keys are unique).
             if self.entries.len() > 1 {
-                sort_candidates(&mut self.entries);
-                // Without a cut every entry stays: `gather` took none behind the bound,
-                // which is then `NO_CUT`. With one, those at or before it are a prefix of
-                // the sorted list, counted without a branch on the data (a binary search
-                // over a few entries waits on each of its steps in turn).
-                if self.cut != NO_CUT {
-                    let kept = self.entries.iter().filter(|e| e.key <= self.cut).count();
-                    self.entries.truncate(kept);
-                }
+                // Those at or before the cut are a prefix of the sorted list (without a cut
+                // every entry: `gather` took none behind the bound, which is then
+                // `NO_CUT`), counted without a branch on the data (a binary search over a
+                // few entries waits on each of its steps in turn).
+                let kept = sort_candidates(&mut self.entries, self.cut);
+                self.entries.truncate(kept);
             }
         } else {
             if setup.intersection_aa && self.dropped > 0 {
@@ -473,19 +470,28 @@ impl Offer<'_> {
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 const NETWORK_SORT_MAX: usize = 16;
 
-/// Sorts candidates into the comparator's order. A short list (most are) is sorted without
+/// Sorts candidates into the comparator's order, and returns how many have keys at most
+/// `bound` (a prefix of the sorted list). A short list (most are) is sorted without
 /// branches on the data, where an insertion sort mispredicts about once per element: by a
 /// sorting network in registers where the CPU has AVX-512, else up to eight by a network
 /// of scalar compare-exchanges and up to 16 by a network in AVX2 registers.
 #[inline]
-fn sort_candidates(list: &mut [Candidate]) {
+fn sort_candidates(list: &mut [Candidate], bound: u64) -> usize {
     let n = list.len();
     #[cfg(target_arch = "x86_64")]
     if n <= NETWORK_SORT_MAX && VectorUnit::Avx512.is_available() {
         // SAFETY: `network_sort_avx512` requires AVX-512F alone, which the CPU has (just
         // asked), and a list of at most `NETWORK_SORT_MAX` (checked).
-        return unsafe { network_sort_avx512(list) };
+        return unsafe { network_sort_avx512(list, bound) };
     }
+    sort_without_avx512(list);
+    list.iter().filter(|e| e.key <= bound).count()
+}
+
+/// [`sort_candidates`]'s sort where the AVX-512 network does not serve.
+#[inline]
+fn sort_without_avx512(list: &mut [Candidate]) {
+    let n = list.len();
     if n <= SMALL_NETWORK_MAX {
         return small_network_sort(list);
     }
@@ -545,13 +551,16 @@ fn small_network_sort(list: &mut [Candidate]) {
 /// Batcher's bitonic network. Each register is sorted by six compare-exchange stages (a
 /// permute, an unsigned minimum and maximum and a blend each); for more than eight keys the
 /// two sorted halves are merged (the second reversed, the lane-wise minima and maxima, then
-/// the last three stages in each). Then masked stores of the first `n` lanes. Nothing
-/// leaves the registers: the rank sort it replaces wrote its result to the stack and copied
-/// it back with a call to `memcpy` (1.3–1.7 % of a teapot frame's cycles, perf), and lists
-/// of 9 to 16 went to the standard library's insertion sort.
+/// the last three stages in each). Then masked stores of the first `n` lanes, and the keys
+/// at most `bound` counted in the registers: read back for the count, the keys waited for
+/// the masked stores, which do not forward to narrower loads (the object processor column
+/// 0.967× on the teapot, one thread, 10 alternated rounds). Nothing else leaves the
+/// registers: the rank sort it replaces wrote its result to the stack and copied it back
+/// with a call to `memcpy` (1.3–1.7 % of a teapot frame's cycles, perf), and lists of 9 to
+/// 16 went to the standard library's insertion sort.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn network_sort_avx512(list: &mut [Candidate]) {
+unsafe fn network_sort_avx512(list: &mut [Candidate], bound: u64) -> usize {
     use std::arch::x86_64::*;
     /// Per stage, the lane each lane is compared with (`i ^ j`) and the lanes that keep
     /// the larger key: for the bitonic stage `(k, j)`, lane `i` keeps the maximum when
@@ -587,6 +596,11 @@ unsafe fn network_sort_avx512(list: &mut [Candidate]) {
     // besides the padding at most one key is `MAX`, and equal keys are the same value).
     let mut low = unsafe { _mm512_mask_loadu_epi64(_mm512_set1_epi64(-1), first, keys) };
     low = STAGES.into_iter().fold(low, exchange);
+    let bound = _mm512_set1_epi64(bound as i64);
+    let at_most = |keys: __m512i, valid: __mmask8| {
+        _mm512_mask_cmple_epu64_mask(valid, keys, bound).count_ones() as usize
+    };
+    let mut counted = 0;
     if n > 8 {
         let high = unsafe { _mm512_mask_loadu_epi64(_mm512_set1_epi64(-1), second, keys.add(8)) };
         let high = STAGES.into_iter().fold(high, exchange);
@@ -599,8 +613,10 @@ unsafe fn network_sort_avx512(list: &mut [Candidate]) {
         low = STAGES[3..].iter().copied().fold(lo, exchange);
         let high = STAGES[3..].iter().copied().fold(hi, exchange);
         unsafe { _mm512_mask_storeu_epi64(keys.add(8), second, high) };
+        counted = at_most(high, second);
     }
     unsafe { _mm512_mask_storeu_epi64(keys, first, low) };
+    counted + at_most(low, first)
 }
 
 /// [`sort_candidates`]'s sort of a list of 9 to [`NETWORK_SORT_MAX`] = 16 candidates in
@@ -821,7 +837,8 @@ mod tests {
 
     /// The small lists' networks and the sorting networks in vector registers give
     /// the order a comparison sort gives, for every length up to past their limits, on keys
-    /// with equal depths and awkward ids.
+    /// with equal depths and awkward ids; and the count of keys at most a bound (none, a
+    /// list's key, one either side of it, every key) is the sorted list's.
     #[test]
     fn candidates_sort_as_the_comparator_orders() {
         let mut rng = crate::test_rng::XorShift(0x2545_f491_4f6c_dd1d);
@@ -844,6 +861,15 @@ mod tests {
                     .collect();
                 let mut expected = list.clone();
                 expected.sort_by_key(|c| c.key);
+                let bound = match (next() % 5, list.first()) {
+                    (0, _) | (_, None) => NO_CUT,
+                    (1, _) => u64::MAX,
+                    (k, Some(_)) => {
+                        let key = list[(next() % n as u64) as usize].key;
+                        [key, key.wrapping_sub(1), key.wrapping_add(1)][k as usize - 2]
+                    }
+                };
+                let at_most = expected.iter().filter(|c| c.key <= bound).count();
                 // Each path the CPU has, whichever `sort_candidates` picks.
                 if n <= SMALL_NETWORK_MAX {
                     let mut small = list.clone();
@@ -862,11 +888,11 @@ mod tests {
                         let mut wide = list.clone();
                         // SAFETY: the CPU has AVX-512F (just asked); `n` is at most
                         // `NETWORK_SORT_MAX`.
-                        unsafe { network_sort_avx512(&mut wide) };
-                        assert_eq!(wide, expected);
+                        let counted = unsafe { network_sort_avx512(&mut wide, bound) };
+                        assert_eq!((wide, counted), (expected.clone(), at_most));
                     }
                 }
-                sort_candidates(&mut list);
+                assert_eq!(sort_candidates(&mut list, bound), at_most);
                 assert_eq!(list, expected);
             }
         }
