@@ -485,6 +485,11 @@ fn sort_candidates(list: &mut [Candidate], bound: u64) -> usize {
         return unsafe { network_sort_avx512(list, bound) };
     }
     sort_without_avx512(list);
+    if bound == NO_CUT {
+        // Every key is at most that (`gather` takes none behind a list's bound, which is
+        // at most it): without a cut, as most lists are, no key is looked at again.
+        return n;
+    }
     list.iter().filter(|e| e.key <= bound).count()
 }
 
