@@ -51,6 +51,69 @@ impl VectorUnit {
     }
 }
 
+/// A vector of three components, as [`Lanes3`] holds it.
+pub(crate) trait Triple: Copy {
+    type Scalar: Copy + Default;
+    fn from_parts(parts: [Self::Scalar; 3]) -> Self;
+    fn parts(self) -> [Self::Scalar; 3];
+}
+
+impl Triple for glam::Vec3 {
+    type Scalar = f32;
+    #[inline(always)]
+    fn from_parts(parts: [f32; 3]) -> Self {
+        glam::Vec3::from_array(parts)
+    }
+    #[inline(always)]
+    fn parts(self) -> [f32; 3] {
+        self.to_array()
+    }
+}
+
+impl Triple for glam::DVec3 {
+    type Scalar = f64;
+    #[inline(always)]
+    fn from_parts(parts: [f64; 3]) -> Self {
+        glam::DVec3::from_array(parts)
+    }
+    #[inline(always)]
+    fn parts(self) -> [f64; 3] {
+        self.to_array()
+    }
+}
+
+/// `N` vectors of three components, one array per component: the layout in which a loop
+/// over the lanes of a scalar function vectorises (the shading batch's, the vertex pass's).
+#[derive(Clone, Copy)]
+pub(crate) struct Lanes3<V: Triple, const N: usize> {
+    x: [V::Scalar; N],
+    y: [V::Scalar; N],
+    z: [V::Scalar; N],
+}
+
+impl<V: Triple, const N: usize> Default for Lanes3<V, N> {
+    fn default() -> Self {
+        let zero = [V::Scalar::default(); N];
+        Lanes3 {
+            x: zero,
+            y: zero,
+            z: zero,
+        }
+    }
+}
+
+impl<V: Triple, const N: usize> Lanes3<V, N> {
+    #[inline(always)]
+    pub(crate) fn get(&self, k: usize) -> V {
+        V::from_parts([self.x[k], self.y[k], self.z[k]])
+    }
+
+    #[inline(always)]
+    pub(crate) fn set(&mut self, k: usize, v: V) {
+        [self.x[k], self.y[k], self.z[k]] = v.parts();
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -32,7 +32,7 @@ use crate::scene::{ClassifierKind, FilterKind, Material, Model, PowerMode, Scene
 use crate::shade::fast_phong::{FastPhongSetup, FastPhongSetups};
 use crate::shade::power::Power;
 use crate::shade::{illuminate_all, ShadingContext};
-use crate::vector_unit::VectorUnit;
+use crate::vector_unit::{Lanes3, VectorUnit};
 use clip::ClipVertex;
 use lut::{AttrKind, Luts, ObjectLut};
 
@@ -800,48 +800,40 @@ fn screen_block(run: VertexRun, out: &mut [Option<ScreenVertex>]) {
     } = run;
     const L: usize = VERTEX_LANES;
     let last = p.len() - 1;
-    let lanes3 = |v: &[Vec3]| {
-        let mut a = [[0f32; L]; 3];
+    let lanes = |v: &[Vec3]| {
+        let mut a = Lanes3::<Vec3, L>::default();
         for k in 0..L {
-            let v = v[k.min(last)];
-            (a[0][k], a[1][k], a[2][k]) = (v.x, v.y, v.z);
+            a.set(k, v[k.min(last)]);
         }
         a
     };
-    let (p, n) = (lanes3(p), lanes3(n));
-    let at = |a: &[[f32; L]; 3], k: usize| Vec3::new(a[0][k], a[1][k], a[2][k]);
-    let at64 = |a: &[[f64; L]; 3], k: usize| DVec3::new(a[0][k], a[1][k], a[2][k]);
-    let mut world = [[0f64; L]; 3];
+    let (p, n) = (lanes(p), lanes(n));
+    let mut world = Lanes3::<DVec3, L>::default();
     for k in 0..L {
-        let w = world_position(t, at(&p, k));
-        (world[0][k], world[1][k], world[2][k]) = (w.x, w.y, w.z);
+        world.set(k, world_position(t, p.get(k)));
     }
-    let mut normal = [[0f64; L]; 3];
+    let mut normal = Lanes3::<DVec3, L>::default();
     for k in 0..L {
-        let v = world_normal(t, at(&n, k));
-        (normal[0][k], normal[1][k], normal[2][k]) = (v.x, v.y, v.z);
+        normal.set(k, world_normal(t, n.get(k)));
     }
-    let mut attr = [[0f64; L]; 3];
+    let mut attr = Lanes3::<DVec3, L>::default();
     for k in 0..L {
-        let a = vertex_attr(scene, model, at64(&normal, k));
-        (attr[0][k], attr[1][k], attr[2][k]) = (a[0], a[1], a[2]);
+        attr.set(k, DVec3::from(vertex_attr(scene, model, normal.get(k))));
     }
-    let at_attr = |k: usize| [attr[0][k], attr[1][k], attr[2][k]];
+    let at_attr = |k: usize| attr.get(k).to_array();
     let mut clip = [[0f64; L]; 4];
     for k in 0..L {
-        let c = to_clip(t, at64(&world, k), at_attr(k)).clip;
+        let c = to_clip(t, world.get(k), at_attr(k)).clip;
         (clip[0][k], clip[1][k], clip[2][k], clip[3][k]) = (c.x, c.y, c.z, c.w);
     }
     let clip_at = |k: usize| ClipVertex {
         clip: DVec4::new(clip[0][k], clip[1][k], clip[2][k], clip[3][k]),
         attr: at_attr(k),
     };
-    // What `Vertex::ready` asks, in its terms. (Here a unit normal and `k_d` are always
-    // finite, but the block asks the same questions as the vertex alone.)
     let mut ready = [false; L];
     for k in 0..L {
-        let world = at64(&world, k);
-        let (finite, attr_finite) = finiteness(world, at64(&normal, k), &at_attr(k));
+        let world = world.get(k);
+        let (finite, attr_finite) = finiteness(world, normal.get(k), &at_attr(k));
         ready[k] = on_grid_side(t, world, &clip_at(k)) & finite & attr_finite;
     }
     let (mut fx, mut fy, mut depth) = ([0f64; L], [0f64; L], [0f32; L]);

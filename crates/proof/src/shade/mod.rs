@@ -44,6 +44,7 @@ use power::Power;
 /// Entries per batch of [`shade_pixels`].
 pub const BATCH: usize = 64;
 
+use crate::vector_unit::Lanes3;
 /// The vector units a batch runs on (chosen at run time, the widest the CPU has).
 pub use crate::vector_unit::VectorUnit;
 
@@ -381,56 +382,24 @@ fn select(c: bool, a: Vec3, b: Vec3) -> Vec3 {
     Vec3::new(pick(a.x, b.x), pick(a.y, b.y), pick(a.z, b.z))
 }
 
-/// Three `f32` per lane, one array per component.
-#[derive(Clone, Copy)]
-struct Lanes3<const N: usize> {
-    x: [f32; N],
-    y: [f32; N],
-    z: [f32; N],
-}
-
-impl<const N: usize> Default for Lanes3<N> {
-    fn default() -> Self {
-        Lanes3 {
-            x: [0.0; N],
-            y: [0.0; N],
-            z: [0.0; N],
-        }
-    }
-}
-
-impl<const N: usize> Lanes3<N> {
-    #[inline(always)]
-    fn get(&self, k: usize) -> Vec3 {
-        Vec3::new(self.x[k], self.y[k], self.z[k])
-    }
-
-    #[inline(always)]
-    fn set(&mut self, k: usize, v: Vec3) {
-        self.x[k] = v.x;
-        self.y[k] = v.y;
-        self.z[k] = v.z;
-    }
-}
-
 /// Up to `N` entries in the light-source processors, lane by lane.
 struct Batch<const N: usize> {
     len: usize,
     /// Screen `(x, y, depth)` when pushed, then the world position (left as it was pushed
     /// where no processor needs it: [`ShadingContext::needs_positions`]).
-    p: Lanes3<N>,
+    p: Lanes3<Vec3, N>,
     /// The normal: as interpolated when pushed, then as the model uses it.
-    n: Lanes3<N>,
+    n: Lanes3<Vec3, N>,
     /// `V`, towards the viewer.
-    v: Lanes3<N>,
+    v: Lanes3<Vec3, N>,
     /// The material: `k_d`, `k_s`, `m`, and which of the powers raises to `m` (lanes with
     /// the same `material` have the same `m`).
-    kd: Lanes3<N>,
+    kd: Lanes3<Vec3, N>,
     ks: [f32; N],
     m: [f32; N],
     material: [u32; N],
     /// The light-source processors' running sum `I_t`.
-    acc: Lanes3<N>,
+    acc: Lanes3<Vec3, N>,
     /// A specular processor's clamped `N·H`, and `(N·H)^m` where it is needed.
     x: [f32; N],
     x_pow_m: [f32; N],
@@ -626,7 +595,7 @@ impl<const N: usize> Batch<N> {
         // a lane whose term adds nothing keeps its sum, and were that written over the
         // very lanes it came from, LLVM would make it a masked store, microcoded and slow
         // on AMD's Zen (17 % of a teapot frame in `flush` on a Zen 1, against 8 % on Intel).
-        let mut diffused = Lanes3::<N>::default();
+        let mut diffused = Lanes3::<Vec3, N>::default();
         for k in 0..N {
             let (n_dot_l, n_dot_h) = inputs(self, k);
             let kd = self.kd.get(k) * intensity;
