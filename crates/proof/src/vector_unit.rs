@@ -1,7 +1,7 @@
 //! The CPU's vector units, asked in one place: which a kernel with several compiled
 //! versions may run on (the shading stage's batches, [`crate::shade`]; the list rule's
 //! sort of short lists, [`crate::opp::comparator`]; the geometry processor's vertex pass,
-//! [`crate::geometry`]), and the lanes such kernels loop over ([`Lanes3`]).
+//! [`crate::geometry`]), and the lanes such kernels loop over (`Lanes3`).
 //!
 //! In: nothing (the CPU's features, detected at run time and cached by the standard
 //! library). Out: whether a unit is there, and the widest that is.
