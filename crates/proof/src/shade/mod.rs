@@ -707,21 +707,52 @@ pub fn shade_pixels_on(
             *mark += 1;
         }
     }
-    // The pixel's column and row, carried along: a division per entry (its quotient and
-    // remainder) stood between each entry and its shading (perf: the samples of
-    // `shade_pixels_on` gathered behind it). A row's end divides once.
-    let (mut column, mut row) = (0, 0);
-    for (slot, ((entry, mask), &mark)) in visible.iter().zip(&marks).enumerate() {
-        column += mark;
-        if column >= w {
-            row += column / w;
-            column %= w;
-        }
-        let (i, j) = (rect.x0 + column as i32, rect.y0 + row as i32);
-        stage.shade_visible(setup, entry, *mask, i, j, slot, colours);
+    let pixels = PixelsOfEntries {
+        x0: rect.x0,
+        y0: rect.y0,
+        width: w,
+        marks: &marks,
+    };
+    if !stage.fast_phong && setup.shading.settings.position == ShadingPosition::Centre {
+        stage.shade_at_centres(visible, pixels, colours);
+    } else {
+        pixels.each(|slot, i, j| {
+            let (entry, mask) = &visible[slot];
+            stage.shade_visible(setup, entry, *mask, i, j, slot, colours);
+        });
     }
     MARKS.set(marks);
     stage.flush(colours);
+}
+
+/// Where each of a run of visible entries lies: entry `slot`'s pixel is the number of
+/// marks at or before it (see [`shade_pixels_on`]), row-major in a rectangle of `width`
+/// from `(x0, y0)`.
+#[derive(Clone, Copy)]
+struct PixelsOfEntries<'a> {
+    x0: i32,
+    y0: i32,
+    width: u32,
+    marks: &'a [u32],
+}
+
+impl PixelsOfEntries<'_> {
+    /// `f(slot, i, j)` for each entry in turn, `(i, j)` its pixel.
+    #[inline(always)]
+    fn each(self, mut f: impl FnMut(usize, i32, i32)) {
+        // The pixel's column and row, carried along: a division per entry (its quotient and
+        // remainder) stood between each entry and its shading (perf: the samples of
+        // `shade_pixels_on` gathered behind it). A row's end divides once.
+        let (mut column, mut row) = (0, 0);
+        for (slot, &mark) in self.marks.iter().enumerate() {
+            column += mark;
+            if column >= self.width {
+                row += column / self.width;
+                column %= self.width;
+            }
+            f(slot, self.x0 + column as i32, self.y0 + row as i32);
+        }
+    }
 }
 
 thread_local! {
@@ -908,6 +939,43 @@ impl<'a, const N: usize> Stage<'a, N> {
                 }
             }
         }
+    }
+
+    /// [`Stage::shade_at`] of each of `visible` at its pixel's centre, `pixels` saying
+    /// where each lies, into `colours` by its index: what [`Stage::shade_visible`] does when
+    /// the scene shades at pixel centres and no object is fast Phong, in one loop that
+    /// keeps the batch's length in a register and decides nothing else per entry.
+    #[inline(always)]
+    fn shade_at_centres(
+        &mut self,
+        visible: &[(ShadingEntry, SubpixelMask)],
+        pixels: PixelsOfEntries,
+        colours: &mut [Vec3],
+    ) {
+        let mut k = self.batch.len;
+        pixels.each(|slot, i, j| {
+            let entry = &visible[slot].0;
+            let lut = &self.luts.objects[entry.object.0 as usize];
+            let attr = Vec3::from(entry.attr);
+            match lut.attr {
+                AttrKind::Colour => colours[slot] = attr.clamp(Vec3::ZERO, Vec3::ONE),
+                AttrKind::Normal => {
+                    let b = &mut self.batch;
+                    let (x, y) = (i as f32 + 0.5, j as f32 + 0.5);
+                    b.slot[k] = slot;
+                    b.p.set(k, Vec3::new(x, y, entry.depth));
+                    b.n.set(k, attr);
+                    b.material[k] = lut.material;
+                    k += 1;
+                    if k == N {
+                        b.len = N;
+                        self.flush(colours);
+                        k = 0;
+                    }
+                }
+            }
+        });
+        self.batch.len = k;
     }
 
     /// Shades the batch's entries into their slots and empties it.
@@ -1134,8 +1202,13 @@ mod tests {
 
     #[test]
     fn batches_equal_single_entries_bit_for_bit() {
-        let variants: [fn(&mut Scene); 8] = [
+        let variants: [fn(&mut Scene); 10] = [
             |_| {},
+            // The entries shaded where their subpixels are, not at the pixel centre: the
+            // stage's general loop, not the one for pixel centres.
+            |s| s.shading.position = ShadingPosition::Centroid,
+            // Colours from the object processors, which pass the batch by.
+            |s| s.shading.model = ShadingModel::Gouraud,
             |s| s.shading.normalize = false,
             |s| s.shading.viewer_at_infinity = true,
             |s| s.shading.two_sided = false,
