@@ -412,28 +412,38 @@ pub struct Offer<'a> {
     pub object: &'a ObjectSetup,
     /// The object's [`depth_reach`], with intersection anti-aliasing.
     pub reach: Option<f32>,
+    /// Whether the object is opaque, looked up once for all its offers.
+    opaque: bool,
+    /// The lists' cap, and the length at which a list is cut to it (`2·cap`).
+    cap: usize,
+    limit: usize,
 }
 
-impl Offer<'_> {
+impl<'a> Offer<'a> {
+    /// Object `id` of `setup` (`object`), offering to lists of at most `cap` entries.
+    #[inline(always)]
+    pub fn new(setup: &FrameSetup, cap: usize, id: u32, object: &'a ObjectSetup) -> Offer<'a> {
+        Offer {
+            id,
+            object,
+            // With intersection anti-aliasing the early cut compares depth ranges.
+            reach: setup.intersection_aa.then(|| depth_reach(object)),
+            opaque: setup.luts.is_opaque(ObjectId(id)),
+            cap,
+            limit: cap.saturating_mul(2),
+        }
+    }
+
     /// Adds the entry (as a [`Candidate`]) to a pixel's list, `coverage` its class (not
     /// `None`) and `depth` its [`entry_depth`](super::entry_depth) there, unless the early
     /// cut or the cap rules it out (counting it as dropped if it is the cap); cuts the list
-    /// to `cap` when it reaches `2·cap`.
+    /// to the cap when it reaches twice that.
     #[inline(always)]
-    pub fn gather(
-        &self,
-        setup: &FrameSetup,
-        cap: usize,
-        list: &mut PixelList,
-        coverage: Coverage,
-        depth: f32,
-    ) {
+    pub fn gather(&self, setup: &FrameSetup, list: &mut PixelList, coverage: Coverage, depth: f32) {
         // The comparator's early cut looks at the depth alone: interpolate the rest only
         // for entries that stay. What `cuts_list` decides: opaque and covering the pixel.
         let key = Candidate::new(ObjectId(self.id), coverage, depth).key;
-        // Only a `Full` entry can cut, so only its object's opacity is looked up: most
-        // objects offer none (bunny: −2.8 M instructions a frame).
-        let cuts = coverage == Coverage::Full && setup.luts.is_opaque(ObjectId(self.id));
+        let cuts = coverage == Coverage::Full && self.opaque;
         match self.reach {
             None => {
                 if key > list.bound {
@@ -458,8 +468,8 @@ impl Offer<'_> {
             }
         }
         list.entries.push(Candidate { key });
-        if list.entries.len() >= cap.saturating_mul(2) {
-            list.bound_to(setup, cap);
+        if list.entries.len() >= self.limit {
+            list.bound_to(setup, self.cap);
         }
     }
 }

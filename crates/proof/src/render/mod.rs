@@ -50,7 +50,7 @@ use crate::filter::{
 };
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor_into, FrameSetup, GeometryBuffers};
-use crate::opp::comparator::{apply_list_rule, depth_reach, Listed, Offer, PixelList, MAX_OBJECTS};
+use crate::opp::comparator::{apply_list_rule, Listed, Offer, PixelList, MAX_OBJECTS};
 use crate::opp::coverage::{classify, exact, refined_box};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::lanes::{BoxRows, Lanes, NarrowBox};
@@ -616,12 +616,7 @@ impl Scan<'_> {
             // The tile's own columns of the box, bit `b` for column `r.x0 + b` (the rows of
             // the apron have none).
             let own_columns = bit_span(tile.x0 - r.x0, tile.x1 - r.x0, (r.x1 - r.x0) as usize);
-            let offer = Offer {
-                id,
-                object,
-                // With intersection anti-aliasing the early cut compares depth ranges.
-                reach: setup.intersection_aa.then(|| depth_reach(object)),
-            };
+            let offer = Offer::new(setup, self.cap, id, object);
             // Most objects of a fine mesh are a few pixels wide: their rows are classified
             // whole, eight pixels a register, where the distances allow (up to 16 wide).
             let mut box_rows = if class == PixelClass::AgainstMargins {
@@ -644,8 +639,7 @@ impl Scan<'_> {
                         own_columns,
                         apron,
                     };
-                    let counts =
-                        small.offer((setup, self.cap), (tile, ext), lists, offered, &offer);
+                    let counts = small.offer(setup, (tile, ext), lists, offered, &offer);
                     covered += counts.0;
                     full += counts.1;
                     continue;
@@ -701,7 +695,7 @@ impl Scan<'_> {
                     let k = rest.trailing_zeros() as usize;
                     rest &= rest - 1;
                     let depth = entry_depth_on(&depths, lo + k as i32);
-                    offer.gather(setup, self.cap, &mut row[k], class_of(whole, k), depth);
+                    offer.gather(setup, &mut row[k], class_of(whole, k), depth);
                 }
             }
         }
@@ -745,7 +739,7 @@ impl SmallBox {
     #[inline(always)]
     fn offer(
         &self,
-        (setup, cap): (&FrameSetup, usize),
+        setup: &FrameSetup,
         (tile, ext): (PixelRect, PixelRect),
         lists: &mut [PixelList],
         offered: &mut [u64],
@@ -787,7 +781,7 @@ impl SmallBox {
             let (x, y) = (b % 8, b / 8);
             let depth = columns[x] + rows[y];
             let list = &mut lists[(row0 + y) * ew + column0 + x];
-            offer.gather(setup, cap, list, class_of(whole, b), depth);
+            offer.gather(setup, list, class_of(whole, b), depth);
         }
         (
             u64::from((hit & own).count_ones()),
@@ -1334,12 +1328,8 @@ pub fn pixel_list_capped(setup: &FrameSetup, i: i32, j: i32, cap: usize) -> (Vec
         if coverage == Coverage::None {
             continue;
         }
-        let offer = Offer {
-            id: id as u32,
-            object,
-            reach: setup.intersection_aa.then(|| depth_reach(object)),
-        };
-        offer.gather(setup, cap, &mut list, coverage, entry_depth(object, i, j));
+        let offer = Offer::new(setup, cap, id as u32, object);
+        offer.gather(setup, &mut list, coverage, entry_depth(object, i, j));
     }
     list.finish(setup, cap);
     let entries = list.entries.iter().map(|c| c.emit(setup, i, j)).collect();
