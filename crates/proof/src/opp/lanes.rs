@@ -103,6 +103,9 @@ mod imp {
         first: __m128i,
         down: __m128i,
         row: u64,
+        /// Whether the last edge is null (a triangle's fourth): its values are zero at every
+        /// pixel and never set a sign bit, so the rows leave it out.
+        null_last: bool,
     }
 
     impl<const R: usize> RowLanes<R> {
@@ -164,12 +167,25 @@ mod imp {
                 )
             };
             let edges: [([__m256i; R], [__m256i; R]); MAX_EDGES] = std::array::from_fn(edge);
+            // Where the last edge's distance, steps and margin are all zero (a triangle's
+            // fourth edge is null), its values are zero at every pixel and never set a sign
+            // bit: the rows skip it, the same classes for a quarter less work.
+            const _: () = assert!(MAX_EDGES == 4, "lane 3 is the last edge's");
+            // SAFETY: AVX2 on registers (see above).
+            let null_last = unsafe {
+                let any = _mm256_or_si256(
+                    _mm256_or_si256(d.0, step.0),
+                    _mm256_or_si256(down.0, margin.0),
+                );
+                _mm256_extract_epi64::<3>(any) == 0
+            };
             Some(RowLanes {
                 outside: edges.map(|e| e.0),
                 not_inside: edges.map(|e| e.1),
                 first: low(d),
                 down: low(down),
                 row: (1u64 << width) - 1,
+                null_last,
             })
         }
 
@@ -181,6 +197,9 @@ mod imp {
                 let mut outside = [_mm256_setzero_si256(); R];
                 let mut not_inside = [_mm256_setzero_si256(); R];
                 for e in 0..MAX_EDGES {
+                    if e == MAX_EDGES - 1 && self.null_last {
+                        break;
+                    }
                     let first = _mm256_permutevar8x32_epi32(
                         _mm256_castsi128_si256(self.first),
                         _mm256_set1_epi32(e as i32),
@@ -624,6 +643,21 @@ mod tests {
             let step: [i64; MAX_EDGES] = std::array::from_fn(|_| pick(next(), scale));
             let down: [i64; MAX_EDGES] = std::array::from_fn(|_| pick(next(), scale));
             let margin: [i64; MAX_EDGES] = std::array::from_fn(|_| pick(next(), scale).abs());
+            let (mut d, mut step, mut down, mut margin) = (d, step, down, margin);
+            // A triangle's null last edge (zero everywhere, so skipped), and now and then
+            // one whose last lane is zero in all but one of the four (not skipped).
+            let last = MAX_EDGES - 1;
+            if round % 4 == 3 || round % 8 == 5 {
+                let keep = (next() % 4) as usize;
+                for (k, v) in [&mut d, &mut step, &mut down, &mut margin]
+                    .into_iter()
+                    .enumerate()
+                {
+                    if round % 4 == 3 || k != keep {
+                        v[last] = 0;
+                    }
+                }
+            }
             let (width, height) = (1 + (next() % 18) as i32, 1 + (next() % 25) as i32);
             let b = narrow_box(d, step, down, margin, width, height);
             let taken = BoxRows::new(&b);
