@@ -641,7 +641,10 @@ pub struct TentGrid {
     colours: Vec<Vec3A>,
     /// Per pixel: its contributions' index in `mixed` if mixed, else 0 (`mixed[0]` is zero).
     index: Vec<u32>,
+    /// The mixed pixels' contributions: `mixed[1..mixed_len]` are this rectangle's, the
+    /// rest an earlier rectangle's, kept so that a slot is written once, not zeroed first.
     mixed: Vec<[Vec3A; 9]>,
+    mixed_len: usize,
     /// The colour of flat regions (the background), and as bits.
     flat_colour: Vec3A,
     flat: [u32; 3],
@@ -661,8 +664,10 @@ impl TentGrid {
         self.colours.reserve(area);
         self.index.clear();
         self.index.reserve(area);
-        self.mixed.clear();
-        self.mixed.push([Vec3A::ZERO; 9]);
+        if self.mixed.is_empty() {
+            self.mixed.push([Vec3A::ZERO; 9]);
+        }
+        self.mixed_len = 1;
         self.flat_colour = Vec3A::from(flat);
         self.flat = flat.to_array().map(f32::to_bits);
         self.flat_value = tent_flat_value(flat);
@@ -726,10 +731,13 @@ impl TentGrid {
     #[inline(never)]
     fn push_mixed(&mut self, fragments: &[Fragment]) {
         self.colours.push(Vec3A::ZERO);
-        self.index.push(self.mixed.len() as u32);
-        self.mixed.push([Vec3A::ZERO; 9]);
-        let slot = self.mixed.last_mut().expect("just pushed");
-        tent_contributions_into(fragments, slot);
+        let k = self.mixed_len;
+        self.mixed_len += 1;
+        self.index.push(k as u32);
+        if k == self.mixed.len() {
+            self.mixed.push([Vec3A::ZERO; 9]);
+        }
+        tent_contributions_into(fragments, &mut self.mixed[k]);
     }
 
     /// The filtered colour of pixel `(i, j)`. Neighbours are visited in a fixed order and
@@ -1193,6 +1201,44 @@ mod tests {
                 assert_eq!(one.colours, all.colours, "{lead} {run}");
                 assert_eq!(one.index, all.index, "{lead} {run}");
                 assert_eq!(one.flat_bits, all.flat_bits, "{lead} {run}");
+            }
+        }
+    }
+
+    /// A grid reset for a new rectangle gathers what a new grid does: the slots an earlier,
+    /// busier rectangle left behind (written over, never zeroed) play no part.
+    #[test]
+    fn a_reused_grid_gathers_as_a_new_one() {
+        let rect = |w: i32, h: i32| PixelRect {
+            x0: -1,
+            y0: 2,
+            x1: -1 + w,
+            y1: 2 + h,
+        };
+        let fragment = |mask: u64, c: f32| Fragment {
+            mask: SubpixelMask(mask),
+            colour: Vec3::new(c, 1.0 - c, 0.5 * c),
+        };
+        let flat = Vec3::new(0.1, 0.2, 0.3);
+        let mut reused = TentGrid::default();
+        reused.reset(rect(9, 7), flat);
+        (0..63)
+            .for_each(|p| reused.push(&[fragment(0x5a5a_a5a5_5a5a_a5a5u64.rotate_left(p), 0.9)]));
+        let (small, mut new) = (rect(5, 4), TentGrid::default());
+        for grid in [&mut reused, &mut new] {
+            grid.reset(small, flat);
+            for p in 0..small.area() {
+                match p % 3 {
+                    0 => grid.push_flat(),
+                    1 => grid.push(&[fragment(0x0f0f, 0.25)]),
+                    _ => grid.push(&[fragment(0x0f0f, 0.25), fragment(!0x0f0f, 0.75)]),
+                }
+            }
+        }
+        for j in small.y0 + 1..small.y1 - 1 {
+            for i in small.x0 + 1..small.x1 - 1 {
+                let bits = |g: &TentGrid| g.gather(i, j).to_array().map(f32::to_bits);
+                assert_eq!(bits(&reused), bits(&new), "pixel ({i}, {j})");
             }
         }
     }
