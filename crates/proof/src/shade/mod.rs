@@ -398,6 +398,9 @@ struct Batch<const N: usize> {
     ks: [f32; N],
     m: [f32; N],
     material: [u32; N],
+    /// Whether the first `len` lanes are all of one material, as [`Batch::fill_materials`]
+    /// found (most batches are): the specular processors then take them as one run.
+    one_material: bool,
     /// The light-source processors' running sum `I_t`.
     acc: Lanes3<Vec3, N>,
     /// A specular processor's clamped `N·H`, and `(N·H)^m` where it is needed.
@@ -432,6 +435,7 @@ impl<const N: usize> Default for Batch<N> {
             ks: [0.0; N],
             m: [0.0; N],
             material: [0; N],
+            one_material: false,
             acc: Lanes3::default(),
             x: [0.0; N],
             x_pow_m: [0.0; N],
@@ -475,7 +479,13 @@ impl<const N: usize> Batch<N> {
         }
         let len = self.len.min(N);
         let first = self.material[0];
-        if self.material[..len].iter().all(|&i| i == first) {
+        // Over all `N` lanes and without an early exit, so that it is a few vector steps
+        // rather than a compare and branch per lane.
+        let differs = (0..N).fold(0, |d, k| {
+            d | if k < len { self.material[k] ^ first } else { 0 }
+        });
+        self.one_material = differs == 0;
+        if self.one_material {
             let material = &materials[first as usize];
             (0..N).for_each(|k| self.set_material(k, material));
             return;
@@ -611,10 +621,14 @@ impl<const N: usize> Batch<N> {
         let mut k = 0;
         while k < len {
             let material = self.material[k];
-            let run = k + self.material[k..len]
-                .iter()
-                .take_while(|&&i| i == material)
-                .count();
+            let run = if self.one_material {
+                len
+            } else {
+                k + self.material[k..len]
+                    .iter()
+                    .take_while(|&&i| i == material)
+                    .count()
+            };
             let (power, m) = (&powers[material as usize], self.m[k]);
             let negligible = negligible(material, self.kd.get(k), self.ks[k], m);
             // One bit per lane that needs the power, so that the calls follow each other.
