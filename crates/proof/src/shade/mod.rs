@@ -1054,8 +1054,30 @@ impl<'a, const N: usize> Stage<'a, N> {
         for k in 0..N {
             b.acc.set(k, b.acc.get(k).clamp(Vec3::ZERO, Vec3::ONE));
         }
-        for k in 0..b.len {
-            colours[b.slot[k]] = b.acc.get(k);
+        let len = b.len.min(N);
+        let first = b.slot[0];
+        // Most batches' slots follow each other (an entry's slot is its index in the
+        // tile's visible entries): then the colours are one run of the slice, written
+        // without a bounds check or a slot load per lane. Found over all `N` lanes without
+        // an early exit, as `fill_materials` finds one material.
+        let apart = (0..N).fold(0, |d, k| {
+            d | if k < len {
+                b.slot[k] ^ first.wrapping_add(k)
+            } else {
+                0
+            }
+        });
+        match colours.get_mut(first..first.wrapping_add(len)) {
+            Some(run) if apart == 0 => {
+                for (k, colour) in run.iter_mut().enumerate() {
+                    *colour = b.acc.get(k);
+                }
+            }
+            _ => {
+                for k in 0..len {
+                    colours[b.slot[k]] = b.acc.get(k);
+                }
+            }
         }
         b.len = 0;
     }
@@ -1216,7 +1238,7 @@ mod tests {
 
     #[test]
     fn batches_equal_single_entries_bit_for_bit() {
-        let variants: [fn(&mut Scene); 10] = [
+        let variants: [fn(&mut Scene); 11] = [
             |_| {},
             // The entries shaded where their subpixels are, not at the pixel centre: the
             // stage's general loop, not the one for pixel centres.
@@ -1237,6 +1259,15 @@ mod tests {
                 other.material.ks = 0.9;
                 other.material.m = 7.0;
                 s.models.push(other);
+            },
+            // Vectors among the triangles: their entries carry colours, which pass the
+            // batch by, so a batch's slots no longer follow each other.
+            |s| {
+                let mut lines = s.models[0].clone();
+                let n = lines.mesh.positions.len() as u32;
+                lines.mesh.lines = (0..n.min(64) - 1).map(|k| [k, k + 1]).collect();
+                lines.mesh.triangles.clear();
+                s.models.push(lines);
             },
         ];
         for variant in variants {
