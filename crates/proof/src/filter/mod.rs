@@ -1017,6 +1017,23 @@ pub(crate) fn gather_row_across(rows: [GridRow; 3], out: &mut [Vec3]) {
     }
 }
 
+/// [`gather_across`] for pixels `1..n − 1` of a column of `n` pixels, pixel `k` into
+/// `out(k, colour)`, whose columns of neighbours (left, its own, right) each lie in one grid:
+/// `columns[d]` holds their pixels `0..n` (a [`GridRow`] down the column). The neighbours
+/// in [`gather_across`]'s order, so the same bits.
+pub(crate) fn gather_column_across(
+    columns: [GridRow; 3],
+    n: usize,
+    mut out: impl FnMut(usize, Vec3),
+) {
+    for k in 1..n.saturating_sub(1) {
+        out(
+            k,
+            gather_nine(std::array::from_fn(|n| columns[n % 3].cell(k + n / 3 - 1))),
+        );
+    }
+}
+
 /// Bits `start..start + 64` of a bit set (bit `p` is bit `p % 64` of word `p / 64`).
 #[inline]
 fn window(bits: &[u64], start: usize) -> u64 {

@@ -23,7 +23,7 @@ use rayon::prelude::*;
 use super::bins::Bins;
 use super::budget::Plan;
 use super::{ms, render_binned_tile, TentLeft, TileRows, TILE};
-use crate::filter::{gather_across, gather_row_across, GridRow, TentGrid};
+use crate::filter::{gather_across, gather_column_across, gather_row_across, GridRow, TentGrid};
 use crate::geometry::FrameSetup;
 use crate::opp::PixelRect;
 use crate::stats::FrameStats;
@@ -74,6 +74,16 @@ impl<'a> Cells<'a> {
             grid: self.grid,
             first: self.at(x, y).1,
             step: self.dx as usize,
+        }
+    }
+
+    /// Column `x` of the tile's pixels from `y` down, as its grid holds them.
+    #[inline]
+    fn column_from(&self, x: i32, y: i32) -> GridRow<'a> {
+        GridRow {
+            grid: self.grid,
+            first: self.at(x, y).1,
+            step: self.dy as usize,
         }
     }
 }
@@ -267,6 +277,13 @@ fn gather_tile_borders(
     }
     for i in [x0, x1 - 1].into_iter().take(1 + usize::from(x1 - 1 > x0)) {
         let columns: [Option<Cells>; 3] = std::array::from_fn(|d| cells_of(i + d as i32 - 1, y0));
+        if let [Some(left), Some(own), Some(right)] = columns {
+            let cells = [left, own, right];
+            let columns = std::array::from_fn(|d| cells[d].column_from(i + d as i32 - 1, y0));
+            let column = (i - tile.x0) as usize;
+            gather_column_across(columns, (y1 - y0) as usize, |k, c| out[k][column] = c);
+            continue;
+        }
         for j in y0 + 1..y1 - 1 {
             let cell = |x: i32, y| columns[(x - i + 1) as usize].map(|c| c.at(x, y));
             put(&mut out, i, j, gather_across(i, j, cell));
