@@ -399,7 +399,8 @@ struct Batch<const N: usize> {
     m: [f32; N],
     material: [u32; N],
     /// Whether the first `len` lanes are all of one material, as [`Batch::fill_materials`]
-    /// found (most batches are): the specular processors then take them as one run.
+    /// found (most batches are): the specular processors then take them as one run. Left
+    /// `false` where that has not run, the specular processors count the runs themselves.
     one_material: bool,
     /// The light-source processors' running sum `I_t`.
     acc: Lanes3<Vec3, N>,
