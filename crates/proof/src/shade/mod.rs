@@ -374,6 +374,14 @@ fn turned_towards(n: Vec3, v: Vec3) -> Vec3 {
     Vec3::new(flip(n.x), flip(n.y), flip(n.z))
 }
 
+/// Whether `apart(k)` is zero for every lane `k` below `len` of `N`: folded over all `N`
+/// lanes without an early exit, so that it is a few vector steps rather than a compare and
+/// branch per lane.
+#[inline(always)]
+fn zero_in_lanes<const N: usize>(len: usize, apart: impl Fn(usize) -> usize) -> bool {
+    (0..N).fold(0, |d, k| d | if k < len { apart(k) } else { 0 }) == 0
+}
+
 /// `if c { a } else { b }` without a branch, so that a loop over lanes vectorises.
 #[inline(always)]
 fn select(c: bool, a: Vec3, b: Vec3) -> Vec3 {
@@ -480,12 +488,7 @@ impl<const N: usize> Batch<N> {
         }
         let len = self.len.min(N);
         let first = self.material[0];
-        // Over all `N` lanes and without an early exit, so that it is a few vector steps
-        // rather than a compare and branch per lane.
-        let differs = (0..N).fold(0, |d, k| {
-            d | if k < len { self.material[k] ^ first } else { 0 }
-        });
-        self.one_material = differs == 0;
+        self.one_material = zero_in_lanes::<N>(len, |k| (self.material[k] ^ first) as usize);
         if self.one_material {
             let material = &materials[first as usize];
             (0..N).for_each(|k| self.set_material(k, material));
@@ -1059,17 +1062,10 @@ impl<'a, const N: usize> Stage<'a, N> {
         let first = b.slot[0];
         // Most batches' slots follow each other (an entry's slot is its index in the
         // tile's visible entries): then the colours are one run of the slice, written
-        // without a bounds check or a slot load per lane. Found over all `N` lanes without
-        // an early exit, as `fill_materials` finds one material.
-        let apart = (0..N).fold(0, |d, k| {
-            d | if k < len {
-                b.slot[k] ^ first.wrapping_add(k)
-            } else {
-                0
-            }
-        });
+        // without a bounds check or a slot load per lane.
+        let consecutive = zero_in_lanes::<N>(len, |k| b.slot[k] ^ first.wrapping_add(k));
         match colours.get_mut(first..first.wrapping_add(len)) {
-            Some(run) if apart == 0 => {
+            Some(run) if consecutive => {
                 for (k, colour) in run.iter_mut().enumerate() {
                     *colour = b.acc.get(k);
                 }
