@@ -12,6 +12,9 @@
 # binary: the median over the rounds of the frame medians, and the least frame time of all
 # (others' work only ever adds time, so the least is the steadiest figure); then AFTER's
 # times as a fraction of BEFORE's. Differences under about 5 % in the medians are noise.
+# A second table gives the stages' columns of `proof bench` (geometry, object processor
+# pipeline, shading, filter; ms a frame, medians over the rounds) and AFTER's as a fraction
+# of BEFORE's: a change to one stage shows there first, since the others' noise is left out.
 set -euo pipefail
 [ $# -ge 2 ] || { sed -n '2,14p' "$0"; exit 2; }
 BEFORE=$1 AFTER=$2 ROUNDS=${3:-6} THREADS=${4:-2}
@@ -38,7 +41,8 @@ for r in $(seq "$ROUNDS"); do
     for bin in "$BEFORE" "$AFTER"; do
       # `proof bench`'s last line: ... median ms, min ms in columns 5 and 6.
       line=$("$bin" bench "$scene" --frames 30 --warmup 3 --filter tent --threads "$THREADS" | tail -1)
-      echo "$(basename "$scene") $([ "$bin" = "$BEFORE" ] && echo before || echo after) $(echo "$line" | awk '{print $5, $6}')" >>"$LOG"
+      # ... and the stages' ms in columns 8 to 11.
+      echo "$(basename "$scene") $([ "$bin" = "$BEFORE" ] && echo before || echo after) $(echo "$line" | awk '{print $5, $6, $8, $9, $10, $11}')" >>"$LOG"
     done
   done
   echo "round $r of $ROUNDS done" >&2
@@ -48,6 +52,7 @@ awk -f "$(dirname "$0")/median.awk" -f /dev/stdin "$LOG" <<'AWK'
   {
     k = $1 SUBSEP $2; med[k] = med[k] " " $3
     if (!(k in least) || $4 + 0 < least[k] + 0) least[k] = $4
+    for (c = 1; c <= 4; c++) stage[k, c] = stage[k, c] " " $(4 + c)
     if (!($1 in seen)) { seen[$1] = 1; scenes[++n] = $1 }
   }
   END {
@@ -56,6 +61,20 @@ awk -f "$(dirname "$0")/median.awk" -f /dev/stdin "$LOG" <<'AWK'
       b = scenes[s] SUBSEP "before"; a = scenes[s] SUBSEP "after"
       mb = median(med[b]); ma = median(med[a])
       printf "%-16s %13.2f %8.2f %13.2f %8.2f %8.3f %7.3f\n", scenes[s], mb, least[b], ma, least[a], ma / mb, least[a] / least[b]
+    }
+    printf "\n%-16s %-6s %9s %9s %9s %9s\n", "stages, ms", "", "geometry", "opp", "shading", "filter"
+    for (s = 1; s <= n; s++) {
+      b = scenes[s] SUBSEP "before"; a = scenes[s] SUBSEP "after"
+      line_b = sprintf("%-16s %-6s", scenes[s], "before")
+      line_a = sprintf("%-16s %-6s", "", "after")
+      ratio = sprintf("%-16s %-6s", "", "ratio")
+      for (c = 1; c <= 4; c++) {
+        sb = median(stage[b, c]); sa = median(stage[a, c])
+        line_b = line_b sprintf(" %9.3f", sb)
+        line_a = line_a sprintf(" %9.3f", sa)
+        ratio = ratio (sb > 0 ? sprintf(" %9.3f", sa / sb) : sprintf(" %9s", "-"))
+      }
+      print line_b; print line_a; print ratio
     }
   }
 AWK
