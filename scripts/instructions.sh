@@ -12,7 +12,7 @@
 # Valgrind has no AVX-512: these are the AVX2 paths' instructions (the renderer picks its
 # vector unit when it starts). Needs valgrind (`apt-get install valgrind`) and python3.
 set -euo pipefail
-[ $# -ge 1 ] || { sed -n '2,12p' "$0"; exit 2; }
+[ $# -ge 1 ] || { sed -n '2,13p' "$0"; exit 2; }
 BIN=$1
 PEER=${PEER:-$(dirname "$0")/../../shared/peers/llvmpipe}
 SCENE=${2:-$PEER/scenes/teapot.toml}
