@@ -13,10 +13,11 @@
 # (others' work only ever adds time, so the least is the steadiest figure); then AFTER's
 # times as a fraction of BEFORE's. Differences under about 5 % in the medians are noise.
 # A second table gives the stages' columns of `proof bench` (geometry, object processor
-# pipeline, shading, filter; ms a frame, medians over the rounds) and AFTER's as a fraction
-# of BEFORE's: a change to one stage shows there first, since the others' noise is left out.
+# pipeline, shading, filter: ms a frame, the last three the threads' times summed, medians
+# over the rounds; `bench` prints them to 0.01 ms) and AFTER's as a fraction of BEFORE's:
+# a change to one stage shows there first, since the others' noise is left out.
 set -euo pipefail
-[ $# -ge 2 ] || { sed -n '2,14p' "$0"; exit 2; }
+[ $# -ge 2 ] || { sed -n '2,18p' "$0"; exit 2; }
 BEFORE=$1 AFTER=$2 ROUNDS=${3:-6} THREADS=${4:-2}
 shift $(($# < 4 ? $# : 4))
 PEER=${PEER:-$(dirname "$0")/../../shared/peers/llvmpipe}

@@ -8,11 +8,13 @@
 # `tent` filter. The count is (a run of 7 frames − a run of 2) / 5, so that loading the
 # scene, the first frame's allocations and the exit fall out. With TOP, also the TOP
 # functions by their own instructions a frame (the same difference per function; the
-# code inlined into a function counts as its own, callees out of line do not).
+# code inlined into a function counts as its own, callees out of line do not; rows go by
+# name, so closures run by rayon, such as the geometry processor's and binning's, share
+# one `call_mut` row).
 # Valgrind has no AVX-512: these are the AVX2 paths' instructions (the renderer picks its
 # vector unit when it starts). Needs valgrind (`apt-get install valgrind`) and python3.
 set -euo pipefail
-[ $# -ge 1 ] || { sed -n '2,13p' "$0"; exit 2; }
+[ $# -ge 1 ] || { sed -n '2,15p' "$0"; exit 2; }
 BIN=$1
 PEER=${PEER:-$(dirname "$0")/../../shared/peers/llvmpipe}
 SCENE=${2:-$PEER/scenes/teapot.toml}
@@ -24,7 +26,8 @@ for frames in 2 7; do
     "$BIN" bench "$SCENE" --frames "$frames" --warmup 0 --threads 1 --filter tent \
     >/dev/null 2>"$OUT/log.$frames" ||
     { echo "instructions: callgrind failed on $BIN:" >&2; tail -5 "$OUT/log.$frames" >&2; exit 1; }
-  callgrind_annotate --auto=no --threshold=100 "$OUT/cg.$frames" >"$OUT/inc.$frames" 2>/dev/null
+  callgrind_annotate --auto=no --threshold=100 "$OUT/cg.$frames" >"$OUT/inc.$frames" ||
+    { echo "instructions: callgrind_annotate failed on $OUT/cg.$frames" >&2; exit 1; }
 done
 python3 - "$OUT" "$TOP" <<'PY'
 import re, sys
