@@ -67,24 +67,26 @@ impl<'a> Cells<'a> {
         (self.grid, cell as usize)
     }
 
-    /// Row `y` of the tile's pixels from `x`, as its grid holds them.
+    /// The tile's pixels from `(x, y)` on, `step` cells apart, as its grid holds them.
     #[inline]
-    fn row_from(&self, x: i32, y: i32) -> GridRow<'a> {
+    fn line_from(&self, x: i32, y: i32, step: isize) -> GridRow<'a> {
         GridRow {
             grid: self.grid,
             first: self.at(x, y).1,
-            step: self.dx as usize,
+            step: step as usize,
         }
+    }
+
+    /// Row `y` of the tile's pixels from `x`, as its grid holds them.
+    #[inline]
+    fn row_from(&self, x: i32, y: i32) -> GridRow<'a> {
+        self.line_from(x, y, self.dx)
     }
 
     /// Column `x` of the tile's pixels from `y` down, as its grid holds them.
     #[inline]
     fn column_from(&self, x: i32, y: i32) -> GridRow<'a> {
-        GridRow {
-            grid: self.grid,
-            first: self.at(x, y).1,
-            step: self.dy as usize,
-        }
+        self.line_from(x, y, self.dy)
     }
 }
 
@@ -92,6 +94,12 @@ impl<'a> Cells<'a> {
 /// one tile's cells (`rows`, for rows `j − 1`, `j` and `j + 1`).
 fn grid_rows(rows: [Cells; 3], j: i32, x0: i32) -> [GridRow; 3] {
     std::array::from_fn(|d| rows[d].row_from(x0, j + d as i32 - 1))
+}
+
+/// The three columns of neighbours of column `i` of a tile from row `y0` down, when each
+/// lies in one tile's cells (`columns`, for columns `i − 1`, `i` and `i + 1`).
+fn grid_columns(columns: [Cells; 3], i: i32, y0: i32) -> [GridRow; 3] {
+    std::array::from_fn(|d| columns[d].column_from(i + d as i32 - 1, y0))
 }
 
 const _: () = assert!(TILE <= 64, "a tile's row fits a flat-bit window");
@@ -278,10 +286,9 @@ fn gather_tile_borders(
     for i in [x0, x1 - 1].into_iter().take(1 + usize::from(x1 - 1 > x0)) {
         let columns: [Option<Cells>; 3] = std::array::from_fn(|d| cells_of(i + d as i32 - 1, y0));
         if let [Some(left), Some(own), Some(right)] = columns {
-            let cells = [left, own, right];
-            let columns = std::array::from_fn(|d| cells[d].column_from(i + d as i32 - 1, y0));
             let column = (i - tile.x0) as usize;
-            gather_column_across(columns, (y1 - y0) as usize, |k, c| out[k][column] = c);
+            let neighbours = grid_columns([left, own, right], i, y0);
+            gather_column_across(neighbours, (y1 - y0) as usize, |k, c| out[k][column] = c);
             continue;
         }
         for j in y0 + 1..y1 - 1 {
