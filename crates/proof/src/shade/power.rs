@@ -63,12 +63,25 @@ impl Power {
     fn pow_lanes_by_lane(&self, x: &[f32], m: f32, wanted: u64, out: &mut [f32]) {
         let mut one_by_one = wanted;
         if *self == Power::Exact && m != 1.0 {
+            // By groups of eight lanes, so that a group with no wanted lane (a third or so
+            // of a batch's lanes want no power, and they come in runs: a batch's entries
+            // are neighbouring pixels') costs no power at all.
             let mut off_path = 0u64;
-            for (k, (&x, out)) in x.iter().zip(out.iter_mut()).enumerate() {
-                let (value, on_path) = powf_main_path(x, m);
-                let lane_wanted = wanted >> k & 1 == 1;
-                *out = if lane_wanted { value } else { 0.0 };
-                off_path |= u64::from(lane_wanted & !on_path) << k;
+            for (g, (x, out)) in x.chunks(GROUP).zip(out.chunks_mut(GROUP)).enumerate() {
+                let at = g * GROUP;
+                let group_wanted = (wanted >> at) as u8;
+                if group_wanted == 0 {
+                    out.fill(0.0);
+                } else if let (Ok(x), Ok(out)) = (x.try_into(), out.try_into()) {
+                    off_path |= u64::from(powf_main_path_group(x, m, group_wanted, out)) << at;
+                } else {
+                    // The last, short group, padded (only its wanted lanes count).
+                    let (mut lanes, mut values) = ([1.0; GROUP], [0.0; GROUP]);
+                    lanes[..x.len()].copy_from_slice(x);
+                    let group_off = powf_main_path_group(&lanes, m, group_wanted, &mut values);
+                    out.copy_from_slice(&values[..out.len()]);
+                    off_path |= u64::from(group_off) << at;
+                }
             }
             one_by_one = off_path;
         } else if let (Power::Table(t), false) = (self, m == 1.0) {
@@ -97,6 +110,23 @@ fn table_lookup(t: &[f32], x: f32) -> f32 {
     let k = (pos as usize).min(t.len() - 2);
     let f = pos - k as f32;
     t[k] + (t[k + 1] - t[k]) * f
+}
+
+/// The lanes [`Power::pow_lanes_by_lane`] takes at a time, and the AVX-512 path too.
+const GROUP: usize = 8;
+
+/// [`powf_main_path`] of a group's lanes into `out`, each wanted one (its bit in `wanted`)
+/// its value and the others 0; returns the wanted lanes off the path.
+#[inline(always)]
+fn powf_main_path_group(x: &[f32; GROUP], y: f32, wanted: u8, out: &mut [f32; GROUP]) -> u8 {
+    let mut off_path = 0u8;
+    for k in 0..GROUP {
+        let (value, on_path) = powf_main_path(x[k], y);
+        let lane_wanted = wanted >> k & 1 == 1;
+        out[k] = if lane_wanted { value } else { 0.0 };
+        off_path |= u8::from(lane_wanted & !on_path) << k;
+    }
+    off_path
 }
 
 /// `x^y`, bit for bit what glibc's `powf` returns: its main path ([`powf_main_path`]) where
@@ -173,16 +203,21 @@ unsafe fn pow_lanes_avx512(x: &[f32], m: f32, wanted: u64, out: &mut [f32]) {
     let tables = Tables::load();
     let mut off_path = 0u64;
     let mut k = 0;
-    while k + 8 <= n {
+    while k + GROUP <= n {
+        let lanes_wanted = (wanted >> k) as u8;
+        if lanes_wanted == 0 {
+            out[k..k + GROUP].fill(0.0);
+            k += GROUP;
+            continue;
+        }
         // SAFETY: lanes `k..k + 8` lie within both slices (`k + 8 ≤ n`).
         let lanes = unsafe { _mm256_loadu_ps(x.as_ptr().add(k)) };
         let (value, on_path) = powf_main_path_x8(&tables, lanes, m);
-        let lanes_wanted = (wanted >> k) as u8;
         let value = _mm512_cvtpd_ps(_mm512_maskz_mov_pd(lanes_wanted, value));
         // SAFETY: as the load.
         unsafe { _mm256_storeu_ps(out.as_mut_ptr().add(k), value) };
         off_path |= u64::from(lanes_wanted & !on_path) << k;
-        k += 8;
+        k += GROUP;
     }
     if k < n {
         Power::Exact.pow_lanes_by_lane(&x[k..n], m, wanted >> k, &mut out[k..n]);
@@ -391,7 +426,18 @@ mod tests {
                     _ => (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32,
                 })
                 .collect();
-            let wanted = rng.next_u64();
+            // Some rounds want few lanes, or none of some groups of eight, as batches do.
+            let wanted = match round % 3 {
+                0 => rng.next_u64(),
+                1 => rng.next_u64() & rng.next_u64() & rng.next_u64(),
+                _ => {
+                    let groups = rng.next_u64();
+                    let kept = (0..8)
+                        .filter(|g| groups >> g & 1 == 1)
+                        .fold(0u64, |kept, g| kept | 0xff << (8 * g));
+                    rng.next_u64() & kept
+                }
+            };
             let m = [1.0, 3.0, 30.0, 0.5][round % 4];
             // Runs of every length, so that the eight-lane path meets every tail.
             let len = [64, 63, 9, 8, 7, 1, 0][round % 7];
