@@ -41,9 +41,11 @@ impl Power {
     }
 
     /// Into each lane of `out`, [`Power::pow`] of the same lane of `x` if its bit in
-    /// `wanted` is set, else 0. Exact powers run [`powf_main_path`] over all the lanes side
-    /// by side (a select, not a branch, so that the loop vectorises) and call `f32::powf`
-    /// only for the wanted lanes off its path; tables, and `m = 1`, go lane by lane.
+    /// `wanted` is set, else 0. Exact powers run [`powf_main_path`] side by side over each
+    /// group of eight lanes with a wanted one (a select, not a branch, so that the loop
+    /// vectorises) and call `f32::powf` only for the wanted lanes off its path; tables, and
+    /// `m = 1`, go lane by lane. `x` and `out` are as long as each other, at most 64 lanes,
+    /// and `wanted` has no bit at or past their length.
     ///
     /// On the AVX-512 `unit` (where the CPU has it), exact powers take the main path eight
     /// lanes at a time: the same operations, with the tables in registers.
@@ -61,6 +63,12 @@ impl Power {
     /// [`Power::pow_lanes`] as a loop over lanes, which the compiler vectorises.
     #[inline(always)]
     fn pow_lanes_by_lane(&self, x: &[f32], m: f32, wanted: u64, out: &mut [f32]) {
+        debug_assert_eq!(x.len(), out.len(), "a lane of `out` for each of `x`");
+        // The short last group's padding lanes are never wanted.
+        debug_assert!(
+            x.len() >= 64 || wanted >> x.len() == 0,
+            "wanted lanes past `x`"
+        );
         let mut one_by_one = wanted;
         if *self == Power::Exact && m != 1.0 {
             // By groups of eight lanes, so that a group with no wanted lane (a third or so
@@ -75,7 +83,7 @@ impl Power {
                 } else if let (Ok(x), Ok(out)) = (x.try_into(), out.try_into()) {
                     off_path |= u64::from(powf_main_path_group(x, m, group_wanted, out)) << at;
                 } else {
-                    // The last, short group, padded (only its wanted lanes count).
+                    // The last, short group, padded (only its own lanes are wanted).
                     let (mut lanes, mut values) = ([1.0; GROUP], [0.0; GROUP]);
                     lanes[..x.len()].copy_from_slice(x);
                     let group_off = powf_main_path_group(&lanes, m, group_wanted, &mut values);
@@ -190,8 +198,9 @@ pub fn powf_main_path(x: f32, y: f32) -> (f32, bool) {
 }
 
 /// [`Power::pow_lanes`] of [`Power::Exact`] with `m ≠ 1`, eight lanes at a time by
-/// [`powf_main_path_x8`] (the last `len % 8` lane by lane), and the wanted lanes off the
-/// main path by `f32::powf`, as there.
+/// [`powf_main_path_x8`] (groups with no wanted lane skipped, the last `len % 8` lanes as
+/// [`Power::pow_lanes_by_lane`]'s one short group), and the wanted lanes off the main path
+/// by `f32::powf`, as there.
 ///
 /// # Safety
 /// The CPU must have AVX-512F.
