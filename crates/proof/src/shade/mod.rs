@@ -202,6 +202,28 @@ fn adds_nothing(x: f32, m: f32) -> bool {
     (x == 0.0) & (m > 0.0)
 }
 
+/// A bit per lane of `x` (at most 64) where `test` holds, found eight lanes at a time so
+/// that the compiler can compare them side by side.
+#[inline(always)]
+fn lanes_where(x: &[f32], test: impl Fn(f32) -> bool) -> u64 {
+    debug_assert!(x.len() <= 64, "{} lanes for a 64-bit mask", x.len());
+    let mut bits = 0u64;
+    let mut groups = x.chunks_exact(8);
+    for (g, group) in groups.by_ref().enumerate() {
+        let group: &[f32; 8] = group.try_into().unwrap();
+        let mut byte = 0u8;
+        for (i, &x) in group.iter().enumerate() {
+            byte |= u8::from(test(x)) << i;
+        }
+        bits |= u64::from(byte) << (8 * g);
+    }
+    let at = x.len() - groups.remainder().len();
+    for (i, &x) in groups.remainder().iter().enumerate() {
+        bits |= u64::from(test(x)) << (at + i);
+    }
+    bits
+}
+
 /// The light-source processor's sum, once `x^m` is known.
 #[inline]
 fn add_term(acc: Vec3, k_times_intensity: Vec3, x_pow_m: f32) -> Vec3 {
@@ -636,13 +658,10 @@ impl<const N: usize> Batch<N> {
             let (power, m) = (&powers[material as usize], self.m[k]);
             let negligible = negligible(material, self.kd.get(k), self.ks[k], m);
             // One bit per lane that needs the power, so that the calls follow each other.
-            let mut needed = 0u64;
-            for k in k..run {
-                let x = self.x[k];
-                needed |= ((!adds_nothing(x, m) & (x > negligible)) as u64) << k;
-            }
+            let needs = |x: f32| !adds_nothing(x, m) & (x > negligible);
             let (x, out) = (&self.x[k..run], &mut self.x_pow_m[k..run]);
-            power.pow_lanes(self.unit, x, m, needed >> k, out);
+            let needed = lanes_where(x, needs);
+            power.pow_lanes(self.unit, x, m, needed, out);
             k = run;
         }
         for k in 0..N {
@@ -1200,6 +1219,24 @@ mod tests {
 
     /// The centroid by counting is the centroid subpixel by subpixel: `Σ (2·column + 1)`
     /// and `Σ (2·row + 1)` over the set subpixels, over 16 times their number.
+    /// Eight lanes at a time, the bits are those of the lanes one by one, for every length
+    /// (whole groups and every tail).
+    #[test]
+    fn lanes_where_is_the_test_lane_by_lane() {
+        let mut rng = crate::test_rng::XorShift(0x9e37_79b9_7f4a_7c15);
+        for len in 0..=64 {
+            let x: Vec<f32> = (0..len)
+                .map(|_| (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32)
+                .collect();
+            let test = |x: f32| x > 0.5;
+            let expected = x
+                .iter()
+                .enumerate()
+                .fold(0u64, |bits, (k, &x)| bits | u64::from(test(x)) << k);
+            assert_eq!(lanes_where(&x, test), expected, "{len} lanes");
+        }
+    }
+
     #[test]
     fn mask_centroids_are_the_mean_subpixel_centres() {
         let by_definition = |mask: u64| {
