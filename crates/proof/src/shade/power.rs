@@ -47,8 +47,9 @@ impl Power {
     /// `m = 1`, go lane by lane. `x` and `out` are as long as each other, at most 64 lanes,
     /// and `wanted` has no bit at or past their length.
     ///
-    /// On the AVX-512 `unit` (where the CPU has it), exact powers take the main path eight
-    /// lanes at a time: the same operations, with the tables in registers.
+    /// On the AVX-512 and AVX2 `unit`s (where the CPU has them), exact powers take the main
+    /// path in explicit vector steps, the same operations with the tables in registers
+    /// (looked up by permutes, not loaded lane by lane as the compiler's loop does).
     #[inline(always)]
     pub fn pow_lanes(&self, unit: VectorUnit, x: &[f32], m: f32, wanted: u64, out: &mut [f32]) {
         #[cfg(target_arch = "x86_64")]
@@ -57,42 +58,28 @@ impl Power {
             // asked).
             return unsafe { pow_lanes_avx512(x, m, wanted, out) };
         }
+        #[cfg(target_arch = "x86_64")]
+        if unit == VectorUnit::Avx2
+            && *self == Power::Exact
+            && m != 1.0
+            && unit.is_available()
+            && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: `pow_lanes_avx2` requires AVX2 and FMA, which the CPU has (just
+            // asked).
+            return unsafe { pow_lanes_avx2(x, m, wanted, out) };
+        }
         self.pow_lanes_by_lane(x, m, wanted, out)
     }
 
     /// [`Power::pow_lanes`] as a loop over lanes, which the compiler vectorises.
     #[inline(always)]
     fn pow_lanes_by_lane(&self, x: &[f32], m: f32, wanted: u64, out: &mut [f32]) {
-        debug_assert_eq!(x.len(), out.len(), "a lane of `out` for each of `x`");
-        // The short last group's padding lanes are never wanted.
-        debug_assert!(
-            x.len() >= 64 || wanted >> x.len() == 0,
-            "wanted lanes past `x`"
-        );
-        let mut one_by_one = wanted;
         if *self == Power::Exact && m != 1.0 {
-            // By groups of eight lanes, so that a group with no wanted lane (a third or so
-            // of a batch's lanes want no power, and they come in runs: a batch's entries
-            // are neighbouring pixels') costs no power at all.
-            let mut off_path = 0u64;
-            for (g, (x, out)) in x.chunks(GROUP).zip(out.chunks_mut(GROUP)).enumerate() {
-                let at = g * GROUP;
-                let group_wanted = (wanted >> at) as u8;
-                if group_wanted == 0 {
-                    out.fill(0.0);
-                } else if let (Ok(x), Ok(out)) = (x.try_into(), out.try_into()) {
-                    off_path |= u64::from(powf_main_path_group(x, m, group_wanted, out)) << at;
-                } else {
-                    // The last, short group, padded (only its own lanes are wanted).
-                    let (mut lanes, mut values) = ([1.0; GROUP], [0.0; GROUP]);
-                    lanes[..x.len()].copy_from_slice(x);
-                    let group_off = powf_main_path_group(&lanes, m, group_wanted, &mut values);
-                    out.copy_from_slice(&values[..out.len()]);
-                    off_path |= u64::from(group_off) << at;
-                }
-            }
-            one_by_one = off_path;
-        } else if let (Power::Table(t), false) = (self, m == 1.0) {
+            return pow_lanes_in_groups(x, m, wanted, out, powf_main_path_group);
+        }
+        let mut one_by_one = wanted;
+        if let (Power::Table(t), false) = (self, m == 1.0) {
             // Every lane looks its value up, without a branch per wanted lane.
             for (k, (&x, out)) in x.iter().zip(out.iter_mut()).enumerate() {
                 let value = table_lookup(t, x);
@@ -124,17 +111,16 @@ fn table_lookup(t: &[f32], x: f32) -> f32 {
 const GROUP: usize = 8;
 
 /// [`powf_main_path`] of a group's lanes into `out`, each wanted one (its bit in `wanted`)
-/// its value and the others 0; returns the wanted lanes off the path.
+/// its value and the others 0, as the compiler vectorises it; returns the lanes on the path.
 #[inline(always)]
 fn powf_main_path_group(x: &[f32; GROUP], y: f32, wanted: u8, out: &mut [f32; GROUP]) -> u8 {
-    let mut off_path = 0u8;
+    let mut on_path = 0u8;
     for k in 0..GROUP {
-        let (value, on_path) = powf_main_path(x[k], y);
-        let lane_wanted = wanted >> k & 1 == 1;
-        out[k] = if lane_wanted { value } else { 0.0 };
-        off_path |= u8::from(lane_wanted & !on_path) << k;
+        let (value, on) = powf_main_path(x[k], y);
+        out[k] = if wanted >> k & 1 == 1 { value } else { 0.0 };
+        on_path |= u8::from(on) << k;
     }
-    off_path
+    on_path
 }
 
 /// `x^y`, bit for bit what glibc's `powf` returns: its main path ([`powf_main_path`]) where
@@ -197,10 +183,59 @@ pub fn powf_main_path(x: f32, y: f32) -> (f32, bool) {
     (value, x_normal & !y_zero_inf_nan & in_range)
 }
 
-/// [`Power::pow_lanes`] of [`Power::Exact`] with `m ≠ 1`, eight lanes at a time by
-/// [`powf_main_path_x8`] (groups with no wanted lane skipped, the last `len % 8` lanes as
-/// [`Power::pow_lanes_by_lane`]'s one short group), and the wanted lanes off the main path
-/// by `f32::powf`, as there.
+/// [`Power::pow_lanes`] of [`Power::Exact`] with `m ≠ 1`, eight lanes at a time by `group`,
+/// which writes each wanted lane's [`powf_main_path`] value (its bit in the `u8`) and 0 in
+/// the others, and returns the lanes on the path. A group with no wanted lane is skipped,
+/// the last, short one padded, and the wanted lanes off the main path go to `f32::powf`.
+#[inline(always)]
+fn pow_lanes_in_groups(
+    x: &[f32],
+    m: f32,
+    wanted: u64,
+    out: &mut [f32],
+    mut group: impl FnMut(&[f32; GROUP], f32, u8, &mut [f32; GROUP]) -> u8,
+) {
+    debug_assert_eq!(x.len(), out.len(), "a lane of `out` for each of `x`");
+    // The short last group's padding lanes are never wanted.
+    debug_assert!(
+        x.len() >= 64 || wanted >> x.len() == 0,
+        "wanted lanes past `x`"
+    );
+    // By groups, so that a group with no wanted lane (a third or so of a batch's lanes
+    // want no power, and they come in runs: a batch's entries are neighbouring pixels')
+    // costs no power at all.
+    let n = x.len().min(out.len());
+    let mut off_path = 0u64;
+    let mut at = 0;
+    while at + GROUP <= n {
+        let lanes_wanted = (wanted >> at) as u8;
+        let (lanes, values) = (&x[at..at + GROUP], &mut out[at..at + GROUP]);
+        if lanes_wanted == 0 {
+            values.fill(0.0);
+        } else {
+            let (lanes, values) = (lanes.try_into().unwrap(), values.try_into().unwrap());
+            let on_path = group(lanes, m, lanes_wanted, values);
+            off_path |= u64::from(lanes_wanted & !on_path) << at;
+        }
+        at += GROUP;
+    }
+    if at < n {
+        // The last, short group, padded (only its own lanes are wanted).
+        let lanes_wanted = (wanted >> at) as u8;
+        let (mut padded, mut raised) = ([1.0; GROUP], [0.0; GROUP]);
+        padded[..n - at].copy_from_slice(&x[at..n]);
+        let on_path = group(&padded, m, lanes_wanted, &mut raised);
+        out[at..n].copy_from_slice(&raised[..n - at]);
+        off_path |= u64::from(lanes_wanted & !on_path) << at;
+    }
+    while off_path != 0 {
+        let k = off_path.trailing_zeros() as usize;
+        out[k] = powf(x[k], m);
+        off_path &= off_path - 1;
+    }
+}
+
+/// [`pow_lanes_in_groups`] by [`powf_main_path_x8`].
 ///
 /// # Safety
 /// The CPU must have AVX-512F.
@@ -208,34 +243,235 @@ pub fn powf_main_path(x: f32, y: f32) -> (f32, bool) {
 #[target_feature(enable = "avx512f")]
 unsafe fn pow_lanes_avx512(x: &[f32], m: f32, wanted: u64, out: &mut [f32]) {
     use std::arch::x86_64::*;
-    let n = x.len().min(out.len());
     let tables = Tables::load();
-    let mut off_path = 0u64;
-    let mut k = 0;
-    while k + GROUP <= n {
-        let lanes_wanted = (wanted >> k) as u8;
-        if lanes_wanted == 0 {
-            out[k..k + GROUP].fill(0.0);
-            k += GROUP;
-            continue;
-        }
-        // SAFETY: lanes `k..k + 8` lie within both slices (`k + 8 ≤ n`).
-        let lanes = unsafe { _mm256_loadu_ps(x.as_ptr().add(k)) };
+    pow_lanes_in_groups(x, m, wanted, out, |lanes, m, lanes_wanted, values| {
+        // SAFETY: the load takes the eight `f32` of an array of eight.
+        let lanes = unsafe { _mm256_loadu_ps(lanes.as_ptr()) };
         let (value, on_path) = powf_main_path_x8(&tables, lanes, m);
         let value = _mm512_cvtpd_ps(_mm512_maskz_mov_pd(lanes_wanted, value));
         // SAFETY: as the load.
-        unsafe { _mm256_storeu_ps(out.as_mut_ptr().add(k), value) };
-        off_path |= u64::from(lanes_wanted & !on_path) << k;
-        k += GROUP;
+        unsafe { _mm256_storeu_ps(values.as_mut_ptr(), value) };
+        on_path
+    })
+}
+
+/// [`pow_lanes_in_groups`] by [`powf_main_path_avx2`].
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn pow_lanes_avx2(x: &[f32], m: f32, wanted: u64, out: &mut [f32]) {
+    use std::arch::x86_64::*;
+    let tables = Tables2::load();
+    let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    pow_lanes_in_groups(x, m, wanted, out, |lanes, m, lanes_wanted, values| {
+        // SAFETY: the load takes the eight `f32` of an array of eight.
+        let lanes = unsafe { _mm256_loadu_ps(lanes.as_ptr()) };
+        let (value, on_path) = powf_main_path_avx2(&tables, lanes, m);
+        // All ones in the wanted lanes, so that the others become +0.
+        let wanted = _mm256_and_si256(_mm256_set1_epi32(i32::from(lanes_wanted)), bits);
+        let keep = _mm256_cmpgt_epi32(wanted, _mm256_setzero_si256());
+        let value = _mm256_and_ps(value, _mm256_castsi256_ps(keep));
+        // SAFETY: as the load.
+        unsafe { _mm256_storeu_ps(values.as_mut_ptr(), value) };
+        on_path
+    })
+}
+
+/// [`powf_main_path`]'s tables for AVX2's 32-bit permutes: each `u64` column split into
+/// its low and high halves, eight entries a register.
+#[cfg(target_arch = "x86_64")]
+struct Tables2 {
+    invc: [[std::arch::x86_64::__m256i; 2]; 2],
+    logc: [[std::arch::x86_64::__m256i; 2]; 2],
+    exp2: [[std::arch::x86_64::__m256i; 4]; 2],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Tables2 {
+    #[target_feature(enable = "avx2")]
+    fn load() -> Tables2 {
+        use std::arch::x86_64::*;
+        /// The tables' columns as `[low halves, high halves]`, formed when compiled.
+        const fn halves<const N: usize>(column: [u64; N]) -> [[u32; N]; 2] {
+            let mut out = [[0; N]; 2];
+            let mut k = 0;
+            while k < N {
+                out[0][k] = column[k] as u32;
+                out[1][k] = (column[k] >> 32) as u32;
+                k += 1;
+            }
+            out
+        }
+        const fn column(which: usize) -> [u64; 16] {
+            let mut out = [0; 16];
+            let mut k = 0;
+            while k < 16 {
+                out[k] = if which == 0 {
+                    LOG2_TABLE[k].0
+                } else {
+                    LOG2_TABLE[k].1
+                };
+                k += 1;
+            }
+            out
+        }
+        const INVC: [[u32; 16]; 2] = halves(column(0));
+        const LOGC: [[u32; 16]; 2] = halves(column(1));
+        const EXP2: [[u32; 32]; 2] = halves(EXP2_TABLE);
+        // SAFETY: each load reads eight `u32` of a 16- or 32-entry array, from a multiple
+        // of eight.
+        let eight =
+            |t: &[u32], at: usize| unsafe { _mm256_loadu_si256(t[at..at + 8].as_ptr().cast()) };
+        Tables2 {
+            invc: INVC.map(|h| [0, 8].map(|at| eight(&h, at))),
+            logc: LOGC.map(|h| [0, 8].map(|at| eight(&h, at))),
+            exp2: EXP2.map(|h| [0, 8, 16, 24].map(|at| eight(&h, at))),
+        }
     }
-    if k < n {
-        Power::Exact.pow_lanes_by_lane(&x[k..n], m, wanted >> k, &mut out[k..n]);
+}
+
+/// Eight `u32` entries of a 16-entry column half, by the indices `i` (`0..16`) and `high`,
+/// `i`'s bit 3 in each lane's sign.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn look_up_16(
+    t: &[std::arch::x86_64::__m256i; 2],
+    i: std::arch::x86_64::__m256i,
+    high: std::arch::x86_64::__m256,
+) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    let low = _mm256_castsi256_ps(_mm256_permutevar8x32_epi32(t[0], i));
+    let top = _mm256_castsi256_ps(_mm256_permutevar8x32_epi32(t[1], i));
+    _mm256_blendv_ps(low, top, high)
+}
+
+/// Eight `u64` lanes, as two registers of four in lane order, from their low and high
+/// halves, eight `u32` lanes each.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn join_halves(
+    low: std::arch::x86_64::__m256,
+    high: std::arch::x86_64::__m256,
+) -> [std::arch::x86_64::__m256d; 2] {
+    use std::arch::x86_64::*;
+    let (low, high) = (_mm256_castps_si256(low), _mm256_castps_si256(high));
+    // Within each 128-bit half: lanes 0, 1 and 4, 5; then 2, 3 and 6, 7.
+    let a = _mm256_unpacklo_epi32(low, high);
+    let b = _mm256_unpackhi_epi32(low, high);
+    [
+        _mm256_castsi256_pd(_mm256_permute2x128_si256::<0x20>(a, b)),
+        _mm256_castsi256_pd(_mm256_permute2x128_si256::<0x31>(a, b)),
+    ]
+}
+
+/// [`powf_main_path`] of eight lanes `x` (and the one exponent `y`) on AVX2, in two
+/// registers of four `f64` lanes: the same operations in the same order (`mul_add` as
+/// `vfmadd`, the conversions as `as` rounds), so the same bits. Returns the values rounded
+/// to `f32` and a bit per lane on the path.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn powf_main_path_avx2(
+    t: &Tables2,
+    x: std::arch::x86_64::__m256,
+    y: f32,
+) -> (std::arch::x86_64::__m256, u8) {
+    use std::arch::x86_64::*;
+    let int = |v: u32| _mm256_set1_epi32(v as i32);
+    let float = |bits: u64| _mm256_set1_pd(f64::from_bits(bits));
+    let ix = _mm256_castps_si256(x);
+    // Unsigned `a < b` as a signed compare of both with their top bits flipped.
+    let flip = int(0x8000_0000);
+    let x_normal = _mm256_cmpgt_epi32(
+        _mm256_xor_si256(int(0x7f80_0000 - 0x0080_0000), flip),
+        _mm256_xor_si256(_mm256_sub_epi32(ix, int(0x0080_0000)), flip),
+    );
+    let x_normal = _mm256_movemask_ps(_mm256_castsi256_ps(x_normal)) as u8;
+    let iy = y.to_bits();
+    let y_zero_inf_nan = iy.wrapping_mul(2).wrapping_sub(1) >= 2 * 0x7f80_0000 - 1;
+
+    let tmp = _mm256_sub_epi32(ix, int(0x3f33_0000));
+    let i = _mm256_and_si256(_mm256_srli_epi32::<19>(tmp), int(15));
+    let high = _mm256_castsi256_ps(_mm256_slli_epi32::<28>(i));
+    let invc = join_halves(
+        look_up_16(&t.invc[0], i, high),
+        look_up_16(&t.invc[1], i, high),
+    );
+    let logc = join_halves(
+        look_up_16(&t.logc[0], i, high),
+        look_up_16(&t.logc[1], i, high),
+    );
+    let top = _mm256_and_si256(tmp, int(0xff80_0000));
+    let z_f32 = _mm256_castsi256_ps(_mm256_sub_epi32(ix, top));
+    let k_i32 = _mm256_srai_epi32::<23>(top);
+    let z = [
+        _mm256_cvtps_pd(_mm256_castps256_ps128(z_f32)),
+        _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(z_f32)),
+    ];
+    let k = [
+        _mm256_cvtepi32_pd(_mm256_castsi256_si128(k_i32)),
+        _mm256_cvtepi32_pd(_mm256_extracti128_si256::<1>(k_i32)),
+    ];
+    let [a0, a1, a2, a3, a4] = LOG2_POLY.map(float);
+    let shift = float(EXP2_SHIFT);
+    let yd = _mm256_set1_pd(y as f64);
+    let mut y_log2_x = [_mm256_setzero_pd(); 2];
+    let mut in_range = 0u8;
+    for h in 0..2 {
+        let r = _mm256_fmadd_pd(z[h], invc[h], _mm256_set1_pd(-1.0));
+        let y0 = _mm256_add_pd(logc[h], k[h]);
+        let r2 = _mm256_mul_pd(r, r);
+        let p_hi = _mm256_fmadd_pd(r, a0, a1);
+        let p_mid = _mm256_fmadd_pd(r, a2, a3);
+        let r4 = _mm256_mul_pd(r2, r2);
+        let q = _mm256_fmadd_pd(r, a4, y0);
+        let q = _mm256_fmadd_pd(r2, p_mid, q);
+        let log2_x = _mm256_fmadd_pd(p_hi, r4, q);
+        y_log2_x[h] = _mm256_mul_pd(yd, log2_x);
+        let exponent = _mm256_and_si256(
+            _mm256_srli_epi64::<47>(_mm256_castpd_si256(y_log2_x[h])),
+            _mm256_set1_epi64x(0xffff),
+        );
+        let beyond = _mm256_cmpgt_epi64(exponent, _mm256_set1_epi64x(0x80be));
+        in_range |= ((!_mm256_movemask_pd(_mm256_castsi256_pd(beyond)) & 15) as u8) << (4 * h);
     }
-    while off_path != 0 {
-        let k = off_path.trailing_zeros() as usize;
-        out[k] = powf(x[k], m);
-        off_path &= off_path - 1;
+    let kd = y_log2_x.map(|v| _mm256_add_pd(v, shift));
+    // The eight lanes' `ki & 31` as `u32` lanes: the low halves of both registers.
+    let evens = _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6);
+    let low = kd.map(|v| _mm256_permutevar8x32_epi32(_mm256_castpd_si256(v), evens));
+    let j = _mm256_and_si256(_mm256_blend_epi32::<0xf0>(low[0], low[1]), int(31));
+    let bit3 = _mm256_castsi256_ps(_mm256_slli_epi32::<28>(j));
+    let bit4 = _mm256_castsi256_ps(_mm256_slli_epi32::<27>(j));
+    let look_up_32 = |t: &[__m256i; 4]| {
+        let first = look_up_16(&[t[0], t[1]], j, bit3);
+        let second = look_up_16(&[t[2], t[3]], j, bit3);
+        _mm256_blendv_ps(first, second, bit4)
+    };
+    let entry = join_halves(look_up_32(&t.exp2[0]), look_up_32(&t.exp2[1]));
+    let [c0, c1, c2] = EXP2_POLY.map(float);
+    let mut value = [_mm_setzero_ps(); 2];
+    for h in 0..2 {
+        let ki = _mm256_castpd_si256(kd[h]);
+        let r = _mm256_sub_pd(y_log2_x[h], _mm256_sub_pd(kd[h], shift));
+        let scale = _mm256_castsi256_pd(_mm256_add_epi64(
+            _mm256_castpd_si256(entry[h]),
+            _mm256_slli_epi64::<47>(ki),
+        ));
+        let p = _mm256_fmadd_pd(r, c0, c1);
+        let r2 = _mm256_mul_pd(r, r);
+        let q = _mm256_fmadd_pd(r, c2, _mm256_set1_pd(1.0));
+        value[h] = _mm256_cvtpd_ps(_mm256_mul_pd(_mm256_fmadd_pd(p, r2, q), scale));
     }
+    let on_path = if y_zero_inf_nan {
+        0
+    } else {
+        x_normal & in_range
+    };
+    (_mm256_set_m128(value[1], value[0]), on_path)
 }
 
 /// [`powf_main_path`]'s tables in 512-bit registers, eight entries each: a lookup is a
