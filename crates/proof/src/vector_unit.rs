@@ -15,7 +15,7 @@
 pub enum VectorUnit {
     /// What the build targets, whatever the CPU.
     Portable,
-    /// 256-bit AVX2.
+    /// 256-bit AVX2, with FMA (every AVX2 CPU of AMD's and Intel's has it).
     Avx2,
     /// 512-bit AVX-512 (the foundation instructions).
     Avx512,
@@ -31,7 +31,10 @@ impl VectorUnit {
         match self {
             VectorUnit::Portable => true,
             #[cfg(target_arch = "x86_64")]
-            VectorUnit::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            VectorUnit::Avx2 => {
+                std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+            }
             #[cfg(target_arch = "x86_64")]
             VectorUnit::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
             #[cfg(not(target_arch = "x86_64"))]

@@ -1217,8 +1217,6 @@ mod tests {
         }
     }
 
-    /// The centroid by counting is the centroid subpixel by subpixel: `Σ (2·column + 1)`
-    /// and `Σ (2·row + 1)` over the set subpixels, over 16 times their number.
     /// Eight lanes at a time, the bits are those of the lanes one by one, for every length
     /// (whole groups and every tail).
     #[test]
@@ -1237,6 +1235,8 @@ mod tests {
         }
     }
 
+    /// The centroid by counting is the centroid subpixel by subpixel: `Σ (2·column + 1)`
+    /// and `Σ (2·row + 1)` over the set subpixels, over 16 times their number.
     #[test]
     fn mask_centroids_are_the_mean_subpixel_centres() {
         let by_definition = |mask: u64| {

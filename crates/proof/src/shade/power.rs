@@ -42,7 +42,7 @@ impl Power {
 
     /// Into each lane of `out`, [`Power::pow`] of the same lane of `x` if its bit in
     /// `wanted` is set, else 0. Exact powers run [`powf_main_path`] side by side over each
-    /// group of eight lanes with a wanted one (a select, not a branch, so that the loop
+    /// group of eight lanes with a wanted one (the last, short one padded) (a select, not a branch, so that the loop
     /// vectorises) and call `f32::powf` only for the wanted lanes off its path; tables, and
     /// `m = 1`, go lane by lane. `x` and `out` are as long as each other, at most 64 lanes,
     /// and `wanted` has no bit at or past their length.
@@ -59,14 +59,9 @@ impl Power {
             return unsafe { pow_lanes_avx512(x, m, wanted, out) };
         }
         #[cfg(target_arch = "x86_64")]
-        if unit == VectorUnit::Avx2
-            && *self == Power::Exact
-            && m != 1.0
-            && unit.is_available()
-            && std::arch::is_x86_feature_detected!("fma")
-        {
+        if unit == VectorUnit::Avx2 && *self == Power::Exact && m != 1.0 && unit.is_available() {
             // SAFETY: `pow_lanes_avx2` requires AVX2 and FMA, which the CPU has (just
-            // asked).
+            // asked: the unit is both).
             return unsafe { pow_lanes_avx2(x, m, wanted, out) };
         }
         self.pow_lanes_by_lane(x, m, wanted, out)
@@ -107,7 +102,7 @@ fn table_lookup(t: &[f32], x: f32) -> f32 {
     t[k] + (t[k + 1] - t[k]) * f
 }
 
-/// The lanes [`Power::pow_lanes_by_lane`] takes at a time, and the AVX-512 path too.
+/// The lanes [`pow_lanes_in_groups`] raises at a time, on every path.
 const GROUP: usize = 8;
 
 /// [`powf_main_path`] of a group's lanes into `out`, each wanted one (its bit in `wanted`)
@@ -219,9 +214,11 @@ fn pow_lanes_in_groups(
         }
         at += GROUP;
     }
-    if at < n {
+    let lanes_wanted = if at < n { (wanted >> at) as u8 } else { 0 };
+    if lanes_wanted == 0 {
+        out[at..n].fill(0.0);
+    } else {
         // The last, short group, padded (only its own lanes are wanted).
-        let lanes_wanted = (wanted >> at) as u8;
         let (mut padded, mut raised) = ([1.0; GROUP], [0.0; GROUP]);
         padded[..n - at].copy_from_slice(&x[at..n]);
         let on_path = group(&padded, m, lanes_wanted, &mut raised);
@@ -683,7 +680,20 @@ mod tests {
                     rng.next_u64() & kept
                 }
             };
-            let m = [1.0, 3.0, 30.0, 0.5][round % 4];
+            // The scenes' exponents, and those off the main path for every `x` (zero,
+            // non-finite) or for some (negative, huge: results beyond the range).
+            let m = [
+                1.0,
+                3.0,
+                30.0,
+                0.5,
+                -3.0,
+                0.0,
+                1e30,
+                f32::INFINITY,
+                f32::NAN,
+                100.0,
+            ][round % 10];
             // Runs of every length, so that the eight-lane path meets every tail.
             let len = [64, 63, 9, 8, 7, 1, 0][round % 7];
             let x = &x[..len];
