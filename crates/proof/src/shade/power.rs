@@ -42,9 +42,9 @@ impl Power {
 
     /// Into each lane of `out`, [`Power::pow`] of the same lane of `x` if its bit in
     /// `wanted` is set, else 0. Exact powers run [`powf_main_path`] side by side over each
-    /// group of eight lanes with a wanted one (the last, short one padded) (a select, not a branch, so that the loop
-    /// vectorises) and call `f32::powf` only for the wanted lanes off its path; tables, and
-    /// `m = 1`, go lane by lane. `x` and `out` are as long as each other, at most 64 lanes,
+    /// group of eight lanes with a wanted one, the last, short one padded (a select, not a
+    /// branch, so that the loop vectorises), and call `f32::powf` only for the wanted lanes
+    /// off its path; tables, and `m = 1`, go lane by lane. `x` and `out` are as long as each other, at most 64 lanes,
     /// and `wanted` has no bit at or past their length.
     ///
     /// On the AVX-512 and AVX2 `unit`s (where the CPU has them), exact powers take the main
@@ -139,9 +139,9 @@ pub fn powf(x: f32, y: f32) -> f32 {
 /// fused multiply-add, one rounding, wherever glibc's compiler fused one.
 #[inline(always)]
 pub fn powf_main_path(x: f32, y: f32) -> (f32, bool) {
-    let (ix, iy) = (x.to_bits(), y.to_bits());
+    let ix = x.to_bits();
     let x_normal = ix.wrapping_sub(0x0080_0000) < 0x7f80_0000 - 0x0080_0000;
-    let y_zero_inf_nan = iy.wrapping_mul(2).wrapping_sub(1) >= 2 * 0x7f80_0000 - 1;
+    let y_zero_inf_nan = zero_or_not_finite(y);
 
     // log2(x) = k + log2(c) + log2(z/c), with z in [0x1.6p-1, 0x1.6p0) and 1/c from a
     // table indexed by z's leading mantissa bits.
@@ -177,6 +177,26 @@ pub fn powf_main_path(x: f32, y: f32) -> (f32, bool) {
     let value = (p.mul_add(r2, q) * scale) as f32;
     (value, x_normal & !y_zero_inf_nan & in_range)
 }
+
+/// Whether `y` is ±0, ±∞ or NaN (off [`powf_main_path`] for every `x`), as glibc asks it:
+/// `2·bits − 1` wraps for zero and reaches the exponent's all-ones for the others.
+#[inline(always)]
+fn zero_or_not_finite(y: f32) -> bool {
+    y.to_bits().wrapping_mul(2).wrapping_sub(1) >= 2 * 0x7f80_0000 - 1
+}
+
+/// [`powf_main_path`]'s [`LOG2_TABLE`] as its two columns, `1/c` and `log2 c`, formed when
+/// compiled, for the vector paths' lookups.
+#[cfg(target_arch = "x86_64")]
+const LOG2_COLUMNS: [[u64; 16]; 2] = {
+    let mut columns = [[0; 16]; 2];
+    let mut k = 0;
+    while k < 16 {
+        (columns[0][k], columns[1][k]) = LOG2_TABLE[k];
+        k += 1;
+    }
+    columns
+};
 
 /// [`Power::pow_lanes`] of [`Power::Exact`] with `m ≠ 1`, eight lanes at a time by `group`,
 /// which writes each wanted lane's [`powf_main_path`] value (its bit in the `u8`) and 0 in
@@ -301,21 +321,8 @@ impl Tables2 {
             }
             out
         }
-        const fn column(which: usize) -> [u64; 16] {
-            let mut out = [0; 16];
-            let mut k = 0;
-            while k < 16 {
-                out[k] = if which == 0 {
-                    LOG2_TABLE[k].0
-                } else {
-                    LOG2_TABLE[k].1
-                };
-                k += 1;
-            }
-            out
-        }
-        const INVC: [[u32; 16]; 2] = halves(column(0));
-        const LOGC: [[u32; 16]; 2] = halves(column(1));
+        const INVC: [[u32; 16]; 2] = halves(LOG2_COLUMNS[0]);
+        const LOGC: [[u32; 16]; 2] = halves(LOG2_COLUMNS[1]);
         const EXP2: [[u32; 32]; 2] = halves(EXP2_TABLE);
         // SAFETY: each load reads eight `u32` of a 16- or 32-entry array, from a multiple
         // of eight.
@@ -388,8 +395,7 @@ fn powf_main_path_avx2(
         _mm256_xor_si256(_mm256_sub_epi32(ix, int(0x0080_0000)), flip),
     );
     let x_normal = _mm256_movemask_ps(_mm256_castsi256_ps(x_normal)) as u8;
-    let iy = y.to_bits();
-    let y_zero_inf_nan = iy.wrapping_mul(2).wrapping_sub(1) >= 2 * 0x7f80_0000 - 1;
+    let y_zero_inf_nan = zero_or_not_finite(y);
 
     let tmp = _mm256_sub_epi32(ix, int(0x3f33_0000));
     let i = _mm256_and_si256(_mm256_srli_epi32::<19>(tmp), int(15));
@@ -485,21 +491,11 @@ impl Tables {
     #[target_feature(enable = "avx512f")]
     fn load() -> Tables {
         use std::arch::x86_64::*;
-        /// [`LOG2_TABLE`]'s `1/c` and `log2 c` apart, formed when compiled.
-        const COLUMNS: [[u64; 16]; 2] = {
-            let mut columns = [[0; 16]; 2];
-            let mut k = 0;
-            while k < 16 {
-                (columns[0][k], columns[1][k]) = LOG2_TABLE[k];
-                k += 1;
-            }
-            columns
-        };
         // SAFETY: each load reads eight `u64` of a 16- or 32-entry array, from a multiple
         // of eight.
         let eight =
             |t: &[u64], at: usize| unsafe { _mm512_loadu_si512(t[at..at + 8].as_ptr().cast()) };
-        let [invc, logc] = &COLUMNS;
+        let [invc, logc] = &LOG2_COLUMNS;
         Tables {
             invc: [0, 8].map(|at| _mm512_castsi512_pd(eight(invc, at))),
             logc: [0, 8].map(|at| _mm512_castsi512_pd(eight(logc, at))),
@@ -529,8 +525,7 @@ fn powf_main_path_x8(
         _mm512_cvtepu32_epi64(_mm256_sub_epi32(ix, int(0x0080_0000))),
         wide(0x7f80_0000 - 0x0080_0000),
     );
-    let iy = y.to_bits();
-    let y_zero_inf_nan = iy.wrapping_mul(2).wrapping_sub(1) >= 2 * 0x7f80_0000 - 1;
+    let y_zero_inf_nan = zero_or_not_finite(y);
 
     let tmp = _mm256_sub_epi32(ix, int(0x3f33_0000));
     let i = _mm512_cvtepu32_epi64(_mm256_and_si256(_mm256_srli_epi32::<19>(tmp), int(15)));
