@@ -40,13 +40,31 @@ pub fn visible_entries<L: Listed>(
     if setup.intersection_aa {
         return covering_entries(setup, list, i, j, out);
     }
+    if setup.luts.all_opaque() {
+        walk_to_cover::<L, true>(setup, list, i, j, out)
+    } else {
+        walk_to_cover::<L, false>(setup, list, i, j, out)
+    }
+}
+
+/// [`visible_entries`]' walk front to back until the pixel is covered; `ALL_OPAQUE` says
+/// that every object of the frame is opaque (most frames), so that its copy of the walk
+/// asks no object's opacity.
+#[inline(always)]
+fn walk_to_cover<L: Listed, const ALL_OPAQUE: bool>(
+    setup: &FrameSetup,
+    list: &[L],
+    i: i32,
+    j: i32,
+    out: &mut Vec<(ShadingEntry, SubpixelMask)>,
+) -> usize {
     let mut open = SubpixelMask::FULL;
     for (walked, item) in list.iter().enumerate() {
         let entry = item.emit_for_shading(setup, i, j);
         let mask = entry_mask(setup, &entry);
         if !(mask & open).is_empty() {
             out.push((entry.for_shading(), mask));
-            if setup.luts.is_opaque(entry.object) {
+            if ALL_OPAQUE || setup.luts.is_opaque(entry.object) {
                 open = open & !mask;
             }
         }

@@ -298,6 +298,7 @@ pub fn geometry_processor_into(scene: &Scene, buffers: &mut GeometryBuffers) -> 
     }
     let mut objects = std::mem::take(&mut buffers.objects);
     objects.truncate(count);
+    luts.note_opacity();
     stats.objects = count as u64;
     let fast_phong = if scene.shading.model == ShadingModel::FastPhong {
         FastPhongSetups::new(count, &luts.powers)
