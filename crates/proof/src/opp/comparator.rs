@@ -440,12 +440,40 @@ impl<'a> Offer<'a> {
     /// to the cap when it reaches twice that.
     #[inline(always)]
     pub fn gather(&self, setup: &FrameSetup, list: &mut PixelList, coverage: Coverage, depth: f32) {
+        if self.reach.is_some() {
+            self.gather_as::<true>(setup, list, coverage, depth)
+        } else {
+            self.gather_as::<false>(setup, list, coverage, depth)
+        }
+    }
+
+    /// [`Offer::gather`] for a scan that knows which list rule its frame follows:
+    /// `PER_SUBPIXEL` is whether visibility is resolved per subpixel (intersection
+    /// anti-aliasing, where the offer has its depth reach), so that the scan's copy for
+    /// the paper's rule looks at no reach (0.7 % of a fine teapot frame's instructions).
+    #[inline(always)]
+    pub fn gather_as<const PER_SUBPIXEL: bool>(
+        &self,
+        setup: &FrameSetup,
+        list: &mut PixelList,
+        coverage: Coverage,
+        depth: f32,
+    ) {
+        debug_assert_eq!(self.reach.is_some(), PER_SUBPIXEL, "the offer's list rule");
         // The comparator's early cut looks at the depth alone: interpolate the rest only
         // for entries that stay. What `cuts_list` decides: opaque and covering the pixel.
         let key = Candidate::new(ObjectId(self.id), coverage, depth).key;
         let cuts = coverage == Coverage::Full && self.opaque;
         match self.reach {
-            None => {
+            Some(reach) if PER_SUBPIXEL => {
+                if behind_everywhere(depth, reach, list.far) {
+                    return;
+                }
+                if cuts && depth + reach < list.far {
+                    list.far = depth + reach;
+                }
+            }
+            _ => {
                 if key > list.bound {
                     if key <= list.cut {
                         list.dropped += 1;
@@ -456,14 +484,6 @@ impl<'a> Offer<'a> {
                     // Not behind the bound, so in front of the cut and the limit.
                     list.cut = key;
                     list.bound = key;
-                }
-            }
-            Some(reach) => {
-                if behind_everywhere(depth, reach, list.far) {
-                    return;
-                }
-                if cuts && depth + reach < list.far {
-                    list.far = depth + reach;
                 }
             }
         }

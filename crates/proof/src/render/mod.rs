@@ -423,7 +423,8 @@ fn tile_lists(
     s.offered.clear();
     s.offered.resize((ext.y1 - ext.y0) as usize, 0);
     let offered = &mut s.offered[..];
-    // One copy of the scan loop per classifier, so the pixel loop does not dispatch.
+    // One copy of the scan loop per classifier and list rule, so the pixel loop does not
+    // dispatch.
     let mut scan = Scan {
         setup,
         cap,
@@ -434,28 +435,10 @@ fn tile_lists(
         offered: &mut *offered,
         stats: &mut *stats,
     };
-    // The grown and refined classes are the edge distances against per-edge margins
-    // (`against_margins`, here in vector lanes): the grown triangle's growth, or the
-    // subpixel-centre reach. Refined also needs the pixel's subpixel centres inside the
-    // bounding box, which holds exactly on `refined_box`. The exact class needs none, but
-    // the span of a row ([`row_span`]) is the reach's.
-    let reach = |o: &ObjectSetup| Lanes::new(o.reach);
-    match setup.classifier {
-        ClassifierKind::Grown => scan.objects(ScanClassifier {
-            margin: |o: &ObjectSetup| Lanes::new(o.grow()),
-            scanned: |_: &ObjectSetup, r| r,
-            class: PixelClass::AgainstMargins,
-        }),
-        ClassifierKind::Refined => scan.objects(ScanClassifier {
-            margin: reach,
-            scanned: refined_box,
-            class: PixelClass::AgainstMargins,
-        }),
-        ClassifierKind::Exact => scan.objects(ScanClassifier {
-            margin: reach,
-            scanned: |_: &ObjectSetup, r| r,
-            class: PixelClass::OfMask,
-        }),
+    if setup.intersection_aa {
+        scan.by_classifier::<true>();
+    } else {
+        scan.by_classifier::<false>();
     }
     // Summed in locals: the histogram's stores would otherwise make the compiler keep
     // these in memory, a store-to-load chain through every pixel.
@@ -541,6 +524,35 @@ enum PixelClass {
 }
 
 impl Scan<'_> {
+    /// [`Scan::objects`] with the frame's classifier; `PER_SUBPIXEL` is whether its lists
+    /// follow the per-subpixel rule (intersection anti-aliasing).
+    #[inline(always)]
+    fn by_classifier<const PER_SUBPIXEL: bool>(&mut self) {
+        // The grown and refined classes are the edge distances against per-edge margins
+        // (`against_margins`, here in vector lanes): the grown triangle's growth, or the
+        // subpixel-centre reach. Refined also needs the pixel's subpixel centres inside the
+        // bounding box, which holds exactly on `refined_box`. The exact class needs none,
+        // but the span of a row ([`row_span`]) is the reach's.
+        let reach = |o: &ObjectSetup| Lanes::new(o.reach);
+        match self.setup.classifier {
+            ClassifierKind::Grown => self.objects::<PER_SUBPIXEL>(ScanClassifier {
+                margin: |o: &ObjectSetup| Lanes::new(o.grow()),
+                scanned: |_: &ObjectSetup, r| r,
+                class: PixelClass::AgainstMargins,
+            }),
+            ClassifierKind::Refined => self.objects::<PER_SUBPIXEL>(ScanClassifier {
+                margin: reach,
+                scanned: refined_box,
+                class: PixelClass::AgainstMargins,
+            }),
+            ClassifierKind::Exact => self.objects::<PER_SUBPIXEL>(ScanClassifier {
+                margin: reach,
+                scanned: |_: &ObjectSetup, r| r,
+                class: PixelClass::OfMask,
+            }),
+        }
+    }
+
     /// Each object of `bin` over its pixels in `ext` that `scanned` keeps of a rectangle, row
     /// by row, stepping the edge distances incrementally (a box of at most eight by eight
     /// pixels all its rows at once, [`SmallBox`]); every pixel that `class` (of the
@@ -549,7 +561,7 @@ impl Scan<'_> {
     /// classifier's arm, whose `class` is a constant there: each copy holds one way of
     /// classing, and the pixel loop does not dispatch.
     #[inline(always)]
-    fn objects(
+    fn objects<const PER_SUBPIXEL: bool>(
         &mut self,
         classifier: ScanClassifier<
             impl Fn(&ObjectSetup) -> Lanes,
@@ -639,7 +651,8 @@ impl Scan<'_> {
                         own_columns,
                         apron,
                     };
-                    let counts = small.offer(setup, (tile, ext), lists, offered, &offer);
+                    let counts =
+                        small.offer::<PER_SUBPIXEL>(setup, (tile, ext), lists, offered, &offer);
                     covered += counts.0;
                     full += counts.1;
                     continue;
@@ -695,7 +708,7 @@ impl Scan<'_> {
                     let k = rest.trailing_zeros() as usize;
                     rest &= rest - 1;
                     let depth = entry_depth_on(&depths, lo + k as i32);
-                    offer.gather(setup, &mut row[k], class_of(whole, k), depth);
+                    offer.gather_as::<PER_SUBPIXEL>(setup, &mut row[k], class_of(whole, k), depth);
                 }
             }
         }
@@ -737,7 +750,7 @@ impl SmallBox {
     /// Offers the box's covered pixels' entries, marks them offered, and returns how many of
     /// the tile's own pixels are covered, and covered whole.
     #[inline(always)]
-    fn offer(
+    fn offer<const PER_SUBPIXEL: bool>(
         &self,
         setup: &FrameSetup,
         (tile, ext): (PixelRect, PixelRect),
@@ -781,7 +794,7 @@ impl SmallBox {
             let (x, y) = (b % 8, b / 8);
             let depth = columns[x] + rows[y];
             let list = &mut lists[(row0 + y) * ew + column0 + x];
-            offer.gather(setup, list, class_of(whole, b), depth);
+            offer.gather_as::<PER_SUBPIXEL>(setup, list, class_of(whole, b), depth);
         }
         (
             u64::from((hit & own).count_ones()),
