@@ -248,10 +248,8 @@ pub fn geometry_processor_into(scene: &Scene, buffers: &mut GeometryBuffers) -> 
     let frame = ModelTransform::of_frame(scene);
     let shading = ShadingContext::new(scene, frame.clip_to_screen * frame.world_to_clip);
 
-    let mut luts = Luts {
-        objects: std::mem::take(&mut buffers.lut_rows),
-        ..Luts::default()
-    };
+    let mut luts = Luts::default();
+    luts.objects = std::mem::take(&mut buffers.lut_rows);
     luts.objects.clear();
     let mut stats = GeometryStats::default();
     // The objects so far, in model and primitive order; the slots past `count` hold the

@@ -386,7 +386,7 @@ impl PixelList {
             // rule is "sort, then drop what lies behind the cut" (keys are unique).
             if self.entries.len() > 1 {
                 // Those at or before the cut are a prefix of the sorted list (without a cut
-                // every entry: `gather` took none behind the bound, which is then
+                // every entry: `gather_under_rule` took none behind the bound, which is then
                 // `NO_CUT`), counted without a branch on the data (a binary search over a
                 // few entries waits on each of its steps in turn).
                 let kept = sort_candidates(&mut self.entries, self.cut);
@@ -441,9 +441,9 @@ impl<'a> Offer<'a> {
     #[inline(always)]
     pub fn gather(&self, setup: &FrameSetup, list: &mut PixelList, coverage: Coverage, depth: f32) {
         if self.reach.is_some() {
-            self.gather_as::<true>(setup, list, coverage, depth)
+            self.gather_under_rule::<true>(setup, list, coverage, depth)
         } else {
-            self.gather_as::<false>(setup, list, coverage, depth)
+            self.gather_under_rule::<false>(setup, list, coverage, depth)
         }
     }
 
@@ -452,7 +452,7 @@ impl<'a> Offer<'a> {
     /// anti-aliasing, where the offer has its depth reach), so that the scan's copy for
     /// the paper's rule looks at no reach (0.7 % of a fine teapot frame's instructions).
     #[inline(always)]
-    pub fn gather_as<const PER_SUBPIXEL: bool>(
+    pub fn gather_under_rule<const PER_SUBPIXEL: bool>(
         &self,
         setup: &FrameSetup,
         list: &mut PixelList,
@@ -464,6 +464,9 @@ impl<'a> Offer<'a> {
         // for entries that stay. What `cuts_list` decides: opaque and covering the pixel.
         let key = Candidate::new(ObjectId(self.id), coverage, depth).key;
         let cuts = coverage == Coverage::Full && self.opaque;
+        // Under the paper's rule the reach is not looked at: that copy holds no test of it.
+        // (As a guard: the reach first made `None` there took 0.2 M instructions more a
+        // teapot frame.) `_` is the paper's rule, and the reach is `None` exactly there.
         match self.reach {
             Some(reach) if PER_SUBPIXEL => {
                 if behind_everywhere(depth, reach, list.far) {
@@ -516,7 +519,7 @@ fn sort_candidates(list: &mut [Candidate], bound: u64) -> usize {
     }
     sort_without_avx512(list);
     if bound == NO_CUT {
-        // Every key is at most that (`gather` takes none behind a list's bound, which is
+        // Every key is at most that (`gather_under_rule` takes none behind a list's bound, which is
         // at most it): without a cut, as most lists are, no key is looked at again.
         return n;
     }

@@ -557,9 +557,11 @@ impl Scan<'_> {
     /// by row, stepping the edge distances incrementally (a box of at most eight by eight
     /// pixels all its rows at once, [`SmallBox`]); every pixel that `class` (of the
     /// distances and the object's margins) says is covered offers its entry to that pixel's
-    /// list. Pixels outside what `scanned` keeps must be `None`. Inlined into each
-    /// classifier's arm, whose `class` is a constant there: each copy holds one way of
-    /// classing, and the pixel loop does not dispatch.
+    /// list, under the per-subpixel list rule if `PER_SUBPIXEL` (intersection
+    /// anti-aliasing), else the paper's ([`Offer::gather_under_rule`]). Pixels outside what
+    /// `scanned` keeps must be `None`. Inlined into each arm of [`Scan::by_classifier`],
+    /// whose `class` and rule are constants there: each copy holds one way of classing and
+    /// one rule, and the pixel loop does not dispatch.
     #[inline(always)]
     fn objects<const PER_SUBPIXEL: bool>(
         &mut self,
@@ -708,7 +710,12 @@ impl Scan<'_> {
                     let k = rest.trailing_zeros() as usize;
                     rest &= rest - 1;
                     let depth = entry_depth_on(&depths, lo + k as i32);
-                    offer.gather_as::<PER_SUBPIXEL>(setup, &mut row[k], class_of(whole, k), depth);
+                    offer.gather_under_rule::<PER_SUBPIXEL>(
+                        setup,
+                        &mut row[k],
+                        class_of(whole, k),
+                        depth,
+                    );
                 }
             }
         }
@@ -747,7 +754,8 @@ struct SmallBox {
 }
 
 impl SmallBox {
-    /// Offers the box's covered pixels' entries, marks them offered, and returns how many of
+    /// Offers the box's covered pixels' entries (under the per-subpixel list rule if
+    /// `PER_SUBPIXEL`, as [`Scan::objects`]), marks them offered, and returns how many of
     /// the tile's own pixels are covered, and covered whole.
     #[inline(always)]
     fn offer<const PER_SUBPIXEL: bool>(
@@ -794,7 +802,7 @@ impl SmallBox {
             let (x, y) = (b % 8, b / 8);
             let depth = columns[x] + rows[y];
             let list = &mut lists[(row0 + y) * ew + column0 + x];
-            offer.gather_as::<PER_SUBPIXEL>(setup, list, class_of(whole, b), depth);
+            offer.gather_under_rule::<PER_SUBPIXEL>(setup, list, class_of(whole, b), depth);
         }
         (
             u64::from((hit & own).count_ones()),
