@@ -386,9 +386,9 @@ impl PixelList {
             // rule is "sort, then drop what lies behind the cut" (keys are unique).
             if self.entries.len() > 1 {
                 // Those at or before the cut are a prefix of the sorted list (without a cut
-                // every entry: `gather_under_rule` took none behind the bound, which is then
-                // `NO_CUT`), counted without a branch on the data (a binary search over a
-                // few entries waits on each of its steps in turn).
+                // every entry: `gather_under_rule` took none behind the bound, which is
+                // then `NO_CUT`), counted without a branch on the data (a binary search
+                // over a few entries waits on each of its steps in turn).
                 let kept = sort_candidates(&mut self.entries, self.cut);
                 self.entries.truncate(kept);
             }
@@ -519,8 +519,8 @@ fn sort_candidates(list: &mut [Candidate], bound: u64) -> usize {
     }
     sort_without_avx512(list);
     if bound == NO_CUT {
-        // Every key is at most that (`gather_under_rule` takes none behind a list's bound, which is
-        // at most it): without a cut, as most lists are, no key is looked at again.
+        // Every key is at most that (`gather_under_rule` takes none behind a list's bound,
+        // which is at most it): without a cut, as most lists are, no key is looked at again.
         return n;
     }
     list.iter().filter(|e| e.key <= bound).count()

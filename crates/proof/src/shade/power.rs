@@ -44,8 +44,8 @@ impl Power {
     /// `wanted` is set, else 0. Exact powers run [`powf_main_path`] side by side over each
     /// group of eight lanes with a wanted one, the last, short one padded (a select, not a
     /// branch, so that the loop vectorises), and call `f32::powf` only for the wanted lanes
-    /// off its path; tables, and `m = 1`, go lane by lane. `x` and `out` are as long as each other, at most 64 lanes,
-    /// and `wanted` has no bit at or past their length.
+    /// off its path; tables, and `m = 1`, go lane by lane. `x` and `out` are as long as each
+    /// other, at most 64 lanes, and `wanted` has no bit at or past their length.
     ///
     /// On the AVX-512 and AVX2 `unit`s (where the CPU has them), exact powers take the main
     /// path in explicit vector steps, the same operations with the tables in registers
