@@ -376,24 +376,34 @@ pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
 /// quarter of `push_mixed`'s time on the bunny, perf).
 #[inline]
 pub fn tent_contributions_into(fragments: &[Fragment], out: &mut [Vec3A; 9]) {
+    contributions_into(fragments, is_partition(fragments), out)
+}
+
+/// [`tent_contributions_into`] for fragments that `partition` the pixel's subpixels or not,
+/// as the caller knows (`true` only if they do).
+#[inline(always)]
+fn contributions_into(fragments: &[Fragment], partition: bool, out: &mut [Vec3A; 9]) {
+    debug_assert!(!partition || is_partition(fragments), "not a partition");
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     {
-        avx2::tent_contributions_into(fragments, out)
+        avx2::tent_contributions_into(fragments, partition, out)
     }
     #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
     {
-        *out = tent_contributions_portable(fragments);
+        *out = tent_contributions_portable(fragments, partition);
     }
 }
 
 /// Per fragment, in order, its nine tent weights packed as [`tent_sums`] packs them, and
-/// its colour. When the fragments partition the pixel (the resolver's always do), the
+/// its colour. When the fragments `partition` the pixel (the resolver's always do), the
 /// last one's weights are the whole pixel's less the others': exact integers, one
 /// [`tent_sums`] saved.
 #[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
 #[inline]
-fn packed_weights(fragments: &[Fragment]) -> impl Iterator<Item = ([u64; 3], Vec3)> + '_ {
-    let partition = is_partition(fragments);
+fn packed_weights(
+    fragments: &[Fragment],
+    partition: bool,
+) -> impl Iterator<Item = ([u64; 3], Vec3)> + '_ {
     let mut rest = TENT_FULL_SUMS;
     let last = fragments.len().wrapping_sub(1);
     fragments.iter().enumerate().map(move |(n, f)| {
@@ -420,11 +430,12 @@ fn is_partition(fragments: &[Fragment]) -> bool {
 }
 
 /// [`tent_contributions`] one slot at a time, for targets without AVX2 (and as the
-/// reference the AVX2 path is tested against).
+/// reference the AVX2 path is tested against), of fragments that `partition` the pixel or
+/// not.
 #[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
-fn tent_contributions_portable(fragments: &[Fragment]) -> [Vec3A; 9] {
+fn tent_contributions_portable(fragments: &[Fragment], partition: bool) -> [Vec3A; 9] {
     let mut out = [Vec3A::ZERO; 9];
-    for (packed, colour) in packed_weights(fragments) {
+    for (packed, colour) in packed_weights(fragments, partition) {
         let colour = Vec3A::from(colour);
         for (k, slot) in out.iter_mut().enumerate() {
             let w = Vec3A::splat((packed[k / 3] >> (16 * (k % 3))) as u16 as f32);
@@ -442,7 +453,7 @@ fn tent_contributions_portable(fragments: &[Fragment]) -> [Vec3A; 9] {
 /// compare mask), in the same order, so the sums have the same bits.
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod avx2 {
-    use super::{is_partition, row_weight_table, Fragment, TENT_WEIGHTS};
+    use super::{row_weight_table, Fragment, TENT_WEIGHTS};
     use glam::{Vec3A, Vec4};
     use std::arch::x86_64::*;
 
@@ -464,12 +475,13 @@ mod avx2 {
         t
     };
 
+    /// `partition`: whether the fragments partition the pixel (`true` only if they do).
     #[inline]
-    pub fn tent_contributions_into(fragments: &[Fragment], out: &mut [Vec3A; 9]) {
+    pub fn tent_contributions_into(fragments: &[Fragment], partition: bool, out: &mut [Vec3A; 9]) {
         // SAFETY: this module is compiled only for targets with AVX2 (its `cfg`), the one
-        // thing `contributions` requires; it reads nothing but its argument and statics,
+        // thing `contributions` requires; it reads nothing but its arguments and statics,
         // and writes only `out`.
-        unsafe { contributions(fragments, out) }
+        unsafe { contributions(fragments, partition, out) }
     }
 
     /// The nine tent weights of `mask`: `(upper, lower)`, `upper` holding the weights
@@ -612,14 +624,13 @@ mod avx2 {
 
     #[target_feature(enable = "avx2")]
     #[inline]
-    unsafe fn contributions(fragments: &[Fragment], out: &mut [Vec3A; 9]) {
+    unsafe fn contributions(fragments: &[Fragment], partition: bool, out: &mut [Vec3A; 9]) {
         if fragments.len() == 64 && (0..64).zip(fragments).all(|(bit, f)| f.mask.0 == 1 << bit) {
             return subpixel_contributions(fragments, out);
         }
         let mut sums = Sums::zero();
         // When the fragments partition the pixel, the last one's weights are the whole
         // pixel's less the others' (exact integers).
-        let partition = is_partition(fragments);
         let (mut rest_upper, mut rest_lower) = weights(u64::MAX);
         let last = fragments.len().wrapping_sub(1);
         for (n, f) in fragments.iter().enumerate() {
@@ -708,7 +719,10 @@ impl TentGrid {
         self.push_flat();
     }
 
-    /// The next pixel's fragments.
+    /// The next pixel's fragments, which partition its subpixels, as the filter stage's
+    /// always do ([`Resolver::resolve`]): a mixed pixel's last fragment then weighs the rest
+    /// of the pixel, and the grid does not test for it (the test, and what it kept the
+    /// compiler from simplifying, were 1.4 % of a fine teapot frame's instructions).
     #[inline]
     pub fn push(&mut self, fragments: &[Fragment]) {
         let p = self.colours.len();
@@ -755,7 +769,7 @@ impl TentGrid {
         if k == self.mixed.len() {
             self.mixed.push([Vec3A::ZERO; 9]);
         }
-        tent_contributions_into(fragments, &mut self.mixed[k]);
+        contributions_into(fragments, true, &mut self.mixed[k]);
     }
 
     /// The filtered colour of pixel `(i, j)`. Neighbours are visited in a fixed order and
@@ -1191,7 +1205,7 @@ mod tests {
         #[test]
         fn tent_contributions_are_the_definition_bit_for_bit(fragments in fragments()) {
             let fast = tent_contributions(&fragments);
-            let portable = tent_contributions_portable(&fragments);
+            let portable = tent_contributions_portable(&fragments, is_partition(&fragments));
             let reference = contributions_by_definition(&fragments);
             for ((a, p), b) in fast.iter().zip(&portable).zip(&reference) {
                 let bits = b.to_array().map(f32::to_bits);
@@ -1211,10 +1225,16 @@ mod tests {
             x1: 3 + 37,
             y1: -2 + 9,
         };
-        let mixed = [Fragment {
-            mask: SubpixelMask(0x00ff_00ff_00ff_00ff),
-            colour: Vec3::new(0.3, 0.6, 0.9),
-        }];
+        let mixed = [
+            Fragment {
+                mask: SubpixelMask(0x00ff_00ff_00ff_00ff),
+                colour: Vec3::new(0.3, 0.6, 0.9),
+            },
+            Fragment {
+                mask: SubpixelMask(!0x00ff_00ff_00ff_00ff),
+                colour: Vec3::new(0.1, 0.2, 0.3),
+            },
+        ];
         for lead in [0, 1, 5, 63, 64, 65, 100] {
             for run in [0, 1, 2, 62, 63, 64, 65, 128, 200] {
                 let (mut one, mut all) = (TentGrid::default(), TentGrid::default());
@@ -1257,15 +1277,21 @@ mod tests {
         let flat = Vec3::new(0.1, 0.2, 0.3);
         let mut reused = TentGrid::default();
         reused.reset(rect(9, 7), flat);
-        (0..63)
-            .for_each(|p| reused.push(&[fragment(0x5a5a_a5a5_5a5a_a5a5u64.rotate_left(p), 0.9)]));
+        for p in 0..63 {
+            let mask = 0x5a5a_a5a5_5a5a_a5a5u64.rotate_left(p);
+            reused.push(&[fragment(mask, 0.9), fragment(!mask, 0.4)]);
+        }
         let (small, mut new) = (rect(5, 4), TentGrid::default());
         for grid in [&mut reused, &mut new] {
             grid.reset(small, flat);
             for p in 0..small.area() {
                 match p % 3 {
                     0 => grid.push_flat(),
-                    1 => grid.push(&[fragment(0x0f0f, 0.25)]),
+                    1 => grid.push(&[
+                        fragment(0x0f0f, 0.25),
+                        fragment(0xf0f0_0000, 0.5),
+                        fragment(!0xf0f0_0f0f, 0.75),
+                    ]),
                     _ => grid.push(&[fragment(0x0f0f, 0.25), fragment(!0x0f0f, 0.75)]),
                 }
             }
