@@ -666,10 +666,14 @@ pub fn tent_full_weight(k: usize) -> u32 {
 pub struct TentGrid {
     rect: PixelRect,
     width: usize,
-    /// Per pixel (row-major): its colour if uniform, else zero.
+    /// Per pixel (row-major): its colour if uniform, else zero. The first `pushed` are this
+    /// rectangle's; the rest, left from a larger one, are never read (a pixel is gathered
+    /// once all are pushed), so that a pixel's cell is written once and not grown into.
     colours: Vec<Vec3A>,
     /// Per pixel: its contributions' index in `mixed` if mixed, else 0 (`mixed[0]` is zero).
     index: Vec<u32>,
+    /// How many of the rectangle's pixels have been pushed.
+    pushed: usize,
     /// The mixed pixels' contributions: `mixed[1..mixed_len]` are this rectangle's, the
     /// rest an earlier rectangle's, kept so that a slot is written once, not zeroed first.
     mixed: Vec<[Vec3A; 9]>,
@@ -689,10 +693,13 @@ impl TentGrid {
         self.rect = rect;
         self.width = (rect.x1 - rect.x0).max(0) as usize;
         let area = rect.area() as usize;
-        self.colours.clear();
-        self.colours.reserve(area);
-        self.index.clear();
-        self.index.reserve(area);
+        // Written by index, not pushed: a push tests the capacity at every pixel (0.3 % of a
+        // fine teapot frame's instructions).
+        if self.colours.len() < area {
+            self.colours.resize(area, Vec3A::ZERO);
+            self.index.resize(area, 0);
+        }
+        self.pushed = 0;
         if self.mixed.is_empty() {
             self.mixed.push([Vec3A::ZERO; 9]);
         }
@@ -725,14 +732,15 @@ impl TentGrid {
     /// compiler from simplifying, were 1.4 % of a fine teapot frame's instructions).
     #[inline]
     pub fn push(&mut self, fragments: &[Fragment]) {
-        let p = self.colours.len();
+        let p = self.pushed;
         match fragments {
             [f] if f.mask.is_full() => {
                 let c = f.colour.to_array().map(f32::to_bits);
                 let flat = (c[0] ^ self.flat[0]) | (c[1] ^ self.flat[1]) | (c[2] ^ self.flat[2]);
                 self.flat_bits[p / 64] |= u64::from(flat == 0) << (p % 64);
-                self.colours.push(Vec3A::from(f.colour));
-                self.index.push(0);
+                self.colours[p] = Vec3A::from(f.colour);
+                self.index[p] = 0;
+                self.pushed = p + 1;
             }
             _ => self.push_mixed(fragments),
         }
@@ -742,30 +750,34 @@ impl TentGrid {
     /// what [`TentGrid::push`] does with its one fragment, without looking at it.
     #[inline]
     pub fn push_flat(&mut self) {
-        let p = self.colours.len();
+        let p = self.pushed;
         self.flat_bits[p / 64] |= 1 << (p % 64);
-        self.colours.push(self.flat_colour);
-        self.index.push(0);
+        self.colours[p] = self.flat_colour;
+        self.index[p] = 0;
+        self.pushed = p + 1;
     }
 
     /// [`TentGrid::push_flat`] for the next `n` pixels, a word of flat bits at a time.
     pub fn push_flat_run(&mut self, n: usize) {
-        let (mut p, end) = (self.colours.len(), self.colours.len() + n);
+        let (mut p, end) = (self.pushed, self.pushed + n);
         while p < end {
             let bits = (end - p).min(64 - p % 64);
             self.flat_bits[p / 64] |= (u64::MAX >> (64 - bits)) << (p % 64);
             p += bits;
         }
-        self.colours.resize(end, self.flat_colour);
-        self.index.resize(end, 0);
+        self.colours[self.pushed..end].fill(self.flat_colour);
+        self.index[self.pushed..end].fill(0);
+        self.pushed = end;
     }
 
     #[inline(never)]
     fn push_mixed(&mut self, fragments: &[Fragment]) {
-        self.colours.push(Vec3A::ZERO);
+        let p = self.pushed;
+        self.colours[p] = Vec3A::ZERO;
         let k = self.mixed_len;
         self.mixed_len += 1;
-        self.index.push(k as u32);
+        self.index[p] = k as u32;
+        self.pushed = p + 1;
         if k == self.mixed.len() {
             self.mixed.push([Vec3A::ZERO; 9]);
         }
@@ -788,6 +800,7 @@ impl TentGrid {
     /// pixels all show the flat colour gets that neighbourhood's result, computed once per
     /// rectangle: the same inputs through the same operations give the same bits.
     pub fn gather_row(&self, j: i32, x0: i32, x1: i32, out: &mut [Vec3]) {
+        self.debug_assert_all_pushed();
         let r = self.rect;
         // Pixels `lo..hi` (within `x0..x1`) have all eight neighbours in the rectangle.
         let inner = j > r.y0 && j + 1 < r.y1;
@@ -910,6 +923,17 @@ impl TentGrid {
         ]
     }
 
+    /// Cells are read only once every pixel of the rectangle is pushed: those past
+    /// `pushed` may be an earlier rectangle's.
+    #[inline]
+    fn debug_assert_all_pushed(&self) {
+        debug_assert_eq!(
+            self.pushed,
+            self.rect.area() as usize,
+            "a pixel is gathered before all are pushed"
+        );
+    }
+
     /// Whether the pixel in `cell` shows exactly the flat colour everywhere.
     #[inline]
     pub(crate) fn is_flat(&self, cell: usize) -> bool {
@@ -929,6 +953,7 @@ impl TentGrid {
     /// that start at `+0`) is ever `−0`, so adding the other's `+0` changes no bit.
     #[inline]
     fn contribution(&self, cell: usize, k: usize) -> Vec3A {
+        self.debug_assert_all_pushed();
         (Vec3A::ZERO + self.colours[cell] * TENT_FULL_WEIGHTS[k] as f32)
             + self.mixed[self.index[cell] as usize][k]
     }
@@ -1253,8 +1278,16 @@ mod tests {
                 for grid in [&mut one, &mut all] {
                     grid.push(&mixed);
                 }
-                assert_eq!(one.colours, all.colours, "{lead} {run}");
-                assert_eq!(one.index, all.index, "{lead} {run}");
+                assert_eq!(
+                    one.colours[..one.pushed],
+                    all.colours[..all.pushed],
+                    "{lead} {run}"
+                );
+                assert_eq!(
+                    one.index[..one.pushed],
+                    all.index[..all.pushed],
+                    "{lead} {run}"
+                );
                 assert_eq!(one.flat_bits, all.flat_bits, "{lead} {run}");
             }
         }
