@@ -450,7 +450,8 @@ fn tent_contributions_portable(fragments: &[Fragment], partition: bool) -> [Vec3
 /// 256-bit sum. The weights are integers below 2^24, so every float product and sum that
 /// forms them is exact: the same weights as [`tent_sums`]. Every lane of a slot takes the
 /// operations the portable path gives it (`slot + (w ≠ 0 ? c·w : +0)`, as `and` with the
-/// compare mask), in the same order, so the sums have the same bits.
+/// compare mask), in the same order, so the sums have the same bits; where every colour is
+/// finite the mask changes no bit and is left out (see `contributions`).
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod avx2 {
     use super::{row_weight_table, Fragment, TENT_WEIGHTS};
@@ -562,7 +563,9 @@ mod avx2 {
         })
     }
 
-    /// The running sums of [`contributions`]: `sum + (w ≠ 0 ? c·w : +0)` for every slot.
+    /// The running sums of [`contributions`]: `sum + (w ≠ 0 ? c·w : +0)` for every slot,
+    /// or, unmasked, `sum + c·w`: the same bits unless a colour is infinite or NaN (see
+    /// [`contributions`]).
     struct Sums {
         pairs: [__m256; 4],
         eighth: __m128,
@@ -578,18 +581,47 @@ mod avx2 {
             }
         }
 
+        /// Adds a fragment of `colour` and weights `w`, each term masked to `+0` where its
+        /// weight is zero if `MASKED`.
         #[target_feature(enable = "avx2")]
         #[inline]
-        unsafe fn add(&mut self, colour: glam::Vec3, w: &Slots) {
+        unsafe fn add<const MASKED: bool>(&mut self, colour: glam::Vec3, w: &Slots) {
             let zero = _mm256_setzero_ps();
             let c = __m128::from(Vec3A::from(colour));
             let c2 = _mm256_set_m128(c, c);
-            for (sum, &w) in self.pairs.iter_mut().zip(&w.pairs) {
-                let keep = _mm256_cmp_ps::<_CMP_NEQ_UQ>(w, zero);
-                *sum = _mm256_add_ps(*sum, _mm256_and_ps(keep, _mm256_mul_ps(c2, w)));
+            // Pair by pair, spelled out: as a loop over the pairs, the unmasked form was
+            // left a loop, its sums in memory.
+            let add_pair = |sum: __m256, w: __m256| {
+                let mut term = _mm256_mul_ps(c2, w);
+                if MASKED {
+                    term = _mm256_and_ps(_mm256_cmp_ps::<_CMP_NEQ_UQ>(w, zero), term);
+                }
+                _mm256_add_ps(sum, term)
+            };
+            let [p0, p1, p2, p3] = self.pairs;
+            let [w0, w1, w2, w3] = w.pairs;
+            self.pairs = [
+                add_pair(p0, w0),
+                add_pair(p1, w1),
+                add_pair(p2, w2),
+                add_pair(p3, w3),
+            ];
+            let mut term = _mm_mul_ps(c, w.eighth);
+            if MASKED {
+                term = _mm_and_ps(_mm_cmpneq_ps(w.eighth, _mm_setzero_ps()), term);
             }
-            let keep = _mm_cmpneq_ps(w.eighth, _mm_setzero_ps());
-            self.eighth = _mm_add_ps(self.eighth, _mm_and_ps(keep, _mm_mul_ps(c, w.eighth)));
+            self.eighth = _mm_add_ps(self.eighth, term);
+        }
+
+        /// Whether the centre slot's sum (slot 4, the low half of `pairs[2]`) is finite in
+        /// each of the three channels.
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        unsafe fn centre_is_finite(&self) -> bool {
+            let centre = _mm256_castps256_ps128(self.pairs[2]);
+            let magnitude = _mm_andnot_ps(_mm_set1_ps(-0.0), centre);
+            let finite = _mm_cmplt_ps(magnitude, _mm_set1_ps(f32::INFINITY));
+            _mm_movemask_ps(finite) & 0b111 == 0b111
         }
 
         /// The nine sums into `out`, indexed as [`contributions`] writes them: each pair
@@ -617,7 +649,7 @@ mod avx2 {
     unsafe fn subpixel_contributions(fragments: &[Fragment], out: &mut [Vec3A; 9]) {
         let mut sums = Sums::zero();
         for (f, w) in fragments.iter().zip(subpixel_slots()) {
-            sums.add(f.colour, w);
+            sums.add::<true>(f.colour, w);
         }
         sums.finish(out)
     }
@@ -628,6 +660,40 @@ mod avx2 {
         if fragments.len() == 64 && (0..64).zip(fragments).all(|(bit, f)| f.mask.0 == 1 << bit) {
             return subpixel_contributions(fragments, out);
         }
+        // The sums unmasked, then masked only if the centre's says a colour may not be
+        // finite. A masked term differs from the plain `c·w` only where `w = 0`: there
+        // `c·0` is `±0` for a finite `c`, and adding `±0` changes no bit of a sum that is
+        // not `−0` (the sums start at `+0`, and a sum is `−0` only if both its terms are);
+        // for an infinite or NaN `c` it is NaN. A fragment with any subpixel weighs more
+        // than zero towards the centre (every tent weight there is positive) and an empty
+        // one weighs zero everywhere, so a colour channel that is not finite makes that
+        // channel of the centre's plain sum infinite or NaN, which no later term makes
+        // finite again. A finite centre therefore means the plain sums are the masked
+        // ones (in a frame always: shaded colours are clamped, and a scene's background
+        // and opacities are finite). The mask's compare and `and` were 1 % of a fine
+        // teapot frame's instructions.
+        let sums = sums_of::<false>(fragments, partition);
+        if sums.centre_is_finite() {
+            sums.finish(out)
+        } else {
+            masked_contributions(fragments, partition, out)
+        }
+    }
+
+    /// [`contributions`] with every term masked: for colours that may not be finite. Out of
+    /// line, and writing `out` itself, so that the common path's sums stay in registers.
+    #[target_feature(enable = "avx2")]
+    #[cold]
+    #[inline(never)]
+    unsafe fn masked_contributions(fragments: &[Fragment], partition: bool, out: &mut [Vec3A; 9]) {
+        sums_of::<true>(fragments, partition).finish(out)
+    }
+
+    /// The fragments' sums, masked if `MASKED` ([`Sums::add`]); `partition` as in
+    /// [`contributions`].
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn sums_of<const MASKED: bool>(fragments: &[Fragment], partition: bool) -> Sums {
         let mut sums = Sums::zero();
         // When the fragments partition the pixel, the last one's weights are the whole
         // pixel's less the others' (exact integers).
@@ -641,9 +707,9 @@ mod avx2 {
             };
             rest_upper = _mm256_sub_ps(rest_upper, upper);
             rest_lower = _mm256_sub_ps(rest_lower, lower);
-            sums.add(f.colour, &slots(upper, lower));
+            sums.add::<MASKED>(f.colour, &slots(upper, lower));
         }
-        sums.finish(out)
+        sums
     }
 }
 
@@ -1176,13 +1242,18 @@ mod tests {
         out
     }
 
+    /// A colour channel: mostly finite (some large enough that the sums overflow), now and
+    /// then infinite or NaN, which the AVX2 path's unmasked sums must notice.
     fn colour() -> impl Strategy<Value = f32> {
         prop_oneof![
-            Just(0.0f32),
-            Just(-0.0f32),
-            0.0f32..2.0,
-            0.0f32..1e36,
-            -1.0f32..1.0,
+            4 => Just(0.0f32),
+            4 => Just(-0.0f32),
+            4 => 0.0f32..2.0,
+            4 => 0.0f32..1e36,
+            4 => -1.0f32..1.0,
+            1 => Just(f32::INFINITY),
+            1 => Just(f32::NEG_INFINITY),
+            1 => Just(f32::NAN),
         ]
     }
 
@@ -1232,10 +1303,12 @@ mod tests {
             let fast = tent_contributions(&fragments);
             let portable = tent_contributions_portable(&fragments, is_partition(&fragments));
             let reference = contributions_by_definition(&fragments);
+            // Bit for bit, but any NaN as any other: Rust leaves a NaN's sign and payload
+            // unspecified (an infinite colour's sums can be NaN).
+            let bits = |v: Vec3| v.to_array().map(|x| if x.is_nan() { u32::MAX } else { x.to_bits() });
             for ((a, p), b) in fast.iter().zip(&portable).zip(&reference) {
-                let bits = b.to_array().map(f32::to_bits);
-                prop_assert_eq!(Vec3::from(*a).to_array().map(f32::to_bits), bits);
-                prop_assert_eq!(Vec3::from(*p).to_array().map(f32::to_bits), bits);
+                prop_assert_eq!(bits(Vec3::from(*a)), bits(*b));
+                prop_assert_eq!(bits(Vec3::from(*p)), bits(*b));
             }
         }
     }
