@@ -1028,9 +1028,22 @@ fn image_edges_of_flat_tile(
     let flat = &*flat;
     let cell = |x: i32, y: i32| screen.contains(x, y).then_some((flat, 0));
     let (w, h) = (setup.width as i32, setup.height as i32);
+    // Which of a pixel's neighbours lie in the image depends only on whether it is in the
+    // image's first or last column and first or last row, and every one of them is the
+    // same background cell: so each such kind of pixel gathers the same sums in the same
+    // order, and is gathered once (a frame's edges were 0.5 % of a fine teapot frame's
+    // instructions, gathered pixel by pixel).
+    let mut by_kind: [Option<Vec3>; 16] = [None; 16];
+    let mut value = |i: i32, j: i32| {
+        let kind = usize::from(i == 0)
+            | usize::from(i == w - 1) << 1
+            | usize::from(j == 0) << 2
+            | usize::from(j == h - 1) << 3;
+        *by_kind[kind].get_or_insert_with(|| gather_across(i, j, cell))
+    };
     for j in tile.y0..tile.y1 {
         let row = &mut out[(j - tile.y0) as usize];
-        let mut put = |i: i32| row[(i - tile.x0) as usize] = gather_across(i, j, cell);
+        let mut put = |i: i32| row[(i - tile.x0) as usize] = value(i, j);
         if j == 0 || j == h - 1 {
             (tile.x0..tile.x1).for_each(&mut put);
         } else {
@@ -1467,6 +1480,28 @@ mod tests {
     /// A recycled frame buffer is written whole: frames drawn into the last frame's buffer
     /// (another scene's), for each filter, with and without the tent apron and in several
     /// binning passes, are the frames drawn into fresh buffers, bit for bit.
+    /// Images whose tiles along the edges meet no object, down to a pixel wide or tall,
+    /// filter as the whole frame: the edge pixels of such tiles, gathered once per kind.
+    #[test]
+    fn flat_tiles_along_the_image_edges_filter_as_the_whole_frame() {
+        let objects = r#"
+            [[objects]]
+            triangles = [[[0.2, 0.3, 0.5], [0.9, 0.4, 0.5], [0.4, 0.8, 0.5]]]
+            material = { kd = [0.9, 0.4, 0.2] }
+        "#;
+        for (width, height) in [(1, 1), (1, 45), (45, 1), (2, 2), (83, 41), (130, 87)] {
+            let setup = pixel_setup(width, height, [0.3, 0.1, 0.6], "tent", objects);
+            let expected = frame_from_lists(&setup, &opp_lists(&setup)).0;
+            for threads in [1, 2] {
+                let frame = Renderer::new(threads).render_setup(&setup).frame;
+                assert!(
+                    frame.bits() == expected.bits(),
+                    "{width}x{height}, {threads} threads"
+                );
+            }
+        }
+    }
+
     #[test]
     fn frames_drawn_into_recycled_buffers_are_fresh_frames() {
         let scene = |filter: &str, corners: &str| {
