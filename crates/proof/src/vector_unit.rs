@@ -116,6 +116,12 @@ impl<V: Triple, const N: usize> Lanes3<V, N> {
     pub(crate) fn set(&mut self, k: usize, v: V) {
         [self.x[k], self.y[k], self.z[k]] = v.parts();
     }
+
+    /// Lane `k`'s third component alone.
+    #[inline(always)]
+    pub(crate) fn set_z(&mut self, k: usize, z: V::Scalar) {
+        self.z[k] = z;
+    }
 }
 
 #[cfg(test)]

@@ -415,7 +415,8 @@ fn select(c: bool, a: Vec3, b: Vec3) -> Vec3 {
 /// Up to `N` entries in the light-source processors, lane by lane.
 struct Batch<const N: usize> {
     len: usize,
-    /// Screen `(x, y, depth)` when pushed, then the world position (left as it was pushed
+    /// Screen `(x, y, depth)` when pushed (only the depth where the lanes are [at their
+    /// pixels' centres](Batch::at_centres)), then the world position (left as it was pushed
     /// where no processor needs it: [`ShadingContext::needs_positions`]).
     p: Lanes3<Vec3, N>,
     /// The normal: as interpolated when pushed, then as the model uses it.
@@ -439,6 +440,12 @@ struct Batch<const N: usize> {
     x_pow_m: [f32; N],
     /// The slot each lane's colour goes to.
     slot: [usize; N],
+    /// Whether every lane's screen point is its pixel's centre, the pixel given in `pixel`:
+    /// `p`'s `x` and `y` are then formed when the batch runs, in vector lanes (the same
+    /// `i as f32 + 0.5`; one by one, as each entry was pushed, the conversions were 0.6 %
+    /// of a fine teapot frame's instructions).
+    at_centres: bool,
+    pixel: ([i32; N], [i32; N]),
     /// Per light, the inputs of its processors where they come ready (fast Phong), not from
     /// the normals: empty otherwise.
     given: Vec<LightInputs<N>>,
@@ -471,6 +478,8 @@ impl<const N: usize> Default for Batch<N> {
             x: [0.0; N],
             x_pow_m: [0.0; N],
             slot: [0; N],
+            at_centres: false,
+            pixel: ([0; N], [0; N]),
             given: Vec::new(),
             unit: VectorUnit::best(),
         }
@@ -981,7 +990,9 @@ impl<'a, const N: usize> Stage<'a, N> {
     /// [`Stage::shade_at`] of each of `visible` at its pixel's centre, `pixels` saying
     /// where each lies, into `colours` by its index: what [`Stage::shade_visible`] does when
     /// the scene shades at pixel centres and no object is fast Phong, in one loop that
-    /// keeps the batch's length in a register and decides nothing else per entry.
+    /// keeps the batch's length in a register and decides nothing else per entry. The
+    /// batch, empty when it starts, then holds only such lanes, which keep their pixels
+    /// ([`Batch::at_centres`]).
     #[inline(always)]
     fn shade_at_centres(
         &mut self,
@@ -990,6 +1001,8 @@ impl<'a, const N: usize> Stage<'a, N> {
         colours: &mut [Vec3],
     ) {
         let mut k = self.batch.len;
+        debug_assert_eq!(k, 0, "a batch of pixel centres alone");
+        self.batch.at_centres = true;
         pixels.each(|slot, i, j| {
             let entry = &visible[slot].0;
             let lut = &self.luts.objects[entry.object.0 as usize];
@@ -998,9 +1011,10 @@ impl<'a, const N: usize> Stage<'a, N> {
                 AttrKind::Colour => colours[slot] = attr.clamp(Vec3::ZERO, Vec3::ONE),
                 AttrKind::Normal => {
                     let b = &mut self.batch;
-                    let (x, y) = (i as f32 + 0.5, j as f32 + 0.5);
                     b.slot[k] = slot;
-                    b.p.set(k, Vec3::new(x, y, entry.depth));
+                    b.pixel.0[k] = i;
+                    b.pixel.1[k] = j;
+                    b.p.set_z(k, entry.depth);
                     b.n.set(k, attr);
                     b.material[k] = lut.material;
                     k += 1;
@@ -1054,6 +1068,13 @@ impl<'a, const N: usize> Stage<'a, N> {
         if self.fast_phong {
             b.illuminate_given(ctx, &self.luts.powers, &mut self.negligible);
             return self.finish_batch(colours);
+        }
+        if b.at_centres {
+            for k in 0..N {
+                let s = b.p.get(k);
+                let (x, y) = (b.pixel.0[k] as f32 + 0.5, b.pixel.1[k] as f32 + 0.5);
+                b.p.set(k, Vec3::new(x, y, s.z));
+            }
         }
         if ctx.needs_positions() {
             for k in 0..N {
