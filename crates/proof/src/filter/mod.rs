@@ -669,9 +669,9 @@ mod avx2 {
         // one weighs zero everywhere, so a colour channel that is not finite makes that
         // channel of the centre's plain sum infinite or NaN, which no later term makes
         // finite again. A finite centre therefore means the plain sums are the masked
-        // ones (in a frame always: shaded colours are clamped, and a scene's background
-        // and opacities are finite). The mask's compare and `and` were 1 % of a fine
-        // teapot frame's instructions.
+        // ones: always, in a frame whose background is finite and whose opacities lie in
+        // `[0, 1]` (as a scene file's must), since shaded colours are clamped. The mask's
+        // compare and `and` were 1 % of a fine teapot frame's instructions.
         let sums = sums_of::<false>(fragments, partition);
         if sums.centre_is_finite() {
             sums.finish(out)
