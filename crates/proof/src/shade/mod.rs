@@ -32,7 +32,7 @@ pub mod power;
 
 use glam::{DMat4, DVec4, Vec3};
 
-use crate::geometry::lut::{AttrKind, Luts};
+use crate::geometry::lut::{AttrKind, Luts, ObjectLut};
 use crate::geometry::FrameSetup;
 use crate::opp::{Entry, PixelRect, ShadingEntry, SubpixelMask};
 use crate::scene::{
@@ -1003,9 +1003,13 @@ impl<'a, const N: usize> Stage<'a, N> {
         let mut k = self.batch.len;
         debug_assert_eq!(k, 0, "a batch of pixel centres alone");
         self.batch.at_centres = true;
+        // The rows as a slice of their own: through `self`, which the batch's flushes in
+        // the loop may change, the table's address and length were loaded again at every
+        // entry.
+        let rows: &[ObjectLut] = &self.luts.objects;
         pixels.each(|slot, i, j| {
             let entry = &visible[slot].0;
-            let lut = &self.luts.objects[entry.object.0 as usize];
+            let lut = &rows[entry.object.0 as usize];
             let attr = Vec3::from(entry.attr);
             match lut.attr {
                 AttrKind::Colour => colours[slot] = attr.clamp(Vec3::ZERO, Vec3::ONE),
