@@ -366,21 +366,15 @@ const TENT_FULL_SUMS: [u64; 3] = [
 #[inline]
 pub fn tent_contributions(fragments: &[Fragment]) -> [Vec3A; 9] {
     let mut out = [Vec3A::ZERO; 9];
-    tent_contributions_into(fragments, &mut out);
+    contributions_into(fragments, is_partition(fragments), &mut out);
     out
 }
 
-/// [`tent_contributions`] into `out`. The tent grid's slot is written directly: a result
-/// handed back through the stack was copied in with wide loads that straddled the narrower
-/// stores that had just written it (a failed store forwarding at every mixed pixel, a
-/// quarter of `push_mixed`'s time on the bunny, perf).
-#[inline]
-pub fn tent_contributions_into(fragments: &[Fragment], out: &mut [Vec3A; 9]) {
-    contributions_into(fragments, is_partition(fragments), out)
-}
-
-/// [`tent_contributions_into`] for fragments that `partition` the pixel's subpixels or not,
-/// as the caller knows (`true` only if they do).
+/// [`tent_contributions`] into `out`, of fragments that `partition` the pixel's subpixels
+/// or not, as the caller knows (`true` only if they do). The tent grid has its slot
+/// written directly: a result handed back through the stack was copied in with wide loads
+/// that straddled the narrower stores that had just written it (a failed store forwarding
+/// at every mixed pixel, a quarter of `push_mixed`'s time on the bunny, perf).
 #[inline(always)]
 fn contributions_into(fragments: &[Fragment], partition: bool, out: &mut [Vec3A; 9]) {
     debug_assert!(!partition || is_partition(fragments), "not a partition");
@@ -450,8 +444,9 @@ fn tent_contributions_portable(fragments: &[Fragment], partition: bool) -> [Vec3
 /// 256-bit sum. The weights are integers below 2^24, so every float product and sum that
 /// forms them is exact: the same weights as [`tent_sums`]. Every lane of a slot takes the
 /// operations the portable path gives it (`slot + (w ≠ 0 ? c·w : +0)`, as `and` with the
-/// compare mask), in the same order, so the sums have the same bits; where every colour is
-/// finite the mask changes no bit and is left out (see `contributions`).
+/// compare mask), in the same order, so the sums have the same bits. The mask is left out
+/// unless the centre slot's sum is not finite, where the sums are formed again with it: a
+/// mask changes a bit only where a colour is not finite (see `contributions`).
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod avx2 {
     use super::{row_weight_table, Fragment, TENT_WEIGHTS};
@@ -724,6 +719,8 @@ pub fn tent_full_weight(k: usize) -> u32 {
 
 /// The tent filter over a rectangle of pixels: push each pixel's fragments in row-major
 /// order, then gather any pixel whose neighbours inside the image are all in the rectangle.
+/// Each pixel's fragments must partition it ([`TentGrid::push`]), and gathering starts
+/// only once every pixel is pushed (both debug-asserted).
 ///
 /// Most pixels show one colour everywhere (background, or the inside of an object); for
 /// those only the colour is kept, and its contribution `0 + c·w` is formed when gathered —
@@ -732,13 +729,14 @@ pub fn tent_full_weight(k: usize) -> u32 {
 pub struct TentGrid {
     rect: PixelRect,
     width: usize,
-    /// Per pixel (row-major): its colour if uniform, else zero. The first `pushed` are this
-    /// rectangle's; the rest, left from a larger one, are never read (a pixel is gathered
-    /// once all are pushed), so that a pixel's cell is written once and not grown into.
+    /// Per pixel (row-major): its colour if uniform, else zero.
     colours: Vec<Vec3A>,
     /// Per pixel: its contributions' index in `mixed` if mixed, else 0 (`mixed[0]` is zero).
     index: Vec<u32>,
-    /// How many of the rectangle's pixels have been pushed.
+    /// How many of the rectangle's pixels have been pushed: the first `pushed` cells of
+    /// `colours` and `index` are this rectangle's, the rest, left from a larger one, are
+    /// never read (gathering starts once every pixel is pushed), so that a pixel's cells are
+    /// written once and not grown into.
     pushed: usize,
     /// The mixed pixels' contributions: `mixed[1..mixed_len]` are this rectangle's, the
     /// rest an earlier rectangle's, kept so that a slot is written once, not zeroed first.
@@ -795,7 +793,8 @@ impl TentGrid {
     /// The next pixel's fragments, which partition its subpixels, as the filter stage's
     /// always do ([`Resolver::resolve`]): a mixed pixel's last fragment then weighs the rest
     /// of the pixel, and the grid does not test for it (the test, and what it kept the
-    /// compiler from simplifying, were 1.4 % of a fine teapot frame's instructions).
+    /// compiler from simplifying, were 1.4 % of a fine teapot frame's instructions). Only a
+    /// debug build checks it; fragments that do not partition the pixel get wrong weights.
     #[inline]
     pub fn push(&mut self, fragments: &[Fragment]) {
         let p = self.pushed;
@@ -1407,7 +1406,59 @@ mod tests {
                 let bits = |g: &TentGrid| g.gather(i, j).to_array().map(f32::to_bits);
                 assert_eq!(bits(&reused), bits(&new), "pixel ({i}, {j})");
             }
+            // And through the row path, which reads the cells two pixels at a time.
+            let row = |g: &TentGrid| {
+                let mut out = vec![Vec3::ZERO; (small.x1 - small.x0 - 2) as usize];
+                g.gather_row(j, small.x0 + 1, small.x1 - 1, &mut out);
+                out.iter()
+                    .map(|c| c.to_array().map(f32::to_bits))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(row(&reused), row(&new), "row {j}");
         }
+    }
+
+    /// A debug build refuses fragments that do not partition the pixel (their last
+    /// fragment's weights would be taken as the rest of the pixel's).
+    #[cfg(debug_assertions)]
+    #[test]
+    #[should_panic(expected = "not a partition")]
+    fn a_grid_refuses_fragments_that_do_not_partition_the_pixel() {
+        let mut grid = TentGrid::default();
+        grid.reset(
+            PixelRect {
+                x0: 0,
+                y0: 0,
+                x1: 2,
+                y1: 1,
+            },
+            Vec3::ZERO,
+        );
+        let colour = Vec3::new(0.5, 0.25, 0.125);
+        grid.push(&[Fragment {
+            mask: SubpixelMask(0x0f0f),
+            colour,
+        }]);
+    }
+
+    /// A debug build refuses to gather before every pixel of the rectangle is pushed (the
+    /// cells past them may be an earlier rectangle's).
+    #[cfg(debug_assertions)]
+    #[test]
+    #[should_panic(expected = "gathered before all are pushed")]
+    fn a_grid_refuses_to_gather_before_every_pixel_is_pushed() {
+        let mut grid = TentGrid::default();
+        grid.reset(
+            PixelRect {
+                x0: 0,
+                y0: 0,
+                x1: 3,
+                y1: 3,
+            },
+            Vec3::ZERO,
+        );
+        (0..8).for_each(|_| grid.push_flat());
+        grid.gather(1, 1);
     }
 
     /// Every pixel of a row gathered by the row path (runs of flat pixels, pixels two at a

@@ -68,6 +68,14 @@ pub fn object_processor(
     Some(emit_entry(frame, object, coverage, i, j, d))
 }
 
+/// The centre of pixel column (or row) `i`, in pixels: where the object processors, the
+/// shading stage and the scan's depth terms evaluate a pixel's planes, so that all form it
+/// the same way.
+#[inline(always)]
+pub fn pixel_centre(i: i32) -> f32 {
+    i as f32 + 0.5
+}
+
 /// The depth of the object's plane at the centre of pixel `(i, j)`.
 #[inline(always)]
 pub fn entry_depth(setup: &ObjectSetup, i: i32, j: i32) -> f32 {
@@ -77,14 +85,14 @@ pub fn entry_depth(setup: &ObjectSetup, i: i32, j: i32) -> f32 {
 /// The object's depth plane along the centres of pixel row `j`, for [`entry_depth_on`].
 #[inline(always)]
 pub fn depth_row(setup: &ObjectSetup, j: i32) -> PlaneRow {
-    setup.depth().along_row(j as f32 + 0.5)
+    setup.depth().along_row(pixel_centre(j))
 }
 
 /// [`entry_depth`] of pixel `(i, j)` from [`depth_row`] of row `j`: a scan of a row forms
 /// the row's term once.
 #[inline(always)]
 pub fn entry_depth_on(row: &PlaneRow, i: i32) -> f32 {
-    row.eval(i as f32 + 0.5)
+    row.eval(pixel_centre(i))
 }
 
 /// The entry of a covered pixel: the second half of [`object_processor`], for schedulers
@@ -137,7 +145,7 @@ pub fn emit_entry_for_shading(
     d: &[i64; MAX_EDGES],
 ) -> Entry {
     let setup = &frame.objects[object.0 as usize];
-    let (x, y) = (i as f32 + 0.5, j as f32 + 0.5);
+    let (x, y) = (pixel_centre(i), pixel_centre(j));
     Entry {
         object,
         coverage,

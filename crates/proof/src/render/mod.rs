@@ -55,8 +55,8 @@ use crate::opp::coverage::{classify, exact, refined_box};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::lanes::{BoxRows, Lanes, NarrowBox};
 use crate::opp::{
-    depth_row, distances_at, down_step, entry_depth, entry_depth_on, object_processor, right_step,
-    Coverage, Entry, ObjectId, PixelRect, ShadingEntry, SubpixelMask,
+    depth_row, distances_at, down_step, entry_depth, entry_depth_on, object_processor,
+    pixel_centre, right_step, Coverage, Entry, ObjectId, PixelRect, ShadingEntry, SubpixelMask,
 };
 use crate::opp::{ObjectSetup, MAX_EDGES};
 use crate::scene::{ClassifierKind, Scene};
@@ -779,7 +779,7 @@ impl SmallBox {
         // columns' shared by the box's rows: formed once per column and row, not per pixel.
         let first_row = depth_row(offer.object, r.y0);
         let columns: [f32; 8] =
-            std::array::from_fn(|x| first_row.column_term((r.x0 + x as i32) as f32 + 0.5));
+            std::array::from_fn(|x| first_row.column_term(pixel_centre(r.x0 + x as i32)));
         let mut rows = [0.0f32; SMALL_BOX as usize];
         for (y, row) in rows.iter_mut().enumerate().take(height) {
             offered[row0 + y] |= (hit >> (8 * y) & 0xff) << column0;
@@ -1477,11 +1477,9 @@ mod tests {
         }
     }
 
-    /// A recycled frame buffer is written whole: frames drawn into the last frame's buffer
-    /// (another scene's), for each filter, with and without the tent apron and in several
-    /// binning passes, are the frames drawn into fresh buffers, bit for bit.
     /// Images whose tiles along the edges meet no object, down to a pixel wide or tall,
     /// filter as the whole frame: the edge pixels of such tiles, gathered once per kind.
+    /// (The one-tile images, 1×1 and 2×2, meet the object: they check the rest.)
     #[test]
     fn flat_tiles_along_the_image_edges_filter_as_the_whole_frame() {
         let objects = r#"
@@ -1489,7 +1487,17 @@ mod tests {
             triangles = [[[0.2, 0.3, 0.5], [0.9, 0.4, 0.5], [0.4, 0.8, 0.5]]]
             material = { kd = [0.9, 0.4, 0.2] }
         "#;
-        for (width, height) in [(1, 1), (1, 45), (45, 1), (2, 2), (83, 41), (130, 87)] {
+        let sizes = [
+            (1, 1),
+            (1, 45),
+            (45, 1),
+            (1, 130),
+            (130, 1),
+            (2, 2),
+            (83, 41),
+            (130, 87),
+        ];
+        for (width, height) in sizes {
             let setup = pixel_setup(width, height, [0.3, 0.1, 0.6], "tent", objects);
             let expected = frame_from_lists(&setup, &opp_lists(&setup)).0;
             for threads in [1, 2] {
@@ -1502,6 +1510,9 @@ mod tests {
         }
     }
 
+    /// A recycled frame buffer is written whole: frames drawn into the last frame's buffer
+    /// (another scene's), for each filter, with and without the tent apron and in several
+    /// binning passes, are the frames drawn into fresh buffers, bit for bit.
     #[test]
     fn frames_drawn_into_recycled_buffers_are_fresh_frames() {
         let scene = |filter: &str, corners: &str| {

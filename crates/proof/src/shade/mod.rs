@@ -34,7 +34,7 @@ use glam::{DMat4, DVec4, Vec3};
 
 use crate::geometry::lut::{AttrKind, Luts, ObjectLut};
 use crate::geometry::FrameSetup;
-use crate::opp::{Entry, PixelRect, ShadingEntry, SubpixelMask};
+use crate::opp::{pixel_centre, Entry, PixelRect, ShadingEntry, SubpixelMask};
 use crate::scene::{
     Light, Material, Projection, Scene, ShadingModel, ShadingPosition, ShadingSettings,
 };
@@ -442,7 +442,7 @@ struct Batch<const N: usize> {
     slot: [usize; N],
     /// Whether every lane's screen point is its pixel's centre, the pixel given in `pixel`:
     /// `p`'s `x` and `y` are then formed when the batch runs, in vector lanes (the same
-    /// `i as f32 + 0.5`; one by one, as each entry was pushed, the conversions were 0.6 %
+    /// [`pixel_centre`]; one by one, as each entry was pushed, the conversions were 0.6 %
     /// of a fine teapot frame's instructions).
     at_centres: bool,
     pixel: ([i32; N], [i32; N]),
@@ -839,8 +839,8 @@ pub fn shade_entry(ctx: &ShadingContext, luts: &Luts, entry: &Entry, i: i32, j: 
     let mut stage = Stage::<1>::new(ctx, luts);
     stage.shade_at(
         &entry.for_shading(),
-        i as f32 + 0.5,
-        j as f32 + 0.5,
+        pixel_centre(i),
+        pixel_centre(j),
         0,
         &mut colour,
     );
@@ -922,7 +922,7 @@ impl<'a, const N: usize> Stage<'a, N> {
             }
         }
         if at_centre {
-            return self.shade_at(entry, i as f32 + 0.5, j as f32 + 0.5, slot, colours);
+            return self.shade_at(entry, pixel_centre(i), pixel_centre(j), slot, colours);
         }
         let (cx, cy) = mask_centroid(mask);
         let (x, y) = (i as f32 + cx, j as f32 + cy);
@@ -947,6 +947,7 @@ impl<'a, const N: usize> Stage<'a, N> {
         slot: usize,
         colours: &mut [Vec3],
     ) {
+        debug_assert!(!self.batch.at_centres, "a batch of pixel centres alone");
         let k = self.batch.len;
         for (given, (diffuse, specular)) in self.batch.given.iter_mut().zip(f.light_inputs_at(x, y))
         {
@@ -971,6 +972,7 @@ impl<'a, const N: usize> Stage<'a, N> {
         slot: usize,
         colours: &mut [Vec3],
     ) {
+        debug_assert!(!self.batch.at_centres, "a batch of pixel centres alone");
         let lut = &self.luts.objects[entry.object.0 as usize];
         let attr = Vec3::from(entry.attr);
         match lut.attr {
@@ -1076,7 +1078,7 @@ impl<'a, const N: usize> Stage<'a, N> {
         if b.at_centres {
             for k in 0..N {
                 let s = b.p.get(k);
-                let (x, y) = (b.pixel.0[k] as f32 + 0.5, b.pixel.1[k] as f32 + 0.5);
+                let (x, y) = (pixel_centre(b.pixel.0[k]), pixel_centre(b.pixel.1[k]));
                 b.p.set(k, Vec3::new(x, y, s.z));
             }
         }
