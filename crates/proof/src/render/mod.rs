@@ -441,8 +441,12 @@ fn tile_lists(
         scan.by_classifier::<false>();
     }
     // Summed in locals: the histogram's stores would otherwise make the compiler keep
-    // these in memory, a store-to-load chain through every pixel.
+    // these in memory, a store-to-load chain through every pixel. Short lists (nearly
+    // all) are counted by length here too, and added to the histogram once a tile: each
+    // count into it tested its length and summed the entries in memory (0.2 % of a fine
+    // teapot frame's instructions).
     let (mut listed, mut dropped, mut truncated) = (0, 0, 0);
+    let mut short = [0u64; 16];
     let own = own_columns(tile, ext);
     for ((row, j), &offered) in lists.chunks_mut(ew).zip(ext.y0..ext.y1).zip(&*offered) {
         let own = if j >= tile.y0 && j < tile.y1 { own } else { 0 };
@@ -456,13 +460,21 @@ fn tile_lists(
                 list.finish(setup, cap);
             }
             if own >> k & 1 == 1 {
-                if !list.entries.is_empty() {
-                    stats.count_list(list.entries.len());
-                    listed += 1;
+                let len = list.entries.len();
+                if len >= short.len() {
+                    stats.count_list(len);
+                } else {
+                    short[len] += 1;
                 }
+                listed += u64::from(len > 0);
                 dropped += list.dropped;
                 truncated += u64::from(list.dropped > 0);
             }
+        }
+    }
+    for (len, &n) in short.iter().enumerate().skip(1) {
+        if n > 0 {
+            stats.count_lists(len, n);
         }
     }
     stats.count_lists(0, tile.area() - listed);
