@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use super::comparator::{behind_everywhere, depth_reach};
 use super::coverage::{classify, Coverage};
-use super::{distances_at, step_right, ObjectId};
+use super::{distances_at, pixel_centre, step_right, ObjectId};
 use crate::filter::mask::object_mask;
 use crate::geometry::FrameSetup;
 use crate::scene::ClassifierKind;
@@ -186,7 +186,7 @@ fn classify_all(
                 let exact = Coverage::of_mask(object_mask(object, &d));
                 let mut candidate = Candidate {
                     pixel: (j as u32) * setup.width + i as u32,
-                    depth: object.depth().eval(i as f32 + 0.5, j as f32 + 0.5),
+                    depth: object.depth().eval(pixel_centre(i), pixel_centre(j)),
                     reach,
                     object: id as u32,
                     cuts: false,
