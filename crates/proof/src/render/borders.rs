@@ -4,11 +4,12 @@
 //! filtered, and the tiles' counts. The tent filter (the filter stage's 2×2-pixel filter,
 //! §3.4) reaches one pixel into the neighbouring tiles: each tile gathers the pixels whose
 //! neighbours are all its own ([`super::render_tile`]) and keeps its grid; the pixels along
-//! its borders are gathered from its grid and its neighbours' once all nine tiles of its
-//! neighbourhood are done, by whichever of them finishes last. The threads take the tiles
-//! in row-major order, so that a tile's neighbours are done soon after it and their grids
-//! are still in the cache, and a grid goes back to the pool (for the next tile) as soon as
-//! every tile around it has gathered its borders: the grids in use are about two rows of
+//! its borders are gathered from its grid and its neighbours' in parts (the top and bottom
+//! rows, the left and right columns, the corners), each as soon as the tiles whose pixels
+//! it reads are done, by whichever of them finishes last. The threads take the tiles in
+//! row-major order, so that a part's tiles are done soon after one another and their
+//! grids are still in the cache, and a grid goes back to the pool (for the next tile) as
+//! soon as every part that reads it is gathered: the grids in use are about two rows of
 //! tiles', which the core's cache holds, where one grid per tile kept to the frame's end
 //! would be written to memory last touched a frame before. The same gather on the same
 //! cells as one grid of the whole frame holding them all, so the same bits.
@@ -106,18 +107,162 @@ const _: () = assert!(TILE <= 64, "a tile's row fits a flat-bit window");
 
 /// One tile's place in the frame while the tiles are rendered.
 struct Slot<'a> {
-    /// The tile's rows of the frame: taken by the tile, put back for its border gather.
+    /// The tile's rows of the frame: taken by the tile, then lent to each of its border
+    /// parts' gathers in turn.
     rows: Mutex<Option<TileRows<'a>>>,
     /// What is left of the tile's filter, once it is done.
     left: OnceLock<TentLeft>,
-    /// Its grid, from when it is done until every tile around it has gathered its borders.
+    /// Its grid, from when it is done until every border part that reads it is gathered.
     grid: RwLock<Option<TentGrid>>,
-    /// Tiles of its neighbourhood (itself among them) not done yet: the last one to finish
-    /// gathers this tile's borders.
-    waiting: AtomicU32,
-    /// Border gathers of the tiles of its neighbourhood still to come: the last one hands
-    /// the grid back to the pool.
+    /// Border parts that read its grid still to be gathered: the last one hands the grid
+    /// back to the pool.
     readers: AtomicU32,
+}
+
+/// The parts of a tile's border that are gathered apart, each as soon as the tiles whose
+/// pixels it reads are done (`Corner(k)`: top left, top right, bottom left, bottom right):
+/// a tile's left column reads only the tile to its left besides itself, so it is gathered
+/// when the two are done, while both are still in the core's cache, not when all eight
+/// tiles around are (gathered that late, two thirds of the borders' time was waiting for
+/// the cache: a fine teapot frame's borders took 0.41 ms on one thread, and 0.14 ms when
+/// gathered a second time right after).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Part {
+    Top,
+    Bottom,
+    Left,
+    Right,
+    Corner(u8),
+}
+
+const PARTS: [Part; 8] = [
+    Part::Top,
+    Part::Bottom,
+    Part::Left,
+    Part::Right,
+    Part::Corner(0),
+    Part::Corner(1),
+    Part::Corner(2),
+    Part::Corner(3),
+];
+
+/// The pixels of `part` of `tile`'s border, if it has any: the top and bottom rows without
+/// their corners, the left and right columns without theirs, the corners; together the
+/// pixels along the tile's sides, each once (a tile one or two pixels wide or tall has
+/// fewer parts).
+fn part_pixels(tile: PixelRect, part: Part) -> Option<PixelRect> {
+    let (x0, x1, y0, y1) = (tile.x0, tile.x1, tile.y0, tile.y1);
+    let (w, h) = (x1 - x0, y1 - y0);
+    let rect = |x0, y0, x1, y1| PixelRect { x0, y0, x1, y1 };
+    let pixels = match part {
+        Part::Top => rect(x0 + 1, y0, x1 - 1, y0 + 1),
+        Part::Bottom if h > 1 => rect(x0 + 1, y1 - 1, x1 - 1, y1),
+        Part::Left => rect(x0, y0 + 1, x0 + 1, y1 - 1),
+        Part::Right if w > 1 => rect(x1 - 1, y0 + 1, x1, y1 - 1),
+        Part::Corner(k) if (k & 1 == 0 || w > 1) && (k < 2 || h > 1) => {
+            let (i, j) = (
+                if k & 1 == 0 { x0 } else { x1 - 1 },
+                if k < 2 { y0 } else { y1 - 1 },
+            );
+            rect(i, j, i + 1, j + 1)
+        }
+        _ => return None,
+    };
+    (!pixels.is_empty()).then_some(pixels)
+}
+
+/// Of the tiles around tile `(tx, ty)` (bit `(dy + 1)·3 + (dx + 1)`, itself bit 4), those
+/// whose pixels the gather of `pixels` (of that tile) reads: the tiles of the frame of
+/// `columns × rows` that the pixels' neighbours inside `screen` lie in.
+fn tiles_read(
+    pixels: PixelRect,
+    (tx, ty): (i32, i32),
+    (columns, rows): (i32, i32),
+    screen: PixelRect,
+) -> u16 {
+    let around = PixelRect {
+        x0: pixels.x0 - 1,
+        y0: pixels.y0 - 1,
+        x1: pixels.x1 + 1,
+        y1: pixels.y1 + 1,
+    }
+    .intersect(&screen);
+    let mut read = 0u16;
+    for ty_read in around.y0 / TILE..=(around.y1 - 1) / TILE {
+        for tx_read in around.x0 / TILE..=(around.x1 - 1) / TILE {
+            let (dx, dy) = (tx_read - tx, ty_read - ty);
+            debug_assert!(
+                dx.abs() <= 1 && dy.abs() <= 1,
+                "a border reads only the tiles around"
+            );
+            debug_assert!(tx_read < columns && ty_read < rows);
+            read |= 1 << ((dy + 1) * 3 + dx + 1);
+        }
+    }
+    read
+}
+
+/// Every tile's border parts, and for each tile the parts that read its pixels.
+struct Parts {
+    /// Per tile and part (`8·t + k` for `PARTS[k]`): the tiles it reads ([`tiles_read`]),
+    /// none if the tile has no such part.
+    reads: Vec<u16>,
+    /// Per part, how many of the tiles it reads are not done yet.
+    waiting: Vec<AtomicU32>,
+    /// The parts reading tile `t`: `readers[start[t]..start[t + 1]]`.
+    start: Vec<usize>,
+    readers: Vec<u32>,
+}
+
+impl Parts {
+    fn new(tiles: &[PixelRect], (columns, rows): (i32, i32), screen: PixelRect) -> Parts {
+        let reads: Vec<u16> = tiles
+            .iter()
+            .enumerate()
+            .flat_map(|(t, &tile)| {
+                let at = (t as i32 % columns, t as i32 / columns);
+                PARTS.map(|part| {
+                    part_pixels(tile, part)
+                        .map_or(0, |pixels| tiles_read(pixels, at, (columns, rows), screen))
+                })
+            })
+            .collect();
+        let waiting = reads
+            .iter()
+            .map(|r| AtomicU32::new(r.count_ones()))
+            .collect();
+        let mut by_tile: Vec<Vec<u32>> = vec![Vec::new(); tiles.len()];
+        for (p, &read) in reads.iter().enumerate() {
+            for q in read_tiles(p / 8, read, columns) {
+                by_tile[q].push(p as u32);
+            }
+        }
+        let mut start = vec![0];
+        start.extend(by_tile.iter().scan(0, |end, r| {
+            *end += r.len();
+            Some(*end)
+        }));
+        Parts {
+            reads,
+            waiting,
+            start,
+            readers: by_tile.concat(),
+        }
+    }
+
+    /// The parts that read tile `t`.
+    fn reading(&self, t: usize) -> &[u32] {
+        &self.readers[self.start[t]..self.start[t + 1]]
+    }
+}
+
+/// The tiles of `read` (bits as [`tiles_read`]'s) around tile `t` of a frame `columns`
+/// tiles wide.
+fn read_tiles(t: usize, read: u16, columns: i32) -> impl Iterator<Item = usize> {
+    (0..9).filter(move |n| read >> n & 1 == 1).map(move |n| {
+        let (dx, dy) = (n % 3 - 1, n / 3 - 1);
+        (t as i32 + dy * columns + dx) as usize
+    })
 }
 
 /// The frame's tiles and their borders, on the threads of the pool this runs on (`threads`
@@ -135,19 +280,15 @@ pub(super) fn render_tiles(
     threads: usize,
 ) -> FrameStats {
     debug_assert_eq!(tiles.len(), (columns * rows) as usize);
-    let around = |t: usize| neighbourhood(t, columns, rows);
+    let parts = Parts::new(tiles, (columns, rows), setup.screen());
     let slots: Vec<Slot> = tile_rows
         .into_iter()
         .enumerate()
-        .map(|(t, r)| {
-            let n = around(t).count() as u32;
-            Slot {
-                rows: Mutex::new(Some(r)),
-                left: OnceLock::new(),
-                grid: RwLock::new(None),
-                waiting: AtomicU32::new(n),
-                readers: AtomicU32::new(n),
-            }
+        .map(|(t, r)| Slot {
+            rows: Mutex::new(Some(r)),
+            left: OnceLock::new(),
+            grid: RwLock::new(None),
+            readers: AtomicU32::new(parts.reading(t).len() as u32),
         })
         .collect();
     let spare = Mutex::new(std::mem::take(pool));
@@ -178,15 +319,16 @@ pub(super) fn render_tiles(
                     TentLeft::Flat => lock(&spare).push(tile.grid),
                     _ => *slot.grid.write().unwrap_or_else(|e| e.into_inner()) = Some(tile.grid),
                 }
-                for m in around(t) {
-                    if slots[m].waiting.fetch_sub(1, Ordering::AcqRel) > 1 {
+                let start = Instant::now();
+                for &p in parts.reading(t) {
+                    let p = p as usize;
+                    if parts.waiting[p].fetch_sub(1, Ordering::AcqRel) > 1 {
                         continue;
                     }
-                    // Every tile around `m` is done: its borders, then the grids it read.
-                    let start = Instant::now();
-                    gather_tile_borders(&slots, m, tiles, (columns, rows), &flat);
-                    stats.time_ms.filter += ms(start);
-                    for q in around(m) {
+                    // Every tile the part reads is done: the part, then the grids it read.
+                    let (m, read) = (p / 8, parts.reads[p]);
+                    gather_part(&slots, m, PARTS[p % 8], read, tiles, columns, &flat);
+                    for q in read_tiles(m, read, columns) {
                         if slots[q].readers.fetch_sub(1, Ordering::AcqRel) == 1 {
                             let grid = slots[q].grid.write().unwrap_or_else(|e| e.into_inner());
                             if let Some(grid) = { grid }.take() {
@@ -195,54 +337,46 @@ pub(super) fn render_tiles(
                         }
                     }
                 }
+                stats.time_ms.filter += ms(start);
             }
             lock(&totals).add_counts(&stats);
         });
     debug_assert!(
-        slots.iter().all(|s| s.waiting.load(Ordering::Relaxed) == 0
-            && s.readers.load(Ordering::Relaxed) == 0
-            && s.grid.read().is_ok_and(|g| g.is_none())),
-        "every tile's borders gathered, every grid back in the pool"
+        parts.waiting.iter().all(|w| w.load(Ordering::Relaxed) == 0)
+            && slots.iter().all(|s| s.readers.load(Ordering::Relaxed) == 0
+                && s.grid.read().is_ok_and(|g| g.is_none())),
+        "every border part gathered, every grid back in the pool"
     );
     *pool = spare.into_inner().unwrap_or_else(|e| e.into_inner());
     totals.into_inner().unwrap_or_else(|e| e.into_inner())
-}
-
-/// The tiles of the 3×3 tiles around tile `t` (itself too) that are in the frame of
-/// `columns × rows` tiles.
-fn neighbourhood(t: usize, columns: i32, rows: i32) -> impl Iterator<Item = usize> {
-    let (tx, ty) = (t as i32 % columns, t as i32 / columns);
-    (0..9).filter_map(move |n| {
-        let (x, y) = (tx + n % 3 - 1, ty + n / 3 - 1);
-        (x >= 0 && x < columns && y >= 0 && y < rows).then_some((y * columns + x) as usize)
-    })
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// The tent filter for the pixels along the borders of tile `t`, if it left them
-/// ([`TentLeft::Borders`]), from its grid and those of the tiles around it, all of which
-/// are done; into its rows.
-fn gather_tile_borders(
+/// The tent filter for the pixels of `part` of tile `t`'s border, if the tile left them
+/// ([`TentLeft::Borders`]), from the grids of the tiles it reads (`read`, as
+/// [`tiles_read`] gives them), all of which are done; into the tile's rows.
+fn gather_part(
     slots: &[Slot],
     t: usize,
+    part: Part,
+    read: u16,
     tiles: &[PixelRect],
-    (columns, rows): (i32, i32),
+    columns: i32,
     flat: &TentGrid,
 ) {
     if slots[t].left.get() != Some(&TentLeft::Borders) {
         return;
     }
-    let (tx, ty) = (t as i32 % columns, t as i32 / columns);
-    // The grids of the tiles around this one, `(dy + 1)·3 + (dx + 1)`: read, not taken (the
-    // tiles around may be gathering theirs from the same grids).
+    // The grids of the tiles around this one that the part reads, `(dy + 1)·3 + (dx + 1)`:
+    // read, not taken (other parts may be gathering from the same grids). The others are
+    // left out: they may not be done, and no pixel of the part reads them.
     let guards: [Option<(usize, RwLockReadGuard<Option<TentGrid>>)>; 9] =
         std::array::from_fn(|n| {
-            let (x, y) = (tx + n as i32 % 3 - 1, ty + n as i32 / 3 - 1);
-            (x >= 0 && x < columns && y >= 0 && y < rows).then(|| {
-                let k = (y * columns + x) as usize;
+            (read >> n & 1 == 1).then(|| {
+                let k = (t as i32 + (n as i32 / 3 - 1) * columns + n as i32 % 3 - 1) as usize;
                 (k, slots[k].grid.read().unwrap_or_else(|e| e.into_inner()))
             })
         });
@@ -253,13 +387,18 @@ fn gather_tile_borders(
                 Some(TentLeft::Flat) => Cells::all_one(flat),
                 _ => Cells::of_tile(
                     grid.as_ref()
-                        .expect("a grid is kept until the tiles around it are done"),
+                        .expect("a grid is kept until the parts that read it are gathered"),
                     &tiles[*k],
                 ),
             })
     });
-    let mut out = lock(&slots[t].rows).take().expect("a tile's borders once");
+    let mut rows = lock(&slots[t].rows);
+    let out = rows
+        .as_mut()
+        .expect("a tile's rows are back once it is done");
     let tile = tiles[t];
+    // A neighbour outside `read` lies outside the image (`tiles_read` takes every tile a
+    // pixel of the part reads): no pixel there.
     let cells_of = |x: i32, y: i32| {
         let dx = i32::from(x >= tile.x1) - i32::from(x < tile.x0);
         let dy = i32::from(y >= tile.y1) - i32::from(y < tile.y0);
@@ -268,38 +407,46 @@ fn gather_tile_borders(
     let put = |out: &mut TileRows, i: i32, j: i32, c: Vec3| {
         out[(j - tile.y0) as usize][(i - tile.x0) as usize] = c;
     };
+    let (x0, x1, y0, y1) = (tile.x0, tile.x1, tile.y0, tile.y1);
     // Along a top or bottom edge, each of the three rows around a pixel lies in one tile's
     // cells, and so does each of the three columns along a left or right edge.
-    let (x0, x1, y0, y1) = (tile.x0, tile.x1, tile.y0, tile.y1);
-    for j in [y0, y1 - 1].into_iter().take(1 + usize::from(y1 - 1 > y0)) {
-        let rows: [Option<Cells>; 3] = std::array::from_fn(|d| cells_of(x0, j + d as i32 - 1));
-        if let [Some(above), Some(own), Some(below)] = rows {
-            let row = &mut out[(j - tile.y0) as usize];
-            gather_row_across(grid_rows([above, own, below], j, x0), row);
-            continue;
+    match part {
+        Part::Top | Part::Bottom => {
+            let j = if part == Part::Top { y0 } else { y1 - 1 };
+            let rows: [Option<Cells>; 3] = std::array::from_fn(|d| cells_of(x0, j + d as i32 - 1));
+            if let [Some(above), Some(own), Some(below)] = rows {
+                let row = &mut out[(j - tile.y0) as usize];
+                gather_row_across(grid_rows([above, own, below], j, x0), row);
+                return;
+            }
+            for i in x0 + 1..x1 - 1 {
+                let cell = |x, y: i32| rows[(y - j + 1) as usize].map(|c| c.at(x, y));
+                put(out, i, j, gather_across(i, j, cell));
+            }
         }
-        for i in x0 + 1..x1 - 1 {
-            let cell = |x, y: i32| rows[(y - j + 1) as usize].map(|c| c.at(x, y));
-            put(&mut out, i, j, gather_across(i, j, cell));
+        Part::Left | Part::Right => {
+            let i = if part == Part::Left { x0 } else { x1 - 1 };
+            let columns: [Option<Cells>; 3] =
+                std::array::from_fn(|d| cells_of(i + d as i32 - 1, y0));
+            if let [Some(left), Some(own), Some(right)] = columns {
+                let column = (i - tile.x0) as usize;
+                let neighbours = grid_columns([left, own, right], i, y0);
+                gather_column_across(neighbours, (y1 - y0) as usize, |k, c| out[k][column] = c);
+                return;
+            }
+            for j in y0 + 1..y1 - 1 {
+                let cell = |x: i32, y| columns[(x - i + 1) as usize].map(|c| c.at(x, y));
+                put(out, i, j, gather_across(i, j, cell));
+            }
         }
-    }
-    for i in [x0, x1 - 1].into_iter().take(1 + usize::from(x1 - 1 > x0)) {
-        let columns: [Option<Cells>; 3] = std::array::from_fn(|d| cells_of(i + d as i32 - 1, y0));
-        if let [Some(left), Some(own), Some(right)] = columns {
-            let column = (i - tile.x0) as usize;
-            let neighbours = grid_columns([left, own, right], i, y0);
-            gather_column_across(neighbours, (y1 - y0) as usize, |k, c| out[k][column] = c);
-            continue;
+        Part::Corner(k) => {
+            let (i, j) = (
+                if k & 1 == 0 { x0 } else { x1 - 1 },
+                if k < 2 { y0 } else { y1 - 1 },
+            );
+            let cell = |x: i32, y: i32| cells_of(x, y).map(|c| c.at(x, y));
+            put(out, i, j, gather_across(i, j, cell));
         }
-        for j in y0 + 1..y1 - 1 {
-            let cell = |x: i32, y| columns[(x - i + 1) as usize].map(|c| c.at(x, y));
-            put(&mut out, i, j, gather_across(i, j, cell));
-        }
-    }
-    // The corners (each of a tile less than two pixels wide or tall, too).
-    let cell = |x: i32, y: i32| cells_of(x, y).map(|c| c.at(x, y));
-    for (i, j) in [(x0, y0), (x1 - 1, y0), (x0, y1 - 1), (x1 - 1, y1 - 1)] {
-        put(&mut out, i, j, gather_across(i, j, cell));
     }
 }
 
@@ -310,14 +457,74 @@ mod tests {
     use crate::test_rng::XorShift;
     use crate::test_scene::pixel_setup;
 
-    /// A tile's neighbourhood is the tiles around it that exist, itself among them.
+    /// A tile's border parts hold the pixels along its sides, each once, for tiles of every
+    /// size down to one pixel; each part reads the tiles its pixels' neighbours inside the
+    /// image lie in, and no others.
     #[test]
-    fn neighbourhoods_are_the_tiles_around_in_the_frame() {
-        let of = |t| neighbourhood(t, 3, 2).collect::<Vec<_>>();
-        assert_eq!(of(0), [0, 1, 3, 4]);
-        assert_eq!(of(1), [0, 1, 2, 3, 4, 5]);
-        assert_eq!(of(5), [1, 2, 4, 5]);
-        assert_eq!(neighbourhood(0, 1, 1).collect::<Vec<_>>(), [0]);
+    fn border_parts_are_the_sides_and_read_the_tiles_around() {
+        let t = TILE;
+        let (columns, rows) = (3, 3);
+        for (w, h) in [
+            (t, t),
+            (1, 1),
+            (2, 1),
+            (1, 2),
+            (2, 2),
+            (3, 3),
+            (3, 1),
+            (1, 3),
+            (t, 2),
+            (5, t),
+        ] {
+            // The middle tile of a frame of 3×3 tiles whose last column and row are `w`
+            // and `h` wide; and that last tile itself.
+            let screen = PixelRect {
+                x0: 0,
+                y0: 0,
+                x1: 2 * t + w,
+                y1: 2 * t + h,
+            };
+            for (tx, ty) in [(1, 1), (2, 2), (2, 0), (0, 2)] {
+                let tile = PixelRect {
+                    x0: tx * t,
+                    y0: ty * t,
+                    x1: (tx * t + t).min(screen.x1),
+                    y1: (ty * t + t).min(screen.y1),
+                };
+                let mut seen = std::collections::HashMap::new();
+                for part in PARTS {
+                    let Some(pixels) = part_pixels(tile, part) else {
+                        continue;
+                    };
+                    let read = tiles_read(pixels, (tx, ty), (columns, rows), screen);
+                    let mut expected = 0u16;
+                    for j in pixels.y0..pixels.y1 {
+                        for i in pixels.x0..pixels.x1 {
+                            *seen.entry((i, j)).or_insert(0) += 1;
+                            for (dx, dy) in (0..9).map(|n| (n % 3 - 1, n / 3 - 1)) {
+                                let (x, y) = (i + dx, j + dy);
+                                if screen.contains(x, y) {
+                                    let n = (y / t - ty + 1) * 3 + (x / t - tx + 1);
+                                    expected |= 1 << n;
+                                }
+                            }
+                        }
+                    }
+                    assert_eq!(read, expected, "{w}x{h}, tile ({tx}, {ty}), {part:?}");
+                }
+                let sides: Vec<(i32, i32)> = (tile.y0..tile.y1)
+                    .flat_map(|j| (tile.x0..tile.x1).map(move |i| (i, j)))
+                    .filter(|&(i, j)| {
+                        i == tile.x0 || i == tile.x1 - 1 || j == tile.y0 || j == tile.y1 - 1
+                    })
+                    .collect();
+                assert_eq!(seen.len(), sides.len(), "{w}x{h}, tile ({tx}, {ty})");
+                assert!(
+                    sides.iter().all(|p| seen.get(p) == Some(&1)),
+                    "{w}x{h}, ({tx}, {ty})"
+                );
+            }
+        }
     }
 
     /// Over a frame of 6×4 tiles (the last column and row narrower), with small triangles,

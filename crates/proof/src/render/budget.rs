@@ -60,8 +60,8 @@ pub struct Plan {
     /// the renderer goes on with those, over budget (the caller should warn).
     pub over_budget: bool,
     /// Whether each tile resolves a one-pixel apron around itself for the tent filter
-    /// (else each tile's tent grid is kept until every tile around it has gathered its
-    /// borders, the tiles' border pixels gathered across the grids). Always `false` for the
+    /// (else each tile's tent grid is kept until the border parts that read it are
+    /// gathered, the tiles' border pixels gathered across the grids). Always `false` for the
     /// other filters.
     pub apron: bool,
 }

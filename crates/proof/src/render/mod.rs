@@ -17,8 +17,9 @@
 //! image) and its grid is left empty. The tent filter reaches one pixel into the
 //! neighbours: each tile keeps its tent grid and gathers the pixels whose neighbours are
 //! all its own, and the pixels along its borders are gathered from the grids around them
-//! by the last tile of its neighbourhood to finish, the threads taking the tiles in
-//! row-major order ([`borders`]: the same gather, neighbours in the same order). Where the
+//! in parts (rows, columns, corners), each by the last of the tiles it reads to finish,
+//! the threads taking the tiles in row-major order ([`borders`]: the same gather,
+//! neighbours in the same order). Where the
 //! budget cannot keep the grids ([`budget`]), a tile instead resolves a one-pixel apron
 //! around itself and gathers all its pixels; then, and under the other filters, the
 //! threads take the busiest tiles first, one tile per task. Every pixel's list, colour and
@@ -89,8 +90,9 @@ pub struct Renderer {
     /// ([`geometry_processor_into`]).
     recycled: std::sync::Mutex<GeometryBuffers>,
     /// The tent grids made so far (at most one per tile of the last frame), for the next
-    /// frame's tiles to refill: without the apron a tile's grid is kept until the tiles
-    /// around it have gathered their borders, so a thread's scratch cannot lend them
+    /// frame's tiles to refill: without the apron a tile's grid is kept until the border
+    /// parts that read it (its own and its neighbours') are gathered, so a thread's scratch
+    /// cannot lend them
     /// ([`borders`]; the budget counts a kept grid per tile, at most what is kept, and only
     /// without the apron).
     grids: std::sync::Mutex<Vec<TentGrid>>,
