@@ -457,60 +457,64 @@ mod tests {
     use crate::test_rng::XorShift;
     use crate::test_scene::pixel_setup;
 
-    /// A tile's border parts hold the pixels along its sides, each once, for tiles of every
-    /// size down to one pixel; each part reads the tiles its pixels' neighbours inside the
-    /// image lie in, and no others.
+    /// The tiles of a frame of `width × height` pixels, as the renderer makes them.
+    fn frame_tiles(width: i32, height: i32) -> Vec<PixelRect> {
+        let mut tiles = Vec::new();
+        for y0 in (0..height).step_by(TILE as usize) {
+            for x0 in (0..width).step_by(TILE as usize) {
+                let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
+                tiles.push(PixelRect { x0, y0, x1, y1 });
+            }
+        }
+        tiles
+    }
+
+    /// For every frame from 1×1 to 130×130 pixels (tiles down to one pixel wide or tall, at
+    /// every place in the frame): a tile's border parts hold the pixels along its sides,
+    /// each once; each part reads exactly the tiles its pixels' neighbours inside the image
+    /// lie in, itself among them, as the gather finds them; it waits for all of them; and
+    /// the parts reading a tile are exactly those.
     #[test]
     fn border_parts_are_the_sides_and_read_the_tiles_around() {
-        let t = TILE;
-        let (columns, rows) = (3, 3);
-        for (w, h) in [
-            (t, t),
-            (1, 1),
-            (2, 1),
-            (1, 2),
-            (2, 2),
-            (3, 3),
-            (3, 1),
-            (1, 3),
-            (t, 2),
-            (5, t),
-        ] {
-            // The middle tile of a frame of 3×3 tiles whose last column and row are `w`
-            // and `h` wide; and that last tile itself.
+        for (w, h) in (1..=130).flat_map(|w| (1..=130).map(move |h| (w, h))) {
             let screen = PixelRect {
                 x0: 0,
                 y0: 0,
-                x1: 2 * t + w,
-                y1: 2 * t + h,
+                x1: w,
+                y1: h,
             };
-            for (tx, ty) in [(1, 1), (2, 2), (2, 0), (0, 2)] {
-                let tile = PixelRect {
-                    x0: tx * t,
-                    y0: ty * t,
-                    x1: (tx * t + t).min(screen.x1),
-                    y1: (ty * t + t).min(screen.y1),
-                };
+            let grid = ((w + TILE - 1) / TILE, (h + TILE - 1) / TILE);
+            let tiles = frame_tiles(w, h);
+            let parts = Parts::new(&tiles, grid, screen);
+            for (t, &tile) in tiles.iter().enumerate() {
+                let (tx, ty) = (t as i32 % grid.0, t as i32 / grid.0);
                 let mut seen = std::collections::HashMap::new();
-                for part in PARTS {
+                for (k, part) in PARTS.into_iter().enumerate() {
+                    let read = parts.reads[8 * t + k];
                     let Some(pixels) = part_pixels(tile, part) else {
+                        assert_eq!(read, 0, "{w}x{h}, tile {t}, {part:?}");
                         continue;
                     };
-                    let read = tiles_read(pixels, (tx, ty), (columns, rows), screen);
+                    assert_eq!(pixels.intersect(&tile), pixels);
                     let mut expected = 0u16;
-                    for j in pixels.y0..pixels.y1 {
-                        for i in pixels.x0..pixels.x1 {
-                            *seen.entry((i, j)).or_insert(0) += 1;
-                            for (dx, dy) in (0..9).map(|n| (n % 3 - 1, n / 3 - 1)) {
-                                let (x, y) = (i + dx, j + dy);
-                                if screen.contains(x, y) {
-                                    let n = (y / t - ty + 1) * 3 + (x / t - tx + 1);
-                                    expected |= 1 << n;
-                                }
+                    for (i, j) in (pixels.y0..pixels.y1)
+                        .flat_map(|j| (pixels.x0..pixels.x1).map(move |i| (i, j)))
+                    {
+                        *seen.entry((i, j)).or_insert(0) += 1;
+                        for (x, y) in (0..9).map(|n| (i + n % 3 - 1, j + n / 3 - 1)) {
+                            if screen.contains(x, y) {
+                                // The tile `gather_part`'s `cells_of` finds the pixel in.
+                                let dx = i32::from(x >= tile.x1) - i32::from(x < tile.x0);
+                                let dy = i32::from(y >= tile.y1) - i32::from(y < tile.y0);
+                                assert_eq!((x / TILE - tx, y / TILE - ty), (dx, dy));
+                                expected |= 1 << ((dy + 1) * 3 + dx + 1);
                             }
                         }
                     }
-                    assert_eq!(read, expected, "{w}x{h}, tile ({tx}, {ty}), {part:?}");
+                    assert_eq!(read, expected, "{w}x{h}, tile {t}, {part:?}");
+                    assert_eq!(read >> 4 & 1, 1, "a part reads its own tile");
+                    let waiting = parts.waiting[8 * t + k].load(Ordering::Relaxed);
+                    assert_eq!(waiting, read.count_ones());
                 }
                 let sides: Vec<(i32, i32)> = (tile.y0..tile.y1)
                     .flat_map(|j| (tile.x0..tile.x1).map(move |i| (i, j)))
@@ -518,11 +522,79 @@ mod tests {
                         i == tile.x0 || i == tile.x1 - 1 || j == tile.y0 || j == tile.y1 - 1
                     })
                     .collect();
-                assert_eq!(seen.len(), sides.len(), "{w}x{h}, tile ({tx}, {ty})");
+                assert_eq!(seen.len(), sides.len(), "{w}x{h}, tile {t}");
                 assert!(
                     sides.iter().all(|p| seen.get(p) == Some(&1)),
-                    "{w}x{h}, ({tx}, {ty})"
+                    "{w}x{h}, tile {t}"
                 );
+                let reading: Vec<u32> = (0..parts.reads.len() as u32)
+                    .filter(|&p| {
+                        let p = p as usize;
+                        read_tiles(p / 8, parts.reads[p], grid.0).any(|q| q == t)
+                    })
+                    .collect();
+                assert_eq!(parts.reading(t), reading, "{w}x{h}, tile {t}");
+            }
+        }
+    }
+
+    /// Frames of random sizes up to 130×130 (many a few pixels past a multiple of the tile,
+    /// so that the last column and row of tiles are one to three pixels wide), with small
+    /// opaque and transparent triangles and a band mostly left empty (flat tiles beside
+    /// others), the grids kept (no apron): on one to four threads, frame after frame, the
+    /// whole-frame grid's frame bit for bit.
+    #[test]
+    fn borders_of_random_frames_are_the_whole_frame() {
+        let mut rng = XorShift(0x1234_5678_9abc_def1);
+        let renderers: Vec<Renderer> = (1..=4)
+            .map(|n| {
+                let mut r = Renderer::new(n);
+                r.force_apron = Some(false);
+                r
+            })
+            .collect();
+        let near_tiles = [
+            41u32, 42, 43, 81, 82, 83, 121, 122, 123, 1, 2, 3, 40, 80, 120,
+        ];
+        for round in 0..60 {
+            let side = |rng: &mut XorShift| match rng.next_u64() % 3 {
+                0 => near_tiles[(rng.next_u64() % near_tiles.len() as u64) as usize],
+                _ => 1 + (rng.next_u64() % 130) as u32,
+            };
+            let (width, height) = (side(&mut rng), side(&mut rng));
+            let mut unit = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+            let empty_band = unit() * width as f64;
+            let mut objects = String::new();
+            for k in 0..(width * height / 40) as usize + 3 {
+                let (x, y) = (unit() * width as f64, unit() * height as f64);
+                if (x - empty_band).abs() < 30.0 && k % 2 == 0 {
+                    continue;
+                }
+                let size = 0.3 + 5.0 * unit();
+                let (u, v, z) = (size * unit(), size * unit(), [unit(), unit(), unit()]);
+                let corners = [
+                    (x, y, z[0]),
+                    (x + u, y + size, z[1]),
+                    (x + size, y + v, z[2]),
+                ]
+                .map(|(x, y, z)| format!("[{x:.3}, {y:.3}, {z:.3}]"));
+                objects += &format!(
+                    "[[objects]]\ntriangles = [[{}]]\n\
+                     material = {{ kd = [0.9, 0.4, 0.2], opacity = {} }}\n",
+                    corners.join(", "),
+                    if k % 3 == 0 { 0.5 } else { 1.0 },
+                );
+            }
+            let setup = pixel_setup(width, height, [0.1, 0.2, 0.3], "tent", &objects);
+            let (reference, _) = frame_from_lists(&setup, &opp_lists(&setup));
+            for (threads, renderer) in (1..).zip(&renderers) {
+                for frame in 0..2 {
+                    let drawn = renderer.render_setup(&setup).frame;
+                    assert!(
+                        drawn.bits() == reference.bits(),
+                        "round {round}: {width}x{height}, {threads} threads, frame {frame}"
+                    );
+                }
             }
         }
     }

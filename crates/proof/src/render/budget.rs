@@ -7,8 +7,8 @@
 //! such that the pixel stages' buffers fit in what the setup leaves over.
 //!
 //! The tent filter reaches one pixel into the neighbouring tiles. Without an apron each tile
-//! keeps its tent grid until every tile around it has gathered its borders, and the pixels
-//! along the tiles' borders are gathered from the grids around them; with one, each tile
+//! keeps its tent grid until the parts of its border and its neighbours' that read it are
+//! gathered, the pixels along the tiles' borders from the grids around them; with one, each tile
 //! also resolves the pixels around it (10 % more pixels at 40×40) and keeps nothing. The
 //! plan keeps the grids only when they fit beside the rest in one pass without lowering the
 //! list cap the apron's plan would give, so the choice never changes a frame.
@@ -98,8 +98,8 @@ const TILE_PIXELS: usize = (TILE * TILE) as usize;
 /// Bytes per frame pixel of the tent grids kept when there is no apron, at most: a colour
 /// and an index per pixel, a bit, and every pixel mixed (nine sums), in a `Vec` that grew
 /// by doubling (twice that). Counted for every tile of the frame, though a tile's grid is
-/// kept only until every tile around it has gathered its borders (`borders`: about two
-/// rows of tiles' grids are in use at once).
+/// kept only until the border parts that read it are gathered (`borders`: about two rows
+/// of tiles' grids are in use at once).
 const KEPT_GRID_BYTES_PER_PIXEL: u64 =
     (size_of::<Vec3A>() + size_of::<u32>() + 1 + 2 * size_of::<[Vec3A; 9]>()) as u64;
 
