@@ -22,10 +22,13 @@ pub struct CoverageCounts {
 pub struct StageTimes {
     pub geometry: f64,
     /// Object processor pipeline: scan conversion, classification, comparator (CPU time).
+    /// Without the comparator's last step, each list's sort and cut, which the renderer
+    /// does as the filter stage's visibility pass reaches the list, and times with it.
     pub opp: f64,
     /// Shading stage (CPU time).
     pub shading: f64,
-    /// Filter stage: masks, visibility, filter (CPU time).
+    /// Filter stage: the lists' sort and cut (see `opp`), masks, visibility, filter (CPU
+    /// time).
     pub filter: f64,
     /// The whole frame, wall clock.
     pub total: f64,

@@ -415,13 +415,42 @@ fn tile_lists(
     s: &mut TileScratch,
     stats: &mut FrameStats,
 ) {
+    scan_lists(setup, cap, tile, ext, bin, s, stats);
+    let ew = (ext.x1 - ext.x0) as usize;
+    let mut counts = ListCounts::default();
+    let own = own_columns(tile, ext);
+    let n = ext.area() as usize;
+    for ((row, j), &offered) in s.lists[..n].chunks_mut(ew).zip(ext.y0..).zip(&s.offered) {
+        let own = if j >= tile.y0 && j < tile.y1 { own } else { 0 };
+        // Only pixels that were offered an entry have anything to finish or count.
+        let mut rest = offered;
+        while rest != 0 {
+            let k = rest.trailing_zeros() as usize;
+            rest &= rest - 1;
+            counts.finish(setup, cap, &mut row[k], own >> k & 1 == 1, stats);
+        }
+    }
+    counts.into_stats(tile, stats);
+}
+
+/// The scan of [`tile_lists`]: every list gathered, none finished by the list rule yet
+/// ([`PixelList::finish`]), the coverage classes counted; `s.offered` marks the pixels
+/// offered an entry.
+fn scan_lists(
+    setup: &FrameSetup,
+    cap: usize,
+    tile: PixelRect,
+    ext: PixelRect,
+    bin: &[u32],
+    s: &mut TileScratch,
+    stats: &mut FrameStats,
+) {
     let n = ext.area() as usize;
     if s.lists.len() < n {
         s.lists.resize_with(n, PixelList::default);
     }
     let lists = &mut s.lists[..n];
     lists.iter_mut().for_each(PixelList::clear);
-    let ew = (ext.x1 - ext.x0) as usize;
     s.offered.clear();
     s.offered.resize((ext.y1 - ext.y0) as usize, 0);
     let offered = &mut s.offered[..];
@@ -442,46 +471,59 @@ fn tile_lists(
     } else {
         scan.by_classifier::<false>();
     }
-    // Summed in locals: the histogram's stores would otherwise make the compiler keep
-    // these in memory, a store-to-load chain through every pixel. Short lists (nearly
-    // all) are counted by length here too, and added to the histogram once a tile: each
-    // count into it tested its length and summed the entries in memory (0.2 % of a fine
-    // teapot frame's instructions).
-    let (mut listed, mut dropped, mut truncated) = (0, 0, 0);
-    let mut short = [0u64; 16];
-    let own = own_columns(tile, ext);
-    for ((row, j), &offered) in lists.chunks_mut(ew).zip(ext.y0..ext.y1).zip(&*offered) {
-        let own = if j >= tile.y0 && j < tile.y1 { own } else { 0 };
-        // Only pixels that were offered an entry have anything to finish or count.
-        let mut rest = offered;
-        while rest != 0 {
-            let k = rest.trailing_zeros() as usize;
-            rest &= rest - 1;
-            let list = &mut row[k];
-            if !list.entries.is_empty() {
-                list.finish(setup, cap);
+}
+
+/// What a tile's finished lists add to the statistics, summed in locals: the histogram's
+/// stores would otherwise make the compiler keep these in memory, a store-to-load chain
+/// through every pixel. Short lists (nearly all) are counted by length here too, and added
+/// to the histogram once a tile: each count into it tested its length and summed the
+/// entries in memory (0.2 % of a fine teapot frame's instructions).
+#[derive(Default)]
+struct ListCounts {
+    listed: u64,
+    dropped: u64,
+    truncated: u64,
+    short: [u64; 16],
+}
+
+impl ListCounts {
+    /// Finishes a gathered list ([`PixelList::finish`]) and counts it if it is one of the
+    /// tile's `own` pixels (a long one straight into `stats`).
+    #[inline(always)]
+    fn finish(
+        &mut self,
+        setup: &FrameSetup,
+        cap: usize,
+        list: &mut PixelList,
+        own: bool,
+        stats: &mut FrameStats,
+    ) {
+        if !list.entries.is_empty() {
+            list.finish(setup, cap);
+        }
+        if own {
+            let len = list.entries.len();
+            match self.short.get_mut(len) {
+                Some(n) => *n += 1,
+                None => stats.count_list(len),
             }
-            if own >> k & 1 == 1 {
-                let len = list.entries.len();
-                if len >= short.len() {
-                    stats.count_list(len);
-                } else {
-                    short[len] += 1;
-                }
-                listed += u64::from(len > 0);
-                dropped += list.dropped;
-                truncated += u64::from(list.dropped > 0);
-            }
+            self.listed += u64::from(len > 0);
+            self.dropped += list.dropped;
+            self.truncated += u64::from(list.dropped > 0);
         }
     }
-    for (len, &n) in short.iter().enumerate().skip(1) {
-        if n > 0 {
-            stats.count_lists(len, n);
+
+    /// Into `stats`, with the tile's other pixels counted as empty lists.
+    fn into_stats(self, tile: PixelRect, stats: &mut FrameStats) {
+        for (len, &n) in self.short.iter().enumerate().skip(1) {
+            if n > 0 {
+                stats.count_lists(len, n);
+            }
         }
+        stats.count_lists(0, tile.area() - self.listed);
+        stats.budget.entries_dropped += self.dropped;
+        stats.budget.pixels_truncated += self.truncated;
     }
-    stats.count_lists(0, tile.area() - listed);
-    stats.budget.entries_dropped += dropped;
-    stats.budget.pixels_truncated += truncated;
 }
 
 /// Rows of an object's bounding box at most this wide are classified whole rather than
@@ -1087,19 +1129,22 @@ fn tile_entries(
 ) {
     let ew = (ext.x1 - ext.x0) as usize;
     let n = ext.area() as usize;
-    // Object processor pipeline: each object's pixels, then the list rule per pixel.
+    // Object processor pipeline: each object's pixels; the list rule per pixel is applied
+    // as the visibility pass reaches it, so that each list is read while it is still in the
+    // cache (finished first, then walked), and is timed with the pass.
     let t = Instant::now();
-    tile_lists(setup, plan.list_cap, tile, ext, bin, s, stats);
+    scan_lists(setup, plan.list_cap, tile, ext, bin, s, stats);
     stats.time_ms.opp = ms(t);
 
     // Filter stage, visibility pass: which entries can still be seen, with their masks.
     let t = Instant::now();
+    let mut counts = ListCounts::default();
     s.visible.clear();
     s.visible_start.clear();
     s.visible_start.reserve(n + 1);
     let mut hidden = 0;
     let own = own_columns(tile, ext);
-    let rows = s.lists[..n].chunks_exact(ew.max(1)).zip(ext.y0..);
+    let rows = s.lists[..n].chunks_exact_mut(ew.max(1)).zip(ext.y0..);
     for ((row, j), &offered) in rows.zip(&s.offered) {
         let own = if j >= tile.y0 && j < tile.y1 { own } else { 0 };
         // Pixels never offered an entry have empty lists: nothing to walk.
@@ -1112,6 +1157,7 @@ fn tile_entries(
             s.visible_start
                 .extend(std::iter::repeat_n(len, k + 1 - next));
             next = k + 1;
+            counts.finish(setup, plan.list_cap, &mut row[k], own >> k & 1 == 1, stats);
             let list = &row[k].entries;
             let walked = visible_entries(setup, list, ext.x0 + k as i32, j, &mut s.visible);
             if own >> k & 1 == 1 {
@@ -1122,6 +1168,7 @@ fn tile_entries(
         s.visible_start.extend(std::iter::repeat_n(len, ew - next));
     }
     stats.entries_hidden += hidden;
+    counts.into_stats(tile, stats);
     s.visible_start.push(s.visible.len());
     stats.time_ms.filter = ms(t);
 }
@@ -1196,8 +1243,8 @@ fn filter_tile(
         }
         TentLeft::Nothing
     } else if tent {
-        // The pixels whose neighbours are all in the tile; [`borders`] does the rest
-        // once the tiles around are done, from this grid and theirs.
+        // The pixels whose neighbours are all in the tile; [`borders`] does the rest,
+        // each part of the border once the tiles it reads are done, from their grids.
         if tw > 2 {
             for (j, row) in (tile.y0 + 1..tile.y1 - 1).zip(out.iter_mut().skip(1)) {
                 s.tent
