@@ -572,18 +572,7 @@ mod tests {
                 }
                 let size = 0.3 + 5.0 * unit();
                 let (u, v, z) = (size * unit(), size * unit(), [unit(), unit(), unit()]);
-                let corners = [
-                    (x, y, z[0]),
-                    (x + u, y + size, z[1]),
-                    (x + size, y + v, z[2]),
-                ]
-                .map(|(x, y, z)| format!("[{x:.3}, {y:.3}, {z:.3}]"));
-                objects += &format!(
-                    "[[objects]]\ntriangles = [[{}]]\n\
-                     material = {{ kd = [0.9, 0.4, 0.2], opacity = {} }}\n",
-                    corners.join(", "),
-                    if k % 3 == 0 { 0.5 } else { 1.0 },
-                );
+                objects += &small_triangle([x, y, u, v, size], z, k);
             }
             let setup = pixel_setup(width, height, [0.1, 0.2, 0.3], "tent", &objects);
             let (reference, _) = frame_from_lists(&setup, &opp_lists(&setup));
@@ -626,18 +615,7 @@ mod tests {
                 continue;
             }
             let (u, v, z) = (size * unit(), size * unit(), [unit(), unit(), unit()]);
-            let corners = [
-                (x, y, z[0]),
-                (x + u, y + size, z[1]),
-                (x + size, y + v, z[2]),
-            ]
-            .map(|(x, y, z)| format!("[{x:.3}, {y:.3}, {z:.3}]"));
-            objects += &format!(
-                "[[objects]]\ntriangles = [[{}]]\n\
-                 material = {{ kd = [0.9, 0.4, 0.2], opacity = {} }}\n",
-                corners.join(", "),
-                if k % 3 == 0 { 0.5 } else { 1.0 },
-            );
+            objects += &small_triangle([x, y, u, v, size], z, k);
         }
         let setup = pixel_setup(width, height, [0.1, 0.2, 0.3], "tent", &objects);
         let (reference, _) = frame_from_lists(&setup, &opp_lists(&setup));
@@ -740,6 +718,24 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A scene file's object: the triangle with a corner at `(x, y)` reaching `size` right
+    /// and down (its other corners `u` along the bottom and `v` down the right side), at
+    /// depths `z`, half transparent if `k` is a multiple of three, else opaque.
+    fn small_triangle([x, y, u, v, size]: [f64; 5], z: [f64; 3], k: usize) -> String {
+        let corners = [
+            (x, y, z[0]),
+            (x + u, y + size, z[1]),
+            (x + size, y + v, z[2]),
+        ]
+        .map(|(x, y, z)| format!("[{x:.3}, {y:.3}, {z:.3}]"));
+        format!(
+            "[[objects]]\ntriangles = [[{}]]\n\
+             material = {{ kd = [0.9, 0.4, 0.2], opacity = {} }}\n",
+            corners.join(", "),
+            if k.is_multiple_of(3) { 0.5 } else { 1.0 },
+        )
     }
 
     /// How many objects tile `(x, y)` of `setup` holds, with the tent's apron.
