@@ -259,10 +259,16 @@ impl Parts {
 /// The tiles of `read` (bits as [`tiles_read`]'s) around tile `t` of a frame `columns`
 /// tiles wide.
 fn read_tiles(t: usize, read: u16, columns: i32) -> impl Iterator<Item = usize> {
-    (0..9).filter(move |n| read >> n & 1 == 1).map(move |n| {
-        let (dx, dy) = (n % 3 - 1, n / 3 - 1);
-        (t as i32 + dy * columns + dx) as usize
-    })
+    (0..9)
+        .filter(move |n| read >> n & 1 == 1)
+        .map(move |n| tile_at(t, n, columns))
+}
+
+/// The tile at `n` (`(dy + 1)·3 + (dx + 1)`) around tile `t` of a frame `columns` tiles wide,
+/// which must be in the frame.
+fn tile_at(t: usize, n: usize, columns: i32) -> usize {
+    let (dx, dy) = (n as i32 % 3 - 1, n as i32 / 3 - 1);
+    (t as i32 + dy * columns + dx) as usize
 }
 
 /// The frame's tiles and their borders, on the threads of the pool this runs on (`threads`
@@ -376,7 +382,7 @@ fn gather_part(
     let guards: [Option<(usize, RwLockReadGuard<Option<TentGrid>>)>; 9] =
         std::array::from_fn(|n| {
             (read >> n & 1 == 1).then(|| {
-                let k = (t as i32 + (n as i32 / 3 - 1) * columns + n as i32 % 3 - 1) as usize;
+                let k = tile_at(t, n, columns);
                 (k, slots[k].grid.read().unwrap_or_else(|e| e.into_inner()))
             })
         });

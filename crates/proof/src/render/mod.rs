@@ -19,9 +19,9 @@
 //! all its own, and the pixels along its borders are gathered from the grids around them
 //! in parts (rows, columns, corners), each by the last of the tiles it reads to finish,
 //! the threads taking the tiles in row-major order ([`borders`]: the same gather,
-//! neighbours in the same order). Where the
-//! budget cannot keep the grids ([`budget`]), a tile instead resolves a one-pixel apron
-//! around itself and gathers all its pixels; then, and under the other filters, the
+//! neighbours in the same order). Where the budget cannot keep the grids ([`budget`]), a
+//! tile instead resolves a one-pixel apron around itself and gathers all its pixels; then,
+//! and under the other filters, the
 //! threads take the busiest tiles first, one tile per task. Every pixel's list, colour and
 //! statistics are functions of that pixel alone (lists are built by an order-independent
 //! rule, sums run in a fixed order), so the frame is bit-identical for any thread count,
@@ -92,9 +92,8 @@ pub struct Renderer {
     /// The tent grids made so far (at most one per tile of the last frame), for the next
     /// frame's tiles to refill: without the apron a tile's grid is kept until the border
     /// parts that read it (its own and its neighbours') are gathered, so a thread's scratch
-    /// cannot lend them
-    /// ([`borders`]; the budget counts a kept grid per tile, at most what is kept, and only
-    /// without the apron).
+    /// cannot lend them ([`borders`]; the budget counts a kept grid per tile, at most what
+    /// is kept, and only without the apron).
     grids: std::sync::Mutex<Vec<TentGrid>>,
     /// A frame buffer handed back ([`Renderer::recycle`]) for the next frame to draw into.
     spare_frame: std::sync::Mutex<Option<FrameBuffer>>,
@@ -402,40 +401,12 @@ enum TentLeft {
     Flat,
 }
 
-/// The object processor pipeline over one tile: fills `s.lists` (row-major over `ext`, the
-/// tile and its apron, if any) with each pixel's list under the frame's list rule, at most `cap`
-/// entries each, and counts the coverage classes, list lengths and dropped entries of the
-/// tile's own pixels into `stats`.
-fn tile_lists(
-    setup: &FrameSetup,
-    cap: usize,
-    tile: PixelRect,
-    ext: PixelRect,
-    bin: &[u32],
-    s: &mut TileScratch,
-    stats: &mut FrameStats,
-) {
-    scan_lists(setup, cap, tile, ext, bin, s, stats);
-    let ew = (ext.x1 - ext.x0) as usize;
-    let mut counts = ListCounts::default();
-    let own = own_columns(tile, ext);
-    let n = ext.area() as usize;
-    for ((row, j), &offered) in s.lists[..n].chunks_mut(ew).zip(ext.y0..).zip(&s.offered) {
-        let own = if j >= tile.y0 && j < tile.y1 { own } else { 0 };
-        // Only pixels that were offered an entry have anything to finish or count.
-        let mut rest = offered;
-        while rest != 0 {
-            let k = rest.trailing_zeros() as usize;
-            rest &= rest - 1;
-            counts.finish(setup, cap, &mut row[k], own >> k & 1 == 1, stats);
-        }
-    }
-    counts.into_stats(tile, stats);
-}
-
-/// The scan of [`tile_lists`]: every list gathered, none finished by the list rule yet
-/// ([`PixelList::finish`]), the coverage classes counted; `s.offered` marks the pixels
-/// offered an entry.
+/// The object processor pipeline's scan over one tile: gathers in `s.lists` (row-major over
+/// `ext`, the tile and its apron, if any) each pixel's list entries under the comparator's
+/// early cut, at most `cap` kept, marks in `s.offered` the pixels offered any, and counts the
+/// tile's own pixels' coverage classes into `stats`. The list rule's last step, each list's
+/// sort and cut ([`PixelList::finish`], with its counts in [`ListCounts`]), is left to the
+/// caller.
 fn scan_lists(
     setup: &FrameSetup,
     cap: usize,
@@ -541,7 +512,7 @@ const NARROW_ROW: i32 = 16;
 /// rounds; the fine teapot's alike; 16 no better).
 const PREFETCH_AHEAD: usize = 8;
 
-/// What [`tile_lists`] scans objects over.
+/// What [`scan_lists`] scans objects over.
 struct Scan<'a> {
     setup: &'a FrameSetup,
     cap: usize,
@@ -933,13 +904,23 @@ pub fn opp_lists(setup: &FrameSetup) -> Vec<Vec<Entry>> {
             SCRATCH.with_borrow_mut(|s| {
                 let mut gathered = Vec::new();
                 let bin = bins.bin(t, &mut gathered);
-                let mut stats = FrameStats::default();
-                tile_lists(setup, usize::MAX, *tile, *tile, bin, s, &mut stats);
+                scan_lists(
+                    setup,
+                    usize::MAX,
+                    *tile,
+                    *tile,
+                    bin,
+                    s,
+                    &mut FrameStats::default(),
+                );
                 let tw = (tile.x1 - tile.x0) as usize;
                 s.lists[..tile.area() as usize]
-                    .iter()
+                    .iter_mut()
                     .enumerate()
                     .map(|(k, l)| {
+                        if !l.entries.is_empty() {
+                            l.finish(setup, usize::MAX);
+                        }
                         let (i, j) = (tile.x0 + (k % tw) as i32, tile.y0 + (k / tw) as i32);
                         l.entries.iter().map(|c| c.emit(setup, i, j)).collect()
                     })
@@ -1157,10 +1138,11 @@ fn tile_entries(
             s.visible_start
                 .extend(std::iter::repeat_n(len, k + 1 - next));
             next = k + 1;
-            counts.finish(setup, plan.list_cap, &mut row[k], own >> k & 1 == 1, stats);
+            let is_own = own >> k & 1 == 1;
+            counts.finish(setup, plan.list_cap, &mut row[k], is_own, stats);
             let list = &row[k].entries;
             let walked = visible_entries(setup, list, ext.x0 + k as i32, j, &mut s.visible);
-            if own >> k & 1 == 1 {
+            if is_own {
                 hidden += (list.len() - walked) as u64;
             }
         }
