@@ -202,8 +202,14 @@ fn tiles_read(
     read
 }
 
-/// Every tile's border parts, and for each tile the parts that read its pixels.
-struct Parts {
+/// Every tile's border parts, and for each tile the parts that read its pixels. A
+/// renderer keeps them from frame to frame ([`Parts::for_frame`]): they depend only on the
+/// tiles, and making them was 0.07–0.15 ms of every frame, on one thread while the other
+/// waited.
+#[derive(Default)]
+pub(super) struct Parts {
+    /// The frame layout they are the parts of: its tiles, tiles across and down, screen.
+    layout: (Vec<PixelRect>, (i32, i32), PixelRect),
     /// Per tile and part (`8·t + k` for `PARTS[k]`): the tiles it reads ([`tiles_read`]),
     /// none if the tile has no such part.
     reads: Vec<u16>,
@@ -243,10 +249,24 @@ impl Parts {
             Some(*end)
         }));
         Parts {
+            layout: (tiles.to_vec(), (columns, rows), screen),
             reads,
             waiting,
             start,
             readers: by_tile.concat(),
+        }
+    }
+
+    /// These parts made ready for a frame of `tiles` (as [`Parts::new`] makes them): made
+    /// anew for another layout, else only their counts of tiles to wait for start afresh.
+    fn for_frame(&mut self, tiles: &[PixelRect], grid: (i32, i32), screen: PixelRect) {
+        let (laid_out, was_grid, was_screen) = &self.layout;
+        if laid_out[..] != *tiles || *was_grid != grid || *was_screen != screen {
+            *self = Parts::new(tiles, grid, screen);
+            return;
+        }
+        for (waiting, read) in self.waiting.iter_mut().zip(&self.reads) {
+            *waiting.get_mut() = read.count_ones();
         }
     }
 
@@ -273,7 +293,8 @@ fn tile_at(t: usize, n: usize, columns: i32) -> usize {
 
 /// The frame's tiles and their borders, on the threads of the pool this runs on (`threads`
 /// of them), with `pool` the grids to fill (any number, any content; all of them back in
-/// it after, with those it had to make): the tiles' counts.
+/// it after, with those it had to make) and `parts` the last frame's border parts (any
+/// layout, or none): the tiles' counts.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn render_tiles(
     setup: &FrameSetup,
@@ -283,10 +304,12 @@ pub(super) fn render_tiles(
     bins: &Bins,
     tile_rows: Vec<TileRows>,
     pool: &mut Vec<TentGrid>,
+    parts: &mut Parts,
     threads: usize,
 ) -> FrameStats {
     debug_assert_eq!(tiles.len(), (columns * rows) as usize);
-    let parts = Parts::new(tiles, (columns, rows), setup.screen());
+    parts.for_frame(tiles, (columns, rows), setup.screen());
+    let parts = &*parts;
     let slots: Vec<Slot> = tile_rows
         .into_iter()
         .enumerate()
@@ -541,6 +564,54 @@ mod tests {
                     .collect();
                 assert_eq!(parts.reading(t), reading, "{w}x{h}, tile {t}");
             }
+        }
+    }
+
+    /// Parts kept from a frame, made ready for the next: the same as parts made for it, for
+    /// the same layout (whatever the last frame left in its counts) and for another.
+    #[test]
+    fn kept_parts_are_made_ready_as_new_ones() {
+        let layout = |w: i32, h: i32| {
+            let screen = PixelRect {
+                x0: 0,
+                y0: 0,
+                x1: w,
+                y1: h,
+            };
+            let grid = ((w + TILE - 1) / TILE, (h + TILE - 1) / TILE);
+            (frame_tiles(w, h), grid, screen)
+        };
+        let mut kept = Parts::default();
+        for (w, h) in [
+            (130, 97),
+            (130, 97),
+            (81, 130),
+            (81, 130),
+            (1, 1),
+            (130, 97),
+        ] {
+            // What a frame leaves: some parts counted down, some not.
+            kept.waiting
+                .iter_mut()
+                .step_by(3)
+                .for_each(|c| *c.get_mut() = 0);
+            let (tiles, grid, screen) = layout(w, h);
+            kept.for_frame(&tiles, grid, screen);
+            let new = Parts::new(&tiles, grid, screen);
+            let counts = |p: &Parts| -> Vec<u32> {
+                p.waiting
+                    .iter()
+                    .map(|c| c.load(Ordering::Relaxed))
+                    .collect()
+            };
+            assert_eq!(kept.layout, new.layout, "{w}x{h}");
+            assert_eq!(kept.reads, new.reads, "{w}x{h}");
+            assert_eq!(counts(&kept), counts(&new), "{w}x{h}");
+            assert_eq!(
+                (&kept.start, &kept.readers),
+                (&new.start, &new.readers),
+                "{w}x{h}"
+            );
         }
     }
 

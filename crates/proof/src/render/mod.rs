@@ -99,6 +99,8 @@ pub struct Renderer {
     spare_frame: std::sync::Mutex<Option<FrameBuffer>>,
     /// The last frame's bins, for the next frame to refill.
     bins: std::sync::Mutex<Bins>,
+    /// The last frame's border parts, for the next frame of the same tiles ([`borders`]).
+    parts: std::sync::Mutex<borders::Parts>,
 }
 
 /// A rendered frame.
@@ -124,6 +126,7 @@ impl Renderer {
             grids: std::sync::Mutex::default(),
             spare_frame: std::sync::Mutex::default(),
             bins: std::sync::Mutex::default(),
+            parts: std::sync::Mutex::default(),
         }
     }
 
@@ -260,6 +263,7 @@ impl Renderer {
                 &bins,
                 rows,
                 &mut grids,
+                &mut self.parts.lock().unwrap_or_else(|e| e.into_inner()),
                 self.threads,
             );
             stats.add_counts(&counts);
