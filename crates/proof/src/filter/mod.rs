@@ -881,8 +881,11 @@ impl TentGrid {
         for start in (lo..hi).step_by(62) {
             let x = (start - r.x0) as usize;
             let n = (hi - start).min(62) as usize;
-            let windows =
-                |bits: &[u64]| [row - width, row, row + width].map(|p| window(bits, p + x - 1));
+            // Spelled out, not an array's `map`: that was a call out of line per 62 pixels.
+            let windows = |bits: &[u64]| {
+                let at = |p: usize| window(bits, p + x - 1);
+                [at(row - width), at(row), at(row + width)]
+            };
             let flat = flat_neighbourhoods(windows(&self.flat_bits));
             let out = &mut out[(start - x0) as usize..][..n];
             let mut b = 0;

@@ -403,7 +403,9 @@ impl ObjectSetup {
     fn set_bounds(&mut self, (lo, hi): (FixedPoint, FixedPoint)) {
         let narrow =
             |v: i64| i32::try_from(v).unwrap_or_else(|_| panic!("a bound beyond 32 bits: {v}"));
-        self.bounds = [lo.x, lo.y, hi.x, hi.y].map(narrow);
+        // Spelled out: as an array's `map` with this panicking closure, the four were a
+        // call per primitive, out of line (0.12 M instructions a fine teapot frame).
+        self.bounds = [narrow(lo.x), narrow(lo.y), narrow(hi.x), narrow(hi.y)];
     }
 
     /// Asks the CPU to bring the registers into the cache, for a scan that will soon read
