@@ -721,11 +721,14 @@ pub fn shade_pixels_on(
     start: &[usize],
     colours: &mut Vec<Vec3>,
 ) {
-    colours.clear();
+    // Every entry's colour is written below, so the buffer is not zeroed first (only what
+    // it grows by): the last tile's colours are overwritten (zeroing was 0.3 M
+    // instructions a fine teapot frame).
+    colours.truncate(visible.len());
+    colours.resize(visible.len(), Vec3::ZERO);
     if visible.is_empty() {
         return;
     }
-    colours.resize(visible.len(), Vec3::ZERO);
     let mut stage = Stage::<BATCH>::of_frame(setup);
     stage.batch.unit = unit;
     let w = (rect.x1 - rect.x0).max(0) as u32;
@@ -1175,8 +1178,10 @@ mod tests {
             start.push(visible.len());
         }
         for unit in VectorUnit::available() {
-            let mut batched = Vec::new();
+            // A buffer left from a bigger tile: every colour is written over it.
+            let mut batched = vec![Vec3::NAN; visible.len() + 7];
             shade_pixels_on(unit, &setup, screen, &visible, &start, &mut batched);
+            assert_eq!(batched.len(), visible.len());
             compare(&setup, &visible, &start, &batched, unit);
         }
     }
