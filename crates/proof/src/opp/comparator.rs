@@ -379,7 +379,20 @@ impl PixelList {
     }
 
     /// The list rule on the gathered list, then the cap.
+    #[inline]
     pub fn finish(&mut self, setup: &FrameSetup, cap: usize) {
+        // No entry or one, none dropped, under the paper's rule, and a cap of at least one:
+        // nothing to sort, cut or cap. Decided where this is inlined, so that those lists (a
+        // third of a fine teapot frame's covered pixels) cost no call (0.3 M instructions a
+        // frame).
+        if self.entries.len() > 1 || self.dropped > 0 || setup.intersection_aa || cap == 0 {
+            self.apply_rule_and_cap(setup, cap);
+        }
+    }
+
+    /// [`PixelList::finish`] of a list that may need it.
+    #[inline(never)]
+    fn apply_rule_and_cap(&mut self, setup: &FrameSetup, cap: usize) {
         if !setup.intersection_aa && self.dropped == 0 {
             // Nothing dropped: the bound is the cut, the closest opaque `Full` entry
             // offered, so the rule's cut is known. The OPs offer no `None` entries, so the
