@@ -205,6 +205,23 @@ impl Resolver {
         if setup.intersection_aa && !visible.is_empty() {
             return self.resolve_per_subpixel(setup, i, j, visible, colours);
         }
+        if setup.luts.all_opaque() {
+            self.resolve_per_pixel::<true>(setup, visible, colours)
+        } else {
+            self.resolve_per_pixel::<false>(setup, visible, colours)
+        }
+    }
+
+    /// [`Resolver::resolve`] per pixel, as the paper does; `ALL_OPAQUE` says that every
+    /// object of the frame is opaque (most frames), so that its copy asks no entry's
+    /// opacity.
+    #[inline(always)]
+    fn resolve_per_pixel<const ALL_OPAQUE: bool>(
+        &mut self,
+        setup: &FrameSetup,
+        visible: &[(ShadingEntry, SubpixelMask)],
+        colours: &[Vec3],
+    ) -> &[Fragment] {
         // While the entries are opaque there is one open region, composited onto nothing
         // with full transmittance: each entry's fragment is what it hits of it, coloured
         // `0 + c·1` as `add` colours it. From the first transparent entry on, `add` goes on
@@ -216,7 +233,7 @@ impl Resolver {
         for ((entry, mask), colour) in entries.by_ref() {
             // The table's flag is `opacity ≥ 1`, as `add` decides (a NaN opacity is not
             // opaque): one load, where the opacity itself is two in turn.
-            if !setup.luts.is_opaque(entry.object) {
+            if !ALL_OPAQUE && !setup.luts.is_opaque(entry.object) {
                 let opacity = setup.luts.opacity(entry.object);
                 if !open.is_empty() {
                     self.open.push(Open {
