@@ -498,6 +498,18 @@ mod tests {
         tiles
     }
 
+    /// A frame of `width × height` pixels: its tiles, tiles across and down, and screen.
+    fn frame_layout(width: i32, height: i32) -> (Vec<PixelRect>, (i32, i32), PixelRect) {
+        let screen = PixelRect {
+            x0: 0,
+            y0: 0,
+            x1: width,
+            y1: height,
+        };
+        let grid = ((width + TILE - 1) / TILE, (height + TILE - 1) / TILE);
+        (frame_tiles(width, height), grid, screen)
+    }
+
     /// For every frame from 1×1 to 130×130 pixels (tiles down to one pixel wide or tall, at
     /// every place in the frame): a tile's border parts hold the pixels along its sides,
     /// each once; each part reads exactly the tiles its pixels' neighbours inside the image
@@ -506,14 +518,7 @@ mod tests {
     #[test]
     fn border_parts_are_the_sides_and_read_the_tiles_around() {
         for (w, h) in (1..=130).flat_map(|w| (1..=130).map(move |h| (w, h))) {
-            let screen = PixelRect {
-                x0: 0,
-                y0: 0,
-                x1: w,
-                y1: h,
-            };
-            let grid = ((w + TILE - 1) / TILE, (h + TILE - 1) / TILE);
-            let tiles = frame_tiles(w, h);
+            let (tiles, grid, screen) = frame_layout(w, h);
             let parts = Parts::new(&tiles, grid, screen);
             for (t, &tile) in tiles.iter().enumerate() {
                 let (tx, ty) = (t as i32 % grid.0, t as i32 / grid.0);
@@ -571,16 +576,6 @@ mod tests {
     /// the same layout (whatever the last frame left in its counts) and for another.
     #[test]
     fn kept_parts_are_made_ready_as_new_ones() {
-        let layout = |w: i32, h: i32| {
-            let screen = PixelRect {
-                x0: 0,
-                y0: 0,
-                x1: w,
-                y1: h,
-            };
-            let grid = ((w + TILE - 1) / TILE, (h + TILE - 1) / TILE);
-            (frame_tiles(w, h), grid, screen)
-        };
         let mut kept = Parts::default();
         for (w, h) in [
             (130, 97),
@@ -595,7 +590,7 @@ mod tests {
                 .iter_mut()
                 .step_by(3)
                 .for_each(|c| *c.get_mut() = 0);
-            let (tiles, grid, screen) = layout(w, h);
+            let (tiles, grid, screen) = frame_layout(w, h);
             kept.for_frame(&tiles, grid, screen);
             let new = Parts::new(&tiles, grid, screen);
             let counts = |p: &Parts| -> Vec<u32> {
