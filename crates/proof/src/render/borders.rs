@@ -204,8 +204,8 @@ fn tiles_read(
 
 /// Every tile's border parts, and for each tile the parts that read its pixels. A
 /// renderer keeps them from frame to frame ([`Parts::for_frame`]): they depend only on the
-/// tiles, and making them was 0.07–0.15 ms of every frame, on one thread while the other
-/// waited.
+/// frame's layout (its tiles, tiles across and down, and screen), and making them was
+/// 0.07–0.15 ms of every frame, on one thread while the other waited.
 #[derive(Default)]
 pub(super) struct Parts {
     /// The frame layout they are the parts of: its tiles, tiles across and down, screen.
@@ -591,7 +591,11 @@ mod tests {
                 .step_by(3)
                 .for_each(|c| *c.get_mut() = 0);
             let (tiles, grid, screen) = frame_layout(w, h);
+            let same_layout = kept.layout == (tiles.clone(), grid, screen);
+            let made = kept.reads.as_ptr();
             kept.for_frame(&tiles, grid, screen);
+            // For the same layout the parts are kept, not made anew.
+            assert_eq!(same_layout, kept.reads.as_ptr() == made, "{w}x{h}");
             let new = Parts::new(&tiles, grid, screen);
             let counts = |p: &Parts| -> Vec<u32> {
                 p.waiting

@@ -247,7 +247,11 @@ impl Renderer {
             geometry: setup.stats.clone(),
             ..FrameStats::default()
         };
+        // The renderer's kept buffers are taken out for the frame and put back after it,
+        // never locked across the pool's work: a worker waiting inside this frame may take
+        // up another caller's frame, which would then wait for the lock on its own stack.
         let mut grids = std::mem::take(&mut *self.grids.lock().unwrap_or_else(|e| e.into_inner()));
+        let mut parts = std::mem::take(&mut *self.parts.lock().unwrap_or_else(|e| e.into_inner()));
         if needs_neighbours(setup.filter) && !plan.apron {
             // One pass holds every tile (the plan keeps grids only then).
             // The frame's rows are split up (on one thread) while the bins are laid out.
@@ -263,7 +267,7 @@ impl Renderer {
                 &bins,
                 rows,
                 &mut grids,
-                &mut self.parts.lock().unwrap_or_else(|e| e.into_inner()),
+                &mut parts,
                 self.threads,
             );
             stats.add_counts(&counts);
@@ -303,6 +307,7 @@ impl Renderer {
             }
         }
         *self.grids.lock().unwrap_or_else(|e| e.into_inner()) = grids;
+        *self.parts.lock().unwrap_or_else(|e| e.into_inner()) = parts;
         *self.bins.lock().unwrap_or_else(|e| e.into_inner()) = bins;
         stats.budget = BudgetStats {
             budget_mib: budget::mib(self.budget),
@@ -1604,6 +1609,45 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// One renderer drawing from several threads at once (its methods take `&self`): every
+    /// frame is the one frame. A worker of the pool waiting inside a frame may take up
+    /// another caller's frame on its own stack, so a renderer must hold none of its locks
+    /// across the pool's work (a lock on the kept border parts did, and this hung).
+    #[test]
+    fn frames_drawn_at_once_on_one_renderer_are_the_frame() {
+        let mut objects = String::new();
+        for k in 0..200 {
+            let (x, y) = ((k * 37 % 150) as f64, (k * 53 % 150) as f64);
+            objects += &format!(
+                "[[objects]]\ntriangles = [[[{x:.1}, {y:.1}, 0.3], [{:.1}, {:.1}, 0.5], \
+                 [{:.1}, {:.1}, 0.7]]]\n",
+                x + 9.0,
+                y + 2.0,
+                x + 3.0,
+                y + 11.0
+            );
+        }
+        let setup = pixel_setup(160, 160, [0.1, 0.2, 0.3], "tent", &objects);
+        let renderer = Renderer::new(4);
+        let first = renderer.render_setup(&setup);
+        assert_eq!(
+            first.stats.budget.passes, 1,
+            "the grids kept, as the borders need"
+        );
+        let expected = first.frame.bits();
+        std::thread::scope(|s| {
+            for caller in 0..4 {
+                let (renderer, setup, expected) = (&renderer, &setup, &expected);
+                s.spawn(move || {
+                    for frame in 0..100 {
+                        let drawn = renderer.render_setup(setup).frame;
+                        assert!(drawn.bits() == *expected, "caller {caller}, frame {frame}");
+                    }
+                });
+            }
+        });
     }
 
     /// `bit_span` is the bits of the pixels `lo..hi` that are in the row, for ends before,

@@ -1178,11 +1178,14 @@ mod tests {
             start.push(visible.len());
         }
         for unit in VectorUnit::available() {
-            // A buffer left from a bigger tile: every colour is written over it.
-            let mut batched = vec![Vec3::NAN; visible.len() + 7];
-            shade_pixels_on(unit, &setup, screen, &visible, &start, &mut batched);
-            assert_eq!(batched.len(), visible.len());
-            compare(&setup, &visible, &start, &batched, unit);
+            // Buffers left from a bigger and a smaller tile: every colour is written over
+            // what they held.
+            for left in [visible.len() + 7, visible.len() / 2] {
+                let mut batched = vec![Vec3::NAN; left];
+                shade_pixels_on(unit, &setup, screen, &visible, &start, &mut batched);
+                assert_eq!(batched.len(), visible.len());
+                compare(&setup, &visible, &start, &batched, unit);
+            }
         }
     }
 
@@ -1393,7 +1396,8 @@ mod tests {
             let at_centroid = scene.shading.position == ShadingPosition::Centroid;
             let mut centroids = 0;
             for unit in VectorUnit::available() {
-                let mut batched = Vec::new();
+                // A buffer left from a bigger tile: every colour is written over it.
+                let mut batched = vec![Vec3::NAN; visible.len() + 7];
                 shade_pixels_on(unit, &setup, screen, &visible, &start, &mut batched);
                 for (p, range) in start.windows(2).enumerate() {
                     let (i, j) = ((p % 64) as i32, (p / 64) as i32);
