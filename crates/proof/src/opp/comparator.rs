@@ -381,11 +381,13 @@ impl PixelList {
     /// The list rule on the gathered list, then the cap.
     #[inline]
     pub fn finish(&mut self, setup: &FrameSetup, cap: usize) {
-        // No entry or one, none dropped, under the paper's rule, and a cap of at least one:
-        // nothing to sort, cut or cap. Decided where this is inlined, so that those lists (a
-        // third of a fine teapot frame's covered pixels) cost no call (0.3 M instructions a
-        // frame).
-        if self.entries.len() > 1 || self.dropped > 0 || setup.intersection_aa || cap == 0 {
+        // No entry, or one with none dropped under the paper's rule and a cap of at least
+        // one: nothing to sort, cut or cap. Decided where this is inlined, so that those
+        // lists (a third of a fine teapot frame's covered pixels) cost no call (0.3 M
+        // instructions a frame).
+        let one = self.entries.len() == 1;
+        let needs_rule = !one || self.dropped > 0 || setup.intersection_aa || cap == 0;
+        if !self.entries.is_empty() && needs_rule {
             self.apply_rule_and_cap(setup, cap);
         }
     }

@@ -204,12 +204,12 @@ fn tiles_read(
 
 /// Every tile's border parts, and for each tile the parts that read its pixels. A
 /// renderer keeps them from frame to frame ([`Parts::for_frame`]): they depend only on the
-/// frame's layout (its tiles, tiles across and down, and screen), and making them was
+/// frame's screen (its tiles and tiles across and down follow from it), and making them was
 /// 0.07–0.15 ms of every frame, on one thread while the other waited.
 #[derive(Default)]
 pub(super) struct Parts {
-    /// The frame layout they are the parts of: its tiles, tiles across and down, screen.
-    layout: (Vec<PixelRect>, (i32, i32), PixelRect),
+    /// The screen of the frame they are the parts of.
+    screen: PixelRect,
     /// Per tile and part (`8·t + k` for `PARTS[k]`): the tiles it reads ([`tiles_read`]),
     /// none if the tile has no such part.
     reads: Vec<u16>,
@@ -249,7 +249,7 @@ impl Parts {
             Some(*end)
         }));
         Parts {
-            layout: (tiles.to_vec(), (columns, rows), screen),
+            screen,
             reads,
             waiting,
             start,
@@ -258,13 +258,13 @@ impl Parts {
     }
 
     /// These parts made ready for a frame of `tiles` (as [`Parts::new`] makes them): made
-    /// anew for another layout, else only their counts of tiles to wait for start afresh.
+    /// anew for another screen, else only their counts of tiles to wait for start afresh.
     fn for_frame(&mut self, tiles: &[PixelRect], grid: (i32, i32), screen: PixelRect) {
-        let (laid_out, was_grid, was_screen) = &self.layout;
-        if laid_out[..] != *tiles || *was_grid != grid || *was_screen != screen {
+        if self.screen != screen {
             *self = Parts::new(tiles, grid, screen);
             return;
         }
+        debug_assert_eq!(self.reads.len(), 8 * tiles.len(), "the screen's tiles");
         for (waiting, read) in self.waiting.iter_mut().zip(&self.reads) {
             *waiting.get_mut() = read.count_ones();
         }
@@ -482,21 +482,11 @@ fn gather_part(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::{frame_from_lists, opp_lists, Renderer, TILE};
+    use crate::render::{
+        frame_from_lists, opp_lists, tile_grid_of_size, tiles_of_size, Renderer, TILE,
+    };
     use crate::test_rng::XorShift;
     use crate::test_scene::pixel_setup;
-
-    /// The tiles of a frame of `width × height` pixels, as the renderer makes them.
-    fn frame_tiles(width: i32, height: i32) -> Vec<PixelRect> {
-        let mut tiles = Vec::new();
-        for y0 in (0..height).step_by(TILE as usize) {
-            for x0 in (0..width).step_by(TILE as usize) {
-                let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
-                tiles.push(PixelRect { x0, y0, x1, y1 });
-            }
-        }
-        tiles
-    }
 
     /// A frame of `width × height` pixels: its tiles, tiles across and down, and screen.
     fn frame_layout(width: i32, height: i32) -> (Vec<PixelRect>, (i32, i32), PixelRect) {
@@ -506,8 +496,11 @@ mod tests {
             x1: width,
             y1: height,
         };
-        let grid = ((width + TILE - 1) / TILE, (height + TILE - 1) / TILE);
-        (frame_tiles(width, height), grid, screen)
+        (
+            tiles_of_size(width, height),
+            tile_grid_of_size(width, height),
+            screen,
+        )
     }
 
     /// For every frame from 1×1 to 130×130 pixels (tiles down to one pixel wide or tall, at
@@ -591,7 +584,7 @@ mod tests {
                 .step_by(3)
                 .for_each(|c| *c.get_mut() = 0);
             let (tiles, grid, screen) = frame_layout(w, h);
-            let same_layout = kept.layout == (tiles.clone(), grid, screen);
+            let same_layout = kept.screen == screen;
             let made = kept.reads.as_ptr();
             kept.for_frame(&tiles, grid, screen);
             // For the same layout the parts are kept, not made anew.
@@ -603,7 +596,7 @@ mod tests {
                     .map(|c| c.load(Ordering::Relaxed))
                     .collect()
             };
-            assert_eq!(kept.layout, new.layout, "{w}x{h}");
+            assert_eq!(kept.screen, new.screen, "{w}x{h}");
             assert_eq!(kept.reads, new.reads, "{w}x{h}");
             assert_eq!(counts(&kept), counts(&new), "{w}x{h}");
             assert_eq!(

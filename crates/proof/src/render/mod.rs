@@ -332,7 +332,11 @@ pub fn render(scene: &Scene) -> Rendered {
 }
 
 fn tiles(setup: &FrameSetup) -> Vec<PixelRect> {
-    let (w, h) = (setup.width as i32, setup.height as i32);
+    tiles_of_size(setup.width as i32, setup.height as i32)
+}
+
+/// The tiles of a frame of `w × h` pixels, row-major.
+fn tiles_of_size(w: i32, h: i32) -> Vec<PixelRect> {
     let mut out = Vec::new();
     for y0 in (0..h).step_by(TILE as usize) {
         for x0 in (0..w).step_by(TILE as usize) {
@@ -353,9 +357,12 @@ fn apron(setup: &FrameSetup) -> i32 {
 
 /// Tiles across and down.
 fn tile_grid(setup: &FrameSetup) -> (i32, i32) {
-    let columns = (setup.width as i32 + TILE - 1) / TILE;
-    let rows = (setup.height as i32 + TILE - 1) / TILE;
-    (columns, rows)
+    tile_grid_of_size(setup.width as i32, setup.height as i32)
+}
+
+/// Tiles across and down of a frame of `w × h` pixels.
+fn tile_grid_of_size(w: i32, h: i32) -> (i32, i32) {
+    ((w + TILE - 1) / TILE, (h + TILE - 1) / TILE)
 }
 
 /// A tile's rows of the frame buffer, top to bottom.
@@ -478,9 +485,7 @@ impl ListCounts {
         own: bool,
         stats: &mut FrameStats,
     ) {
-        if !list.entries.is_empty() {
-            list.finish(setup, cap);
-        }
+        list.finish(setup, cap);
         if own {
             let len = list.entries.len();
             match self.short.get_mut(len) {
@@ -927,9 +932,7 @@ pub fn opp_lists(setup: &FrameSetup) -> Vec<Vec<Entry>> {
                     .iter_mut()
                     .enumerate()
                     .map(|(k, l)| {
-                        if !l.entries.is_empty() {
-                            l.finish(setup, usize::MAX);
-                        }
+                        l.finish(setup, usize::MAX);
                         let (i, j) = (tile.x0 + (k % tw) as i32, tile.y0 + (k / tw) as i32);
                         l.entries.iter().map(|c| c.emit(setup, i, j)).collect()
                     })

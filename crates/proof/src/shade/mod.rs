@@ -721,10 +721,9 @@ pub fn shade_pixels_on(
     start: &[usize],
     colours: &mut Vec<Vec3>,
 ) {
-    // Every entry's colour is written below, so the buffer is not zeroed first (only what
-    // it grows by): the last tile's colours are overwritten (zeroing was 0.3 M
-    // instructions a fine teapot frame).
-    colours.truncate(visible.len());
+    // Every entry's colour is written below, so the buffer is not cleared and zeroed first:
+    // `resize` cuts it or zeroes only what it grows by, and the last tile's colours are
+    // overwritten (zeroing was 0.3 M instructions a fine teapot frame).
     colours.resize(visible.len(), Vec3::ZERO);
     if visible.is_empty() {
         return;
