@@ -5,9 +5,9 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use proof::filter::{visible_entries, Resolver};
+use proof::filter::{visible_entries, Fragment, Resolver, TentGrid};
 use proof::geometry::geometry_processor;
-use proof::render::{opp_lists, Renderer};
+use proof::render::{opp_candidate_lists, opp_scan, Renderer};
 use proof::scene::{builtin, default_scene, Scene};
 use proof::shade::{shade_pixels, shade_visible};
 
@@ -20,7 +20,9 @@ fn fine_teapot() -> Scene {
 fn stages(c: &mut Criterion) {
     let scene = fine_teapot();
     let setup = geometry_processor(&scene);
-    let lists = opp_lists(&setup);
+    // The lists as the renderer's visibility pass meets them (keys, each entry emitted from
+    // its object as the pass walks it).
+    let lists = opp_candidate_lists(&setup);
     let w = setup.width as i32;
     // The filter stage's visibility pass and the shading stage's inputs, computed once.
     let mut visible: Vec<Vec<_>> = Vec::with_capacity(lists.len());
@@ -42,8 +44,9 @@ fn stages(c: &mut Criterion) {
     c.bench_function("geometry_processor", |b| {
         b.iter(|| geometry_processor(black_box(&scene)))
     });
+    // As a frame runs it: the tiles' bins and scans, the lists left in the threads' buffers.
     c.bench_function("object_processor_pipeline", |b| {
-        b.iter(|| opp_lists(black_box(&setup)))
+        b.iter(|| opp_scan(black_box(&setup)))
     });
     // The shading stage as the renderer runs it: every visible entry, in batches.
     let flat: Vec<_> = visible.iter().flatten().copied().collect();
@@ -93,7 +96,42 @@ fn stages(c: &mut Criterion) {
             sum
         })
     });
+    // The tent filter over the whole frame as one rectangle (the renderer's tiles push and
+    // gather the same cells): every pixel's fragments, resolved once outside the loop, into
+    // the grid, then every row gathered. The result is the renderer's frame, bit for bit.
+    let fragments: Vec<Vec<Fragment>> = {
+        let mut resolver = Resolver::new();
+        visible
+            .iter()
+            .zip(&colours)
+            .enumerate()
+            .map(|(p, (v, c))| {
+                resolver
+                    .resolve(&setup, p as i32 % w, p as i32 / w, v, c)
+                    .to_vec()
+            })
+            .collect()
+    };
+    let tent_frame = |grid: &mut TentGrid, frame: &mut [glam::Vec3]| {
+        grid.reset(setup.screen(), glam::Vec3::ZERO + setup.background * 1.0);
+        fragments.iter().for_each(|f| grid.push(f));
+        for (j, row) in frame.chunks_exact_mut(w as usize).enumerate() {
+            grid.gather_row(j as i32, 0, w, row);
+        }
+    };
     let renderer = Renderer::new(0);
+    let (mut grid, mut filtered) = (TentGrid::default(), vec![glam::Vec3::ZERO; fragments.len()]);
+    tent_frame(&mut grid, &mut filtered);
+    assert!(
+        filtered == renderer.render(&scene).frame.pixels,
+        "the tent group filters the renderer's frame"
+    );
+    c.bench_function("filter_stage_tent", |b| {
+        b.iter(|| {
+            tent_frame(&mut grid, &mut filtered);
+            black_box(&filtered);
+        })
+    });
     c.bench_function("frame", |b| b.iter(|| renderer.render(black_box(&scene))));
 }
 

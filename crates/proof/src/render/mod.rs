@@ -51,7 +51,7 @@ use crate::filter::{
 };
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor_into, FrameSetup, GeometryBuffers};
-use crate::opp::comparator::{apply_list_rule, Listed, Offer, PixelList, MAX_OBJECTS};
+use crate::opp::comparator::{apply_list_rule, Candidate, Listed, Offer, PixelList, MAX_OBJECTS};
 use crate::opp::coverage::{classify, exact, refined_box};
 use crate::opp::fixed::{HALF_PIXEL, PIXEL};
 use crate::opp::lanes::{BoxRows, Lanes, NarrowBox};
@@ -907,49 +907,89 @@ fn bit_span(lo: i32, hi: i32, n: usize) -> u64 {
 /// runs in: every pixel's list (row-major), as the renderer builds it, without a cap (the
 /// whole frame's lists are in memory at once). For benchmarks and tools that study the lists.
 pub fn opp_lists(setup: &FrameSetup) -> Vec<Vec<Entry>> {
+    finished_lists(setup, |(i, j), list| {
+        list.iter().map(|c| c.emit(setup, i, j)).collect()
+    })
+}
+
+/// [`opp_lists`] as the renderer's visibility pass meets them: each list's [`Candidate`]s,
+/// the keys from which the pass emits each entry it walks. For benchmarks of the pass.
+pub fn opp_candidate_lists(setup: &FrameSetup) -> Vec<Vec<Candidate>> {
+    finished_lists(setup, |_, list| list.to_vec())
+}
+
+/// Every pixel's finished list (row-major), each made by `make` of its pixel and its
+/// candidates, on all threads of the pool: [`opp_lists`]' and [`opp_candidate_lists`]'.
+fn finished_lists<T: Send>(
+    setup: &FrameSetup,
+    make: impl Fn((i32, i32), &[Candidate]) -> T + Sync,
+) -> Vec<T> {
     let tiles = tiles(setup);
-    let mut bins = Bins::default();
-    bins.count(setup, 0);
-    bins.fill(0..tiles.len());
-    let per_tile: Vec<Vec<Vec<Entry>>> = tiles
-        .par_iter()
-        .enumerate()
-        .map(|(t, tile)| {
-            SCRATCH.with_borrow_mut(|s| {
-                let mut gathered = Vec::new();
-                let bin = bins.bin(t, &mut gathered);
-                scan_lists(
-                    setup,
-                    usize::MAX,
-                    *tile,
-                    *tile,
-                    bin,
-                    s,
-                    &mut FrameStats::default(),
-                );
-                let tw = (tile.x1 - tile.x0) as usize;
-                s.lists[..tile.area() as usize]
-                    .iter_mut()
-                    .enumerate()
-                    .map(|(k, l)| {
-                        l.finish(setup, usize::MAX);
-                        let (i, j) = (tile.x0 + (k % tw) as i32, tile.y0 + (k / tw) as i32);
-                        l.entries.iter().map(|c| c.emit(setup, i, j)).collect()
-                    })
-                    .collect()
+    let per_tile: Vec<Vec<T>> = scan_each_tile(setup, &tiles, |tile, lists| {
+        let tw = (tile.x1 - tile.x0) as usize;
+        lists
+            .iter_mut()
+            .enumerate()
+            .map(|(k, l)| {
+                l.finish(setup, usize::MAX);
+                let (i, j) = (tile.x0 + (k % tw) as i32, tile.y0 + (k / tw) as i32);
+                make((i, j), &l.entries)
             })
-        })
-        .collect();
+            .collect()
+    });
     let w = setup.width as usize;
-    let mut lists = vec![Vec::new(); w * setup.height as usize];
+    let mut lists: Vec<Option<T>> = (0..w * setup.height as usize).map(|_| None).collect();
     for (tile, tile_lists) in tiles.iter().zip(per_tile) {
         let tw = (tile.x1 - tile.x0) as usize;
         for (k, list) in tile_lists.into_iter().enumerate() {
             let (x, y) = (tile.x0 as usize + k % tw, tile.y0 as usize + k / tw);
-            lists[y * w + x] = list;
+            lists[y * w + x] = Some(list);
         }
     }
     lists
+        .into_iter()
+        .map(|l| l.expect("the tiles cover the frame"))
+        .collect()
+}
+
+/// The object processor pipeline as a frame runs it, over the whole frame on all threads of
+/// the pool it runs in: the tiles' bins, then each tile's scan into its thread's lists
+/// ([`scan_lists`]), nothing copied out. The list rule's last step, each list's sort and
+/// cut, is left out as the frame leaves it to the visibility pass. Returns how many entries
+/// the scan gathered, so that a benchmark's work is not optimised away. For benchmarks.
+pub fn opp_scan(setup: &FrameSetup) -> usize {
+    let tiles = tiles(setup);
+    scan_each_tile(setup, &tiles, |_, lists| {
+        lists.iter().map(|l| l.entries.len()).sum::<usize>()
+    })
+    .into_iter()
+    .sum()
+}
+
+/// Bins the frame's objects to `tiles` (without an apron), scans each tile's lists on its
+/// thread's scratch without a cap, and hands each tile and its lists (row-major over the
+/// tile) to `per_tile`: [`opp_lists`]' and [`opp_scan`]'s common part.
+fn scan_each_tile<T: Send>(
+    setup: &FrameSetup,
+    tiles: &[PixelRect],
+    per_tile: impl Fn(PixelRect, &mut [PixelList]) -> T + Sync,
+) -> Vec<T> {
+    let mut bins = Bins::default();
+    bins.count(setup, 0);
+    bins.fill(0..tiles.len());
+    tiles
+        .par_iter()
+        .enumerate()
+        .map(|(t, &tile)| {
+            SCRATCH.with_borrow_mut(|s| {
+                let mut gathered = Vec::new();
+                let bin = bins.bin(t, &mut gathered);
+                let mut stats = FrameStats::default();
+                scan_lists(setup, usize::MAX, tile, tile, bin, s, &mut stats);
+                per_tile(tile, &mut s.lists[..tile.area() as usize])
+            })
+        })
+        .collect()
 }
 
 thread_local! {
@@ -1440,27 +1480,7 @@ mod tests {
     #[test]
     fn scan_statistics_are_the_definitions_with_and_without_the_apron() {
         let (width, height) = (3 * TILE as u32 + 7, 2 * TILE as u32 + 5);
-        let mut rng = crate::test_rng::XorShift(0x0bad_5eed_1234_5678);
-        let mut next = move |range: f64| (rng.next_u64() % 100_000) as f64 / 100_000.0 * range;
-        let triangles: Vec<String> = (0..400)
-            .map(|k| {
-                let size = [0.6, 1.5, 4.0, 9.0, 20.0][k % 5];
-                let (x, y) = (
-                    next(width as f64 + 4.0) - 2.0,
-                    next(height as f64 + 4.0) - 2.0,
-                );
-                let mut corner = || {
-                    let (dx, dy) = (next(size), next(size));
-                    format!("[{:.3}, {:.3}, {:.3}]", x + dx, y + dy, next(1.0))
-                };
-                format!("[{}, {}, {}]", corner(), corner(), corner())
-            })
-            .collect();
-        let objects = format!(
-            "[[objects]]\ntriangles = [{}]\nmaterial = {{ kd = [0.9, 0.4, 0.2] }}\n",
-            triangles.join(", ")
-        );
-        let setup = pixel_setup(width, height, [0.1, 0.2, 0.3], "tent", &objects);
+        let setup = random_triangles(width, height, 1.0);
         let coverage = classifier_stats_for(&setup, &[setup.classifier])[0]
             .coverage
             .clone();
@@ -1477,6 +1497,8 @@ mod tests {
             .filter(|o| o.pixels.x1 - o.pixels.x0 <= 8 && o.pixels.y1 - o.pixels.y0 <= 8)
             .count();
         assert!(small > 200 && small < setup.objects.len() - 40, "{small}");
+        // The scan alone gathers the entries the lists keep, and those the rule's end cuts.
+        assert!(opp_scan(&setup) as u64 >= lengths.list_entries);
         for threads in [1, 2] {
             for apron in [false, true] {
                 let mut renderer = Renderer::new(threads);
@@ -1491,6 +1513,61 @@ mod tests {
                 assert_eq!(stats.list_entries, lengths.list_entries, "{at}");
             }
         }
+    }
+
+    /// A frame of 400 random triangles from half a pixel to twenty wide, some beyond the
+    /// image's edges, of one material of `opacity`.
+    fn random_triangles(width: u32, height: u32, opacity: f64) -> FrameSetup {
+        let mut rng = crate::test_rng::XorShift(0x0bad_5eed_1234_5678);
+        let mut next = move |range: f64| (rng.next_u64() % 100_000) as f64 / 100_000.0 * range;
+        let triangles: Vec<String> = (0..400)
+            .map(|k| {
+                let size = [0.6, 1.5, 4.0, 9.0, 20.0][k % 5];
+                let (x, y) = (
+                    next(width as f64 + 4.0) - 2.0,
+                    next(height as f64 + 4.0) - 2.0,
+                );
+                let mut corner = || {
+                    let (dx, dy) = (next(size), next(size));
+                    format!("[{:.3}, {:.3}, {:.3}]", x + dx, y + dy, next(1.0))
+                };
+                format!("[{}, {}, {}]", corner(), corner(), corner())
+            })
+            .collect();
+        let material = format!("{{ kd = [0.9, 0.4, 0.2], opacity = {opacity:.1} }}");
+        let objects = format!(
+            "[[objects]]\ntriangles = [{}]\nmaterial = {material}\n",
+            triangles.join(", ")
+        );
+        pixel_setup(width, height, [0.1, 0.2, 0.3], "tent", &objects)
+    }
+
+    /// [`opp_scan`], the benchmarks' object processor pipeline, gathers each pixel's whole
+    /// list: where no object is opaque no entry is cut, early or at the rule's end, so its
+    /// count is exactly that of the lists [`pixel_list`] finds pixel by pixel (and of the
+    /// frame's statistics), on one thread and on two.
+    #[test]
+    fn the_scan_alone_gathers_every_list() {
+        let (width, height) = (3 * TILE as u32 + 7, 2 * TILE as u32 + 5);
+        let setup = random_triangles(width, height, 0.5);
+        let listed: usize = (0..height as i32)
+            .flat_map(|j| (0..width as i32).map(move |i| (i, j)))
+            .map(|(i, j)| pixel_list(&setup, i, j).len())
+            .sum();
+        assert!(listed > 4_000, "{listed}");
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("a pool");
+            assert_eq!(
+                pool.install(|| opp_scan(&setup)),
+                listed,
+                "{threads} threads"
+            );
+        }
+        let stats = Renderer::new(2).render_setup(&setup).stats;
+        assert_eq!(stats.list_entries, listed as u64);
     }
 
     /// Tiles that no object meets, inside the image and along its edges, take the flat
