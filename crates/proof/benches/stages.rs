@@ -122,9 +122,15 @@ fn stages(c: &mut Criterion) {
     let renderer = Renderer::new(0);
     let (mut grid, mut filtered) = (TentGrid::default(), vec![glam::Vec3::ZERO; fragments.len()]);
     tent_frame(&mut grid, &mut filtered);
+    let bits = |pixels: &[glam::Vec3]| -> Vec<[u32; 3]> {
+        pixels
+            .iter()
+            .map(|p| p.to_array().map(f32::to_bits))
+            .collect()
+    };
     assert!(
-        filtered == renderer.render(&scene).frame.pixels,
-        "the tent group filters the renderer's frame"
+        bits(&filtered) == bits(&renderer.render(&scene).frame.pixels),
+        "the tent group filters the renderer's frame, bit for bit"
     );
     c.bench_function("filter_stage_tent", |b| {
         b.iter(|| {

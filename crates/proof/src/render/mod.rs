@@ -920,11 +920,12 @@ pub fn opp_candidate_lists(setup: &FrameSetup) -> Vec<Vec<Candidate>> {
 
 /// Every pixel's finished list (row-major), each made by `make` of its pixel and its
 /// candidates, on all threads of the pool: [`opp_lists`]' and [`opp_candidate_lists`]'.
-fn finished_lists<T: Send>(
+fn finished_lists<T: Send + Default>(
     setup: &FrameSetup,
     make: impl Fn((i32, i32), &[Candidate]) -> T + Sync,
 ) -> Vec<T> {
     let tiles = tiles(setup);
+    // A tile no object meets hands back no lists: its pixels keep the empty default.
     let per_tile: Vec<Vec<T>> = scan_each_tile(setup, &tiles, |tile, lists| {
         let tw = (tile.x1 - tile.x0) as usize;
         lists
@@ -938,25 +939,25 @@ fn finished_lists<T: Send>(
             .collect()
     });
     let w = setup.width as usize;
-    let mut lists: Vec<Option<T>> = (0..w * setup.height as usize).map(|_| None).collect();
+    let mut lists: Vec<T> = (0..w * setup.height as usize)
+        .map(|_| T::default())
+        .collect();
     for (tile, tile_lists) in tiles.iter().zip(per_tile) {
         let tw = (tile.x1 - tile.x0) as usize;
         for (k, list) in tile_lists.into_iter().enumerate() {
             let (x, y) = (tile.x0 as usize + k % tw, tile.y0 as usize + k / tw);
-            lists[y * w + x] = Some(list);
+            lists[y * w + x] = list;
         }
     }
     lists
-        .into_iter()
-        .map(|l| l.expect("the tiles cover the frame"))
-        .collect()
 }
 
 /// The object processor pipeline as a frame runs it, over the whole frame on all threads of
-/// the pool it runs in: the tiles' bins, then each tile's scan into its thread's lists
-/// ([`scan_lists`]), nothing copied out. The list rule's last step, each list's sort and
-/// cut, is left out as the frame leaves it to the visibility pass. Returns how many entries
-/// the scan gathered, so that a benchmark's work is not optimised away. For benchmarks.
+/// the pool it runs in: the tiles' bins, then the scan of each tile some object meets into
+/// its thread's lists ([`scan_lists`]), nothing copied out. The list rule's last step, each
+/// list's sort and cut, is left out, as a frame leaves it to the visibility pass. Returns
+/// how many entries the scan gathered, so that a benchmark's work is not optimised away.
+/// For benchmarks.
 pub fn opp_scan(setup: &FrameSetup) -> usize {
     let tiles = tiles(setup);
     scan_each_tile(setup, &tiles, |_, lists| {
@@ -966,30 +967,46 @@ pub fn opp_scan(setup: &FrameSetup) -> usize {
     .sum()
 }
 
-/// Bins the frame's objects to `tiles` (without an apron), scans each tile's lists on its
-/// thread's scratch without a cap, and hands each tile and its lists (row-major over the
-/// tile) to `per_tile`: [`opp_lists`]' and [`opp_scan`]'s common part.
+thread_local! {
+    /// The bins of [`scan_each_tile`]'s last frame on this thread, kept as a renderer keeps
+    /// its own, so that a benchmark of the scan allocates them once.
+    static KEPT_BINS: std::cell::Cell<Bins> = std::cell::Cell::default();
+}
+
+/// The frame's objects binned to `tiles` as a frame bins them, then each tile scanned on its
+/// thread's scratch, without a cap, and handed with its lists (row-major over the tile) to
+/// `per_tile`; a tile no object meets is not scanned, as a frame does not scan it, and is
+/// handed no lists. What [`opp_scan`] and [`finished_lists`] share.
 fn scan_each_tile<T: Send>(
     setup: &FrameSetup,
     tiles: &[PixelRect],
     per_tile: impl Fn(PixelRect, &mut [PixelList]) -> T + Sync,
 ) -> Vec<T> {
-    let mut bins = Bins::default();
-    bins.count(setup, 0);
+    let mut bins = KEPT_BINS.take();
+    bins.count(setup, apron(setup));
     bins.fill(0..tiles.len());
-    tiles
+    let out = tiles
         .par_iter()
         .enumerate()
         .map(|(t, &tile)| {
             SCRATCH.with_borrow_mut(|s| {
-                let mut gathered = Vec::new();
+                let mut gathered = std::mem::take(&mut s.bin);
                 let bin = bins.bin(t, &mut gathered);
-                let mut stats = FrameStats::default();
-                scan_lists(setup, usize::MAX, tile, tile, bin, s, &mut stats);
-                per_tile(tile, &mut s.lists[..tile.area() as usize])
+                let lists = if bin.is_empty() {
+                    &mut []
+                } else {
+                    let mut stats = FrameStats::default();
+                    scan_lists(setup, usize::MAX, tile, tile, bin, s, &mut stats);
+                    &mut s.lists[..tile.area() as usize]
+                };
+                let result = per_tile(tile, lists);
+                s.bin = gathered;
+                result
             })
         })
-        .collect()
+        .collect();
+    KEPT_BINS.set(bins);
+    out
 }
 
 thread_local! {
@@ -1447,6 +1464,15 @@ pub fn pixel_list(setup: &FrameSetup, i: i32, j: i32) -> Vec<Entry> {
 /// a memory budget (objects offered in id order, one at a time), and the count of entries
 /// the cap dropped.
 pub fn pixel_list_capped(setup: &FrameSetup, i: i32, j: i32, cap: usize) -> (Vec<Entry>, u64) {
+    let mut list = gathered_list(setup, i, j, cap);
+    list.finish(setup, cap);
+    let entries = list.entries.iter().map(|c| c.emit(setup, i, j)).collect();
+    (entries, list.dropped)
+}
+
+/// Pixel `(i, j)`'s list as the comparator gathers it under a cap of `cap`, before the list
+/// rule's last step: every object offered in id order, one at a time.
+fn gathered_list(setup: &FrameSetup, i: i32, j: i32, cap: usize) -> PixelList {
     let mut list = PixelList::default();
     for (id, object) in setup.objects.iter().enumerate() {
         if !object.pixels.contains(i, j) {
@@ -1460,9 +1486,7 @@ pub fn pixel_list_capped(setup: &FrameSetup, i: i32, j: i32, cap: usize) -> (Vec
         let offer = Offer::new(setup, cap, id as u32, object);
         offer.gather(setup, &mut list, coverage, entry_depth(object, i, j));
     }
-    list.finish(setup, cap);
-    let entries = list.entries.iter().map(|c| c.emit(setup, i, j)).collect();
-    (entries, list.dropped)
+    list
 }
 
 #[cfg(test)]
@@ -1480,7 +1504,7 @@ mod tests {
     #[test]
     fn scan_statistics_are_the_definitions_with_and_without_the_apron() {
         let (width, height) = (3 * TILE as u32 + 7, 2 * TILE as u32 + 5);
-        let setup = random_triangles(width, height, 1.0);
+        let setup = random_triangles(width, height);
         let coverage = classifier_stats_for(&setup, &[setup.classifier])[0]
             .coverage
             .clone();
@@ -1497,8 +1521,6 @@ mod tests {
             .filter(|o| o.pixels.x1 - o.pixels.x0 <= 8 && o.pixels.y1 - o.pixels.y0 <= 8)
             .count();
         assert!(small > 200 && small < setup.objects.len() - 40, "{small}");
-        // The scan alone gathers the entries the lists keep, and those the rule's end cuts.
-        assert!(opp_scan(&setup) as u64 >= lengths.list_entries);
         for threads in [1, 2] {
             for apron in [false, true] {
                 let mut renderer = Renderer::new(threads);
@@ -1515,9 +1537,9 @@ mod tests {
         }
     }
 
-    /// A frame of 400 random triangles from half a pixel to twenty wide, some beyond the
-    /// image's edges, of one material of `opacity`.
-    fn random_triangles(width: u32, height: u32, opacity: f64) -> FrameSetup {
+    /// A frame of 400 random opaque triangles from half a pixel to twenty wide, some beyond
+    /// the image's edges.
+    fn random_triangles(width: u32, height: u32) -> FrameSetup {
         let mut rng = crate::test_rng::XorShift(0x0bad_5eed_1234_5678);
         let mut next = move |range: f64| (rng.next_u64() % 100_000) as f64 / 100_000.0 * range;
         let triangles: Vec<String> = (0..400)
@@ -1534,27 +1556,27 @@ mod tests {
                 format!("[{}, {}, {}]", corner(), corner(), corner())
             })
             .collect();
-        let material = format!("{{ kd = [0.9, 0.4, 0.2], opacity = {opacity:.1} }}");
         let objects = format!(
-            "[[objects]]\ntriangles = [{}]\nmaterial = {material}\n",
+            "[[objects]]\ntriangles = [{}]\nmaterial = {{ kd = [0.9, 0.4, 0.2] }}\n",
             triangles.join(", ")
         );
         pixel_setup(width, height, [0.1, 0.2, 0.3], "tent", &objects)
     }
 
-    /// [`opp_scan`], the benchmarks' object processor pipeline, gathers each pixel's whole
-    /// list: where no object is opaque no entry is cut, early or at the rule's end, so its
-    /// count is exactly that of the lists [`pixel_list`] finds pixel by pixel (and of the
-    /// frame's statistics), on one thread and on two.
+    /// [`opp_scan`], the benchmarks' object processor pipeline, gathers what the comparator
+    /// gathers: as many entries as [`gathered_list`] finds, pixel by pixel, before the list
+    /// rule's last step, which cuts some of them here (the objects are opaque and overlap),
+    /// on one thread and on two.
     #[test]
     fn the_scan_alone_gathers_every_list() {
         let (width, height) = (3 * TILE as u32 + 7, 2 * TILE as u32 + 5);
-        let setup = random_triangles(width, height, 0.5);
-        let listed: usize = (0..height as i32)
-            .flat_map(|j| (0..width as i32).map(move |i| (i, j)))
-            .map(|(i, j)| pixel_list(&setup, i, j).len())
+        let setup = random_triangles(width, height);
+        let pixels = || (0..height as i32).flat_map(|j| (0..width as i32).map(move |i| (i, j)));
+        let gathered: usize = pixels()
+            .map(|(i, j)| gathered_list(&setup, i, j, usize::MAX).entries.len())
             .sum();
-        assert!(listed > 4_000, "{listed}");
+        let listed: usize = pixels().map(|(i, j)| pixel_list(&setup, i, j).len()).sum();
+        assert!(listed > 4_000 && gathered > listed, "{gathered} {listed}");
         for threads in [1, 2] {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -1562,12 +1584,10 @@ mod tests {
                 .expect("a pool");
             assert_eq!(
                 pool.install(|| opp_scan(&setup)),
-                listed,
+                gathered,
                 "{threads} threads"
             );
         }
-        let stats = Renderer::new(2).render_setup(&setup).stats;
-        assert_eq!(stats.list_entries, listed as u64);
     }
 
     /// Tiles that no object meets, inside the image and along its edges, take the flat
