@@ -138,7 +138,13 @@ fn stages(c: &mut Criterion) {
             black_box(&filtered);
         })
     });
-    c.bench_function("frame", |b| b.iter(|| renderer.render(black_box(&scene))));
+    // As `proof bench` and the viewer draw frames: each into the last one's buffer.
+    c.bench_function("frame", |b| {
+        b.iter(|| {
+            let rendered = renderer.render(black_box(&scene));
+            renderer.recycle(black_box(rendered).frame);
+        })
+    });
 }
 
 criterion_group! {
