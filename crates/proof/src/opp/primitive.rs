@@ -425,7 +425,7 @@ impl ObjectSetup {
     }
 
     /// Per edge, how far the paper's grown-triangle classifier pushes the line out: half the
-    /// pixel diagonal, in the edge's scaled units, rounded up ([`half_diagonal`]).
+    /// pixel diagonal, in the edge's scaled units, rounded up (`half_diagonal`).
     ///
     /// Computed when asked, not kept in the registers: its square roots, in the set-up of
     /// every triangle, were 2.9 % of a bunny frame's cycles (perf, one thread) under the

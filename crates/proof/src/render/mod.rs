@@ -18,7 +18,7 @@
 //! neighbours: each tile keeps its tent grid and gathers the pixels whose neighbours are
 //! all its own, and the pixels along its borders are gathered from the grids around them
 //! in parts (rows, columns, corners), each by the last of the tiles it reads to finish,
-//! the threads taking the tiles in row-major order ([`borders`]: the same gather,
+//! the threads taking the tiles in row-major order (`borders`: the same gather,
 //! neighbours in the same order). Where the budget cannot keep the grids ([`budget`]), a
 //! tile instead resolves a one-pixel apron around itself and gathers all its pixels; then,
 //! and under the other filters, the
@@ -954,7 +954,7 @@ fn finished_lists<T: Send + Default>(
 
 /// The object processor pipeline as a frame runs it, over the whole frame on all threads of
 /// the pool it runs in: the tiles' bins, then the scan of each tile some object meets into
-/// its thread's lists ([`scan_lists`]), nothing copied out. The list rule's last step, each
+/// its thread's lists (`scan_lists`), nothing copied out. The list rule's last step, each
 /// list's sort and cut, is left out, as a frame leaves it to the visibility pass. Returns
 /// how many entries the scan gathered, so that a benchmark's work is not optimised away.
 /// For benchmarks.

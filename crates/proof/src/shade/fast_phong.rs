@@ -397,7 +397,7 @@ impl FastPhongSetup {
     /// Each light's inputs to its diffuse and specular processors at screen position
     /// `(x, y)` in 1/16 pixel: `L·N/|N|` and `H·N/|N|`, negated where the surface is seen
     /// from the back. The shading stage's batches take these, and run the processors of
-    /// [`FastPhongSetup::colour_from`] on many entries side by side.
+    /// `FastPhongSetup::colour_from` on many entries side by side.
     #[inline]
     pub fn light_inputs_at(&self, x: i64, y: i64) -> impl Iterator<Item = (f32, f32)> + '_ {
         let (s, t) = (x - self.origin.0, y - self.origin.1);
