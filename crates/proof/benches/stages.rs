@@ -5,7 +5,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use proof::filter::{visible_entries, Fragment, Resolver, TentGrid};
+use proof::filter::{shown_background, visible_entries, Fragment, Resolver, TentGrid};
 use proof::geometry::geometry_processor;
 use proof::render::{opp_candidate_lists, opp_scan, Renderer};
 use proof::scene::{builtin, default_scene, Scene};
@@ -113,7 +113,7 @@ fn stages(c: &mut Criterion) {
             .collect()
     };
     let tent_frame = |grid: &mut TentGrid, frame: &mut [glam::Vec3]| {
-        grid.reset(setup.screen(), glam::Vec3::ZERO + setup.background * 1.0);
+        grid.reset(setup.screen(), shown_background(&setup));
         fragments.iter().for_each(|f| grid.push(f));
         for (j, row) in frame.chunks_exact_mut(w as usize).enumerate() {
             grid.gather_row(j as i32, 0, w, row);

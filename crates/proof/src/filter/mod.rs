@@ -258,7 +258,7 @@ impl Resolver {
             if !open.is_empty() {
                 self.done.push(Fragment {
                     mask: open,
-                    colour: Vec3::ZERO + setup.background * 1.0,
+                    colour: shown_background(setup),
                 });
             }
             return &self.done;
@@ -279,6 +279,14 @@ impl Resolver {
         }
         &self.done
     }
+}
+
+/// The background as the filter stage composites it where nothing covers a subpixel: onto
+/// nothing with full transmittance, `0 + b·1`, as [`Resolver`] composites every colour (it
+/// turns a `−0` into `+0`). The colour a tent grid of such pixels is reset with.
+#[inline]
+pub fn shown_background(setup: &FrameSetup) -> Vec3 {
+    Vec3::ZERO + setup.background * 1.0
 }
 
 /// `box`: the mean over the pixel's 64 subpixels (also `center`, whose masks are all or

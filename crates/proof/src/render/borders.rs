@@ -24,7 +24,9 @@ use rayon::prelude::*;
 use super::bins::Bins;
 use super::budget::Plan;
 use super::{ms, render_binned_tile, TentLeft, TileRows, TILE};
-use crate::filter::{gather_across, gather_column_across, gather_row_across, GridRow, TentGrid};
+use crate::filter::{
+    gather_across, gather_column_across, gather_row_across, shown_background, GridRow, TentGrid,
+};
 use crate::geometry::FrameSetup;
 use crate::opp::PixelRect;
 use crate::stats::FrameStats;
@@ -323,7 +325,7 @@ pub(super) fn render_tiles(
     let spare = Mutex::new(std::mem::take(pool));
     // What a flat tile's pixels read as: a grid of one flat pixel.
     let mut flat = TentGrid::default();
-    flat.reset_to_one_flat_pixel(Vec3::ZERO + setup.background * 1.0);
+    flat.reset_to_one_flat_pixel(shown_background(setup));
     let next = AtomicUsize::new(0);
     let totals = Mutex::new(FrameStats::default());
     (0..threads.max(1))

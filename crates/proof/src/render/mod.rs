@@ -46,8 +46,8 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::filter::{
-    box_filter, gather_across, needs_neighbours, tent_flat_value, visible_entries, Fragment,
-    Resolver, TentGrid,
+    box_filter, gather_across, needs_neighbours, shown_background, tent_flat_value,
+    visible_entries, Fragment, Resolver, TentGrid,
 };
 use crate::frame::FrameBuffer;
 use crate::geometry::{geometry_processor_into, FrameSetup, GeometryBuffers};
@@ -989,19 +989,20 @@ fn scan_each_tile<T: Send>(
         .par_iter()
         .enumerate()
         .map(|(t, &tile)| {
-            SCRATCH.with_borrow_mut(|s| {
-                let mut gathered = std::mem::take(&mut s.bin);
-                let bin = bins.bin(t, &mut gathered);
-                let lists = if bin.is_empty() {
-                    &mut []
-                } else {
-                    let mut stats = FrameStats::default();
-                    scan_lists(setup, usize::MAX, tile, tile, bin, s, &mut stats);
-                    &mut s.lists[..tile.area() as usize]
-                };
-                let result = per_tile(tile, lists);
-                s.bin = gathered;
-                result
+            on_tile_scratch(&bins, t, |bin, s| {
+                if bin.is_empty() {
+                    return per_tile(tile, &mut []);
+                }
+                scan_lists(
+                    setup,
+                    usize::MAX,
+                    tile,
+                    tile,
+                    bin,
+                    s,
+                    &mut FrameStats::default(),
+                );
+                per_tile(tile, &mut s.lists[..tile.area() as usize])
             })
         })
         .collect();
@@ -1049,10 +1050,17 @@ fn render_binned_tile(
     grid: TentGrid,
     out: &mut [&mut [Vec3]],
 ) -> TileOut {
+    on_tile_scratch(bins, t, |bin, s| {
+        render_tile(setup, plan, tile, bin, s, grid, out)
+    })
+}
+
+/// `f` of tile `t`'s bin of `bins` and this thread's scratch: a bin that comes in several
+/// runs ([`Bins::bin`]) is gathered into the scratch's own buffer, kept from tile to tile.
+fn on_tile_scratch<R>(bins: &Bins, t: usize, f: impl FnOnce(&[u32], &mut TileScratch) -> R) -> R {
     SCRATCH.with_borrow_mut(|s| {
         let mut gathered = std::mem::take(&mut s.bin);
-        let bin = bins.bin(t, &mut gathered);
-        let result = render_tile(setup, plan, tile, bin, s, grid, out);
+        let result = f(bins.bin(t, &mut gathered), s);
         s.bin = gathered;
         result
     })
@@ -1075,7 +1083,7 @@ fn render_tile(
         // for the tent): every pixel's neighbourhood (its pixels inside the image) is
         // background, and the filtered value of nine such is `tent_flat_value`'s.
         stats.count_lists(0, tile.area());
-        let value = tent_flat_value(Vec3::ZERO + setup.background * 1.0);
+        let value = tent_flat_value(shown_background(setup));
         out.iter_mut().for_each(|row| row.fill(value));
         if !inside_the_image(setup, tile) {
             image_edges_of_flat_tile(setup, tile, &mut s.flat, out);
@@ -1129,7 +1137,7 @@ fn image_edges_of_flat_tile(
     flat: &mut TentGrid,
     out: &mut [&mut [Vec3]],
 ) {
-    flat.reset_to_one_flat_pixel(Vec3::ZERO + setup.background * 1.0);
+    flat.reset_to_one_flat_pixel(shown_background(setup));
     let screen = setup.screen();
     let flat = &*flat;
     let cell = |x: i32, y: i32| screen.contains(x, y).then_some((flat, 0));
@@ -1254,7 +1262,7 @@ fn filter_tile(
     let tw = (tile.x1 - tile.x0) as usize;
     let tent = needs_neighbours(setup.filter);
     if tent {
-        s.tent.reset(ext, Vec3::ZERO + setup.background * 1.0);
+        s.tent.reset(ext, shown_background(setup));
     }
     let n = s.visible_start.len() - 1;
     let mut p = 0;
@@ -1409,7 +1417,7 @@ pub fn frame_from_lists(setup: &FrameSetup, lists: &[Vec<Entry>]) -> (FrameBuffe
     let mut colours = Vec::new();
     let tent = needs_neighbours(setup.filter);
     let mut grid = TentGrid::default();
-    grid.reset(setup.screen(), Vec3::ZERO + setup.background * 1.0);
+    grid.reset(setup.screen(), shown_background(setup));
     for j in 0..h {
         for i in 0..w {
             let list = &lists[(j * w + i) as usize];
